@@ -1,0 +1,187 @@
+//! The `manigraph` binary as a user runs it.
+
+use std::path::Path;
+use std::process::{Command, Output};
+
+use manigraph_core::settings::{bimacs_zed_dir, maniac_dir};
+
+fn manigraph(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_manigraph"))
+        .args(args)
+        .env("RUST_LOG", "warn")
+        .output()
+        .expect("run manigraph")
+}
+
+fn stdout_json(out: &Output) -> serde_json::Value {
+    assert!(
+        out.status.success(),
+        "failed: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    serde_json::from_slice(&out.stdout).expect("stdout is JSON")
+}
+
+fn path(p: &Path) -> &str {
+    p.to_str().expect("utf-8 path")
+}
+
+#[test]
+fn help_is_available_on_every_command() {
+    for args in [
+        vec!["--help"],
+        vec!["dataset", "--help"],
+        vec!["dataset", "stats", "--help"],
+        vec!["dataset", "export", "--help"],
+    ] {
+        let out = manigraph(&args);
+        assert!(out.status.success(), "{args:?}");
+        assert!(
+            String::from_utf8_lossy(&out.stdout).contains("Usage"),
+            "{args:?}"
+        );
+    }
+}
+
+#[test]
+fn maniac_stats_json_has_the_readme_totals_and_windows() {
+    let root = maniac_dir();
+    let out = manigraph(&[
+        "dataset",
+        "stats",
+        "--dataset",
+        "maniac",
+        "--root",
+        path(&root),
+        "--window",
+        "4",
+        "--json",
+    ]);
+    let v = stdout_json(&out);
+    assert_eq!(v["graphs"]["total"], 2265);
+    assert_eq!(v["graphs"]["training"], 1481);
+    assert_eq!(v["graphs"]["validation"], 429);
+    assert_eq!(v["graphs"]["test"], 355);
+    assert_eq!(v["per_action"]["put on top"]["test"], 18);
+    assert_eq!(v["windows"]["size"], 4);
+    assert_eq!(v["windows"]["mode"], "demo-bounded");
+    assert_eq!(v["windows"]["counts"]["test"], 307);
+}
+
+#[test]
+fn maniac_stats_table_lists_splits_and_actions() {
+    let out = manigraph(&[
+        "dataset",
+        "stats",
+        "--dataset",
+        "maniac",
+        "--root",
+        path(&maniac_dir()),
+    ]);
+    assert!(out.status.success());
+    let text = String::from_utf8_lossy(&out.stdout);
+    for word in [
+        "training",
+        "validation",
+        "test",
+        "chopping",
+        "take down",
+        "2265",
+    ] {
+        assert!(text.contains(word), "missing {word:?} in\n{text}");
+    }
+}
+
+#[test]
+fn bimacs_stats_lists_frames_per_subject_take_and_hand() {
+    let out = manigraph(&[
+        "dataset",
+        "stats",
+        "--dataset",
+        "bimacs",
+        "--root",
+        path(&bimacs_zed_dir()),
+        "--json",
+    ]);
+    let v = stdout_json(&out);
+    assert_eq!(v["graphs"]["total"], 11_821);
+    assert_eq!(v["frames_per_take"]["subject_2"]["take_0"], 588);
+    assert_eq!(v["labelled"]["right_hand"], 11_801);
+    assert_eq!(v["labelled"]["left_hand"], 11_801);
+    let stir = &v["per_action"]["stir"];
+    assert_eq!(
+        stir["total"],
+        stir["subject_2/right_hand"].as_u64().unwrap_or(0)
+            + stir["subject_3/right_hand"].as_u64().unwrap_or(0)
+    );
+}
+
+#[test]
+fn export_writes_node_link_files_and_an_index() {
+    let tmp = tempfile::tempdir().expect("tempdir");
+    let out_dir = tmp.path().join("export");
+    let out = manigraph(&[
+        "dataset",
+        "export",
+        "--dataset",
+        "maniac",
+        "--root",
+        path(&maniac_dir()),
+        "--format",
+        "networkx",
+        "--split",
+        "test",
+        "--window",
+        "2",
+        "--out",
+        path(&out_dir),
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let index: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out_dir.join("index.json")).expect("index"))
+            .expect("json");
+    let graphs = index["graphs"].as_array().expect("list");
+    assert_eq!(graphs.len(), 339);
+    let first: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(out_dir.join(graphs[0]["file"].as_str().expect("file")))
+            .expect("graph"),
+    )
+    .expect("json");
+    assert_eq!(first["directed"], true);
+    assert_eq!(first["graph"]["frames"].as_array().map(Vec::len), Some(2));
+}
+
+#[test]
+fn bad_input_gives_a_clear_error_and_exit_code() {
+    let out = manigraph(&[
+        "dataset",
+        "stats",
+        "--dataset",
+        "maniac",
+        "--root",
+        "/nonexistent/maniac",
+    ]);
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("error: loading MANIAC: /nonexistent/maniac"),
+        "{err}"
+    );
+
+    let out = manigraph(&[
+        "dataset",
+        "stats",
+        "--dataset",
+        "maniac",
+        "--root",
+        path(&maniac_dir()),
+        "--window",
+        "0",
+    ]);
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("--window must be at least 1"));
+}

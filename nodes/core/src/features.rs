@@ -1,0 +1,143 @@
+//! Dense arrays for a graph network (the PyTorch Geometric layout), deterministic order.
+
+use crate::graph::SceneGraph;
+use crate::schema::{ActionId, Schema};
+
+/// Version of the feature layout; stored in model manifests and checked on load.
+pub const FEATURE_SCHEMA_VERSION: u32 = 1;
+
+/// A batch of graphs as flat row-major arrays.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct GraphTensors {
+    pub num_nodes: usize,
+    pub num_edges: usize,
+    pub num_graphs: usize,
+    /// Width of `x`: number of object classes (one-hot).
+    pub node_features: usize,
+    /// Width of `edge_attr`: number of relation types (one-hot / multi-hot).
+    pub edge_features: usize,
+    /// `[num_nodes, node_features]`.
+    pub x: Vec<f32>,
+    /// `[2, num_edges]`: the first row holds sources, the second targets.
+    pub edge_index: Vec<i64>,
+    /// `[num_edges, edge_features]`.
+    pub edge_attr: Vec<f32>,
+    /// `[num_nodes]`: which graph of the batch each node belongs to.
+    pub batch: Vec<i64>,
+    /// `[num_nodes]`: the time step of each node inside its window.
+    pub node_step: Vec<i64>,
+    /// `[num_nodes]`: the object class of each node (the argmax of `x`).
+    pub node_class: Vec<i64>,
+    /// `[num_graphs]`: the action label, `-1` where unlabelled.
+    pub y: Vec<i64>,
+}
+
+impl GraphTensors {
+    /// Sources (first row of `edge_index`).
+    pub fn sources(&self) -> &[i64] {
+        &self.edge_index[..self.num_edges]
+    }
+
+    /// Targets (second row of `edge_index`).
+    pub fn targets(&self) -> &[i64] {
+        &self.edge_index[self.num_edges..]
+    }
+}
+
+/// Featurises one graph: nodes in stored order, edges in `(source, target)` order.
+pub fn featurize(graph: &SceneGraph, label: Option<ActionId>, schema: &Schema) -> GraphTensors {
+    collate(&[(graph, label)], schema)
+}
+
+/// Featurises and batches graphs; node indices in `edge_index` are offset per graph.
+pub fn collate(graphs: &[(&SceneGraph, Option<ActionId>)], schema: &Schema) -> GraphTensors {
+    let c = schema.objects.len();
+    let r = schema.relations.len();
+    let num_nodes: usize = graphs.iter().map(|(g, _)| g.objects.len()).sum();
+    let num_edges: usize = graphs.iter().map(|(g, _)| g.relations.len()).sum();
+    let mut t = GraphTensors {
+        num_nodes,
+        num_edges,
+        num_graphs: graphs.len(),
+        node_features: c,
+        edge_features: r,
+        x: vec![0.0; num_nodes * c],
+        edge_index: vec![0; 2 * num_edges],
+        edge_attr: vec![0.0; num_edges * r],
+        batch: Vec::with_capacity(num_nodes),
+        node_step: Vec::with_capacity(num_nodes),
+        node_class: Vec::with_capacity(num_nodes),
+        y: Vec::with_capacity(graphs.len()),
+    };
+    let (mut node_offset, mut edge_offset) = (0usize, 0usize);
+    for (graph_index, (g, label)) in graphs.iter().enumerate() {
+        for (i, o) in g.objects.iter().enumerate() {
+            let class = usize::from(o.class);
+            if class < c {
+                t.x[(node_offset + i) * c + class] = 1.0;
+            }
+            t.batch.push(graph_index as i64);
+            t.node_step.push(i64::from(o.step));
+            t.node_class.push(class as i64);
+        }
+        let mut order: Vec<usize> = (0..g.relations.len()).collect();
+        order.sort_by_key(|&k| (g.relations[k].source, g.relations[k].target));
+        for (k, &e) in order.iter().enumerate() {
+            let rel = &g.relations[e];
+            let edge = edge_offset + k;
+            t.edge_index[edge] = (node_offset + rel.source) as i64;
+            t.edge_index[num_edges + edge] = (node_offset + rel.target) as i64;
+            for ty in rel.types.iter() {
+                if usize::from(ty) < r {
+                    t.edge_attr[edge * r + usize::from(ty)] = 1.0;
+                }
+            }
+        }
+        t.y.push(label.map_or(-1, i64::from));
+        node_offset += g.objects.len();
+        edge_offset += g.relations.len();
+    }
+    t
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::graph::{RelationSet, SceneObject};
+
+    #[test]
+    fn featurises_one_hot_nodes_and_multi_hot_edges() {
+        let schema = Schema::bimacs().expect("schema");
+        let mut g = SceneGraph::new("t", 0);
+        g.objects.push(SceneObject::new("bowl_1", 0));
+        g.objects.push(SceneObject::new("right hand_1", 15));
+        g.add_relation(1, 0, RelationSet::single(1).with(14));
+        g.add_relation(0, 1, RelationSet::single(2));
+        let t = featurize(&g, Some(5), &schema);
+        assert_eq!((t.num_nodes, t.num_edges, t.num_graphs), (2, 2, 1));
+        assert_eq!(t.x[0], 1.0);
+        assert_eq!(t.x[16 + 15], 1.0);
+        assert_eq!(t.x.iter().sum::<f32>(), 2.0);
+        assert_eq!(t.edge_index, vec![0, 1, 1, 0]);
+        assert_eq!(t.edge_attr[2], 1.0);
+        assert_eq!(t.edge_attr[16 + 1] + t.edge_attr[16 + 14], 2.0);
+        assert_eq!(t.edge_attr.iter().sum::<f32>(), 3.0);
+        assert_eq!(t.y, vec![5]);
+        assert_eq!(t.node_class, vec![0, 15]);
+    }
+
+    #[test]
+    fn collate_offsets_node_indices_and_fills_batch() {
+        let schema = Schema::maniac().expect("schema");
+        let mut g = SceneGraph::new("d", 0);
+        g.objects.push(SceneObject::new("1", 12));
+        g.objects.push(SceneObject::new("2", 5));
+        g.add_symmetric_relation(0, 1, RelationSet::single(2));
+        let t = collate(&[(&g, Some(1)), (&g, None)], &schema);
+        assert_eq!(t.batch, vec![0, 0, 1, 1]);
+        assert_eq!(t.sources(), &[0, 1, 2, 3]);
+        assert_eq!(t.targets(), &[1, 0, 3, 2]);
+        assert_eq!(t.y, vec![1, -1]);
+        assert_eq!(t.edge_attr.len(), 4 * 3);
+    }
+}

@@ -1,0 +1,274 @@
+//! Windows of consecutive graphs joined by temporal edges.
+
+use serde::{Deserialize, Serialize};
+
+use crate::graph::{RelationSet, SceneGraph, SceneObject};
+use crate::schema::{ActionId, RelationId};
+
+/// How windows are cut from sequences.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum WindowMode {
+    /// Stride 1, every window lies inside one demonstration and ends at a labelled graph;
+    /// its label is the label of its last (most recent) graph. A sequence of `n` graphs
+    /// gives `n - W + 1` windows. This is what an online predictor sees.
+    #[default]
+    DemoBounded,
+    /// Thesis-compatible, for comparison only: one window per graph of the sequence as
+    /// given (the thesis concatenates all demonstrations of one action and split), shifted
+    /// back where it would run past the end; labelled with its first graph's label.
+    ThesisCompatible,
+}
+
+/// A labelled sequence of graphs (one demonstration, one recording seen from one hand, or
+/// in thesis mode the concatenation of several demonstrations).
+#[derive(Debug, Clone, PartialEq)]
+pub struct LabelledSequence {
+    pub id: String,
+    pub graphs: Vec<SceneGraph>,
+    /// One entry per graph; `None` where the graph has no ground truth.
+    pub labels: Vec<Option<ActionId>>,
+}
+
+/// A window: `len` graphs of sequence `sequence` starting at `start`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct WindowRef {
+    pub sequence: usize,
+    pub start: usize,
+    pub len: usize,
+    pub label: ActionId,
+}
+
+/// Plans the windows of `size` graphs over the sequences, in sequence order.
+pub fn plan_windows(
+    sequences: &[LabelledSequence],
+    size: usize,
+    mode: WindowMode,
+) -> Vec<WindowRef> {
+    let size = size.max(1);
+    let mut windows = Vec::new();
+    for (sequence, s) in sequences.iter().enumerate() {
+        let n = s.graphs.len().min(s.labels.len());
+        match mode {
+            WindowMode::DemoBounded => {
+                for end in size.saturating_sub(1)..n {
+                    if let Some(label) = s.labels[end] {
+                        windows.push(WindowRef {
+                            sequence,
+                            start: end + 1 - size,
+                            len: size,
+                            label,
+                        });
+                    }
+                }
+            }
+            WindowMode::ThesisCompatible => {
+                let len = size.min(n);
+                for i in 0..n {
+                    let start = i.min(n - len);
+                    if let Some(label) = s.labels[start] {
+                        windows.push(WindowRef {
+                            sequence,
+                            start,
+                            len,
+                            label,
+                        });
+                    }
+                }
+            }
+        }
+    }
+    windows
+}
+
+/// Keeps only one of every `keep_every` windows whose label is in `thinned` (per sequence),
+/// e.g. Dreher et al. drop 2 of 3 idle and hold samples from training.
+pub fn thin_labels(
+    windows: &[WindowRef],
+    thinned: &[ActionId],
+    keep_every: usize,
+) -> Vec<WindowRef> {
+    let keep_every = keep_every.max(1);
+    let mut counter: std::collections::HashMap<(usize, ActionId), usize> = Default::default();
+    windows
+        .iter()
+        .filter(|w| {
+            if !thinned.contains(&w.label) {
+                return true;
+            }
+            let seen = counter.entry((w.sequence, w.label)).or_insert(0);
+            *seen += 1;
+            (*seen - 1).is_multiple_of(keep_every)
+        })
+        .copied()
+        .collect()
+}
+
+/// Joins consecutive graphs into one: node `step` = position in the window, relations kept,
+/// and a temporal edge in both directions between the same instance in consecutive graphs
+/// of the same sequence.
+pub fn concat_window(graphs: &[&SceneGraph], temporal: RelationId) -> SceneGraph {
+    let mut sequences: Vec<&str> = graphs.iter().map(|g| g.sequence.as_str()).collect();
+    sequences.dedup();
+    let mut window = SceneGraph {
+        sequence: sequences.join("+"),
+        frames: Vec::with_capacity(graphs.len()),
+        objects: Vec::new(),
+        relations: Vec::new(),
+    };
+    let mut offsets = Vec::with_capacity(graphs.len());
+    for (step, g) in graphs.iter().enumerate() {
+        let offset = window.objects.len();
+        offsets.push(offset);
+        window.frames.push(g.last_frame().unwrap_or_default());
+        window.objects.extend(g.objects.iter().map(|o| SceneObject {
+            step: step as u32,
+            ..o.clone()
+        }));
+        window
+            .relations
+            .extend(g.relations.iter().map(|r| crate::graph::Relation {
+                source: r.source + offset,
+                target: r.target + offset,
+                types: r.types,
+            }));
+    }
+    let temporal_set = RelationSet::single(temporal);
+    for step in 1..graphs.len() {
+        let (previous, current) = (graphs[step - 1], graphs[step]);
+        if previous.sequence != current.sequence {
+            continue;
+        }
+        for (j, o) in current.objects.iter().enumerate() {
+            if let Some(i) = previous
+                .objects
+                .iter()
+                .position(|p| p.instance == o.instance)
+            {
+                let (a, b) = (offsets[step - 1] + i, offsets[step] + j);
+                window.add_relation(a, b, temporal_set);
+                window.add_relation(b, a, temporal_set);
+            }
+        }
+    }
+    window.relations.sort_by_key(|r| (r.source, r.target));
+    window
+}
+
+/// Builds the graph of one planned window.
+pub fn materialise(
+    sequences: &[LabelledSequence],
+    window: &WindowRef,
+    temporal: RelationId,
+) -> SceneGraph {
+    let s = &sequences[window.sequence];
+    let graphs: Vec<&SceneGraph> = s.graphs[window.start..window.start + window.len]
+        .iter()
+        .collect();
+    concat_window(&graphs, temporal)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn graph(seq: &str, frame: i64, instances: &[&str]) -> SceneGraph {
+        let mut g = SceneGraph::new(seq, frame);
+        for i in instances {
+            g.objects.push(SceneObject::new(*i, 0));
+        }
+        if instances.len() > 1 {
+            g.add_symmetric_relation(0, 1, RelationSet::single(0));
+        }
+        g
+    }
+
+    fn sequence(id: &str, n: usize, label: ActionId) -> LabelledSequence {
+        LabelledSequence {
+            id: id.into(),
+            graphs: (0..n).map(|f| graph(id, f as i64, &["a", "b"])).collect(),
+            labels: vec![Some(label); n],
+        }
+    }
+
+    #[test]
+    fn demo_bounded_windows_never_cross_sequences() {
+        let seqs = [sequence("d1", 5, 0), sequence("d2", 2, 1)];
+        let w = plan_windows(&seqs, 4, WindowMode::DemoBounded);
+        assert_eq!(w.len(), 2);
+        assert!(w.iter().all(|w| w.sequence == 0 && w.len == 4));
+        assert_eq!(plan_windows(&seqs, 1, WindowMode::DemoBounded).len(), 7);
+    }
+
+    #[test]
+    fn demo_bounded_windows_end_at_labelled_graphs_and_take_their_label() {
+        let mut s = sequence("d", 4, 0);
+        s.labels = vec![Some(3), None, Some(1), Some(2)];
+        let w = plan_windows(&[s], 2, WindowMode::DemoBounded);
+        assert_eq!(
+            w.iter().map(|w| (w.start, w.label)).collect::<Vec<_>>(),
+            vec![(1, 1), (2, 2)]
+        );
+    }
+
+    #[test]
+    fn thesis_mode_keeps_one_window_per_graph_shifting_back_at_the_end() {
+        let seqs = [sequence("d1", 5, 0), sequence("d2", 2, 1)];
+        let w = plan_windows(&seqs, 4, WindowMode::ThesisCompatible);
+        assert_eq!(w.len(), 7);
+        let starts: Vec<_> = w.iter().map(|w| (w.sequence, w.start, w.len)).collect();
+        assert_eq!(
+            starts,
+            vec![
+                (0, 0, 4),
+                (0, 1, 4),
+                (0, 1, 4),
+                (0, 1, 4),
+                (0, 1, 4),
+                (1, 0, 2),
+                (1, 0, 2)
+            ]
+        );
+    }
+
+    #[test]
+    fn temporal_edges_link_the_same_instance_both_ways() {
+        let g1 = graph("d", 10, &["a", "b"]);
+        let g2 = graph("d", 11, &["b", "c"]);
+        let w = concat_window(&[&g1, &g2], 9);
+        assert_eq!(w.frames, vec![10, 11]);
+        assert_eq!(w.objects.len(), 4);
+        assert_eq!(w.objects[2].step, 1);
+        let temporal: Vec<_> = w
+            .relations
+            .iter()
+            .filter(|r| r.types.contains(9))
+            .map(|r| (r.source, r.target))
+            .collect();
+        // b is object 1 in step 0 and object 2 (0 + offset 2) in step 1; a and c have no
+        // partner.
+        assert_eq!(temporal, vec![(1, 2), (2, 1)]);
+        assert_eq!(w.validate(None), Ok(()));
+    }
+
+    #[test]
+    fn no_temporal_edges_across_sequences() {
+        let g1 = graph("d1", 10, &["a", "b"]);
+        let g2 = graph("d2", 0, &["a", "b"]);
+        let w = concat_window(&[&g1, &g2], 9);
+        assert_eq!(w.sequence, "d1+d2");
+        assert!(w.relations.iter().all(|r| !r.types.contains(9)));
+    }
+
+    #[test]
+    fn thinning_keeps_one_in_three_of_the_named_labels() {
+        let mut s = sequence("d", 7, 0);
+        s.labels[6] = Some(4);
+        let w = plan_windows(&[s], 1, WindowMode::DemoBounded);
+        let thinned = thin_labels(&w, &[0], 3);
+        assert_eq!(
+            thinned.iter().map(|w| w.start).collect::<Vec<_>>(),
+            vec![0, 3, 6]
+        );
+    }
+}
