@@ -24,6 +24,27 @@ if [ ! -x "$MANIGRAPH_PYTHON" ] || [ "$(cat "$stamp" 2>/dev/null)" != "$want" ];
   echo "$want" > "$stamp"
 fi
 
+# libtorch for tch: the CPU parts of the PyPI torch wheel (no CUDA packages beyond the two
+# small runtime libraries libtorch_cpu links), pinned to what tch 0.26 expects.
+TORCH_VERSION=2.13.0
+libtorch_dir="$MANIGRAPH_CACHE/libtorch-$TORCH_VERSION"
+if [ ! -f "$libtorch_dir/torch/lib/libtorch_cpu.so" ]; then
+  log "installing libtorch $TORCH_VERSION (PyPI torch wheel, ~530 MB download) into $libtorch_dir"
+  rm -rf "$libtorch_dir.partial"
+  python3 -m pip install --quiet --disable-pip-version-check --no-cache-dir --no-deps \
+    --target "$libtorch_dir.partial" \
+    "torch==$TORCH_VERSION" nvidia-cuda-runtime==13.0.96 nvidia-cuda-cupti==13.0.85
+  mv "$libtorch_dir.partial" "$libtorch_dir"
+fi
+mkdir -p "$REPO_ROOT/.deps"
+ln -sfn "$libtorch_dir/torch" "$REPO_ROOT/.deps/libtorch"
+
+# A font for the PNG plots (confusion matrices, training curves).
+if [ ! -f /usr/share/fonts/truetype/dejavu/DejaVuSans.ttf ]; then
+  log "installing fonts-dejavu-core"
+  apt-get update -qq && apt-get install -y -qq fonts-dejavu-core >/dev/null
+fi
+
 log "building the workspace (release)"
 cargo build --release --workspace --quiet
 log "setup done"

@@ -141,3 +141,56 @@ mod tests {
         assert_eq!(t.edge_attr.len(), 4 * 3);
     }
 }
+
+/// The distinct edge-feature vectors of a batch and, per edge, which one it has. With
+/// one-hot (or few multi-hot) edge features the edge network only needs evaluating once per
+/// distinct vector instead of once per edge.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct EdgeTypes {
+    /// `[num_types, edge_features]`, in order of first appearance.
+    pub unique_attr: Vec<f32>,
+    pub num_types: usize,
+    /// `[num_edges]`: row of `unique_attr` for each edge.
+    pub edge_type: Vec<i64>,
+}
+
+/// Groups the rows of `edge_attr` into distinct vectors (exact comparison of the bits).
+pub fn edge_types(t: &GraphTensors) -> EdgeTypes {
+    let r = t.edge_features;
+    let mut index: std::collections::HashMap<Vec<u32>, i64> = std::collections::HashMap::new();
+    let mut out = EdgeTypes {
+        edge_type: Vec::with_capacity(t.num_edges),
+        ..Default::default()
+    };
+    for e in 0..t.num_edges {
+        let row = &t.edge_attr[e * r..(e + 1) * r];
+        let key: Vec<u32> = row.iter().map(|v| v.to_bits()).collect();
+        let next = index.len() as i64;
+        let id = *index.entry(key).or_insert_with(|| {
+            out.unique_attr.extend_from_slice(row);
+            next
+        });
+        out.edge_type.push(id);
+    }
+    out.num_types = index.len();
+    out
+}
+
+#[cfg(test)]
+mod edge_type_tests {
+    use super::*;
+
+    #[test]
+    fn groups_identical_rows_in_first_appearance_order() {
+        let t = GraphTensors {
+            num_edges: 4,
+            edge_features: 2,
+            edge_attr: vec![0.0, 1.0, 1.0, 0.0, 0.0, 1.0, 1.0, 1.0],
+            ..Default::default()
+        };
+        let types = edge_types(&t);
+        assert_eq!(types.num_types, 3);
+        assert_eq!(types.edge_type, vec![0, 1, 0, 2]);
+        assert_eq!(types.unique_attr, vec![0.0, 1.0, 1.0, 0.0, 1.0, 1.0]);
+    }
+}

@@ -3,6 +3,7 @@
 use clap::{Parser, Subcommand};
 
 pub mod dataset;
+pub mod model;
 
 /// Offline tools of manigraph: scene-graph datasets (and, later, training and evaluation).
 #[derive(Debug, Parser)]
@@ -19,10 +20,20 @@ pub enum Command {
         #[command(subcommand)]
         command: dataset::DatasetCommand,
     },
+    /// Train a graph network from a YAML run configuration.
+    Train(model::TrainArgs),
+    /// Score a trained model on a dataset split (metrics JSON + confusion matrix PNG).
+    Evaluate(model::EvaluateArgs),
+    /// Time a training epoch and single-window / batched inference, with and without the
+    /// edge-type speed-up.
+    Bench(model::BenchArgs),
 }
 
 pub fn run(cli: Cli) -> anyhow::Result<()> {
     match cli.command {
         Command::Dataset { command } => dataset::run(command),
+        Command::Train(args) => model::run_train(&args),
+        Command::Evaluate(args) => model::run_evaluate(&args),
+        Command::Bench(args) => model::run_bench(&args),
     }
 }

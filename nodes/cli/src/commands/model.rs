@@ -1,0 +1,354 @@
+//! `manigraph train`, `manigraph evaluate`, `manigraph bench`: the graph network.
+
+use std::path::PathBuf;
+use std::time::Instant;
+
+use anyhow::{Context, Result, bail};
+use clap::Args;
+
+use manigraph_model::batch::Batch;
+use manigraph_model::config::{DatasetName, TrainConfig};
+use manigraph_model::data::{WindowSet, prepare};
+use manigraph_model::evaluate::{Evaluation, evaluate};
+use manigraph_model::manifest::TrainedModel;
+use manigraph_model::train::{evaluation_summary, train, write_history};
+use serde_json::json;
+
+use super::dataset::{DatasetKind, WindowModeArg};
+
+#[derive(Debug, Args)]
+pub struct TrainArgs {
+    /// Run configuration (YAML; unknown keys are rejected).
+    #[arg(long)]
+    pub config: PathBuf,
+    /// Output folder for the model (manifest, weights) and the logs.
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Override the config's seed.
+    #[arg(long)]
+    pub seed: Option<u64>,
+    /// Override the config's window size.
+    #[arg(long)]
+    pub window: Option<usize>,
+    /// Override the config's window mode.
+    #[arg(long, value_enum)]
+    pub window_mode: Option<WindowModeArg>,
+    /// Override the config's epochs.
+    #[arg(long)]
+    pub epochs: Option<usize>,
+    /// Identifier stored in the manifest and published with predictions (default: the
+    /// output folder's name).
+    #[arg(long)]
+    pub model_id: Option<String>,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum SplitArg {
+    Training,
+    Validation,
+    Test,
+}
+
+#[derive(Debug, Args)]
+pub struct EvaluateArgs {
+    /// Model folder (manifest.json + weights).
+    #[arg(long)]
+    pub model: PathBuf,
+    #[arg(long)]
+    pub dataset: DatasetKind,
+    #[arg(long)]
+    pub root: PathBuf,
+    #[arg(long, value_enum, default_value = "test")]
+    pub split: SplitArg,
+    /// Where to write the metrics JSON; the confusion matrix PNG goes beside it.
+    #[arg(long)]
+    pub json: PathBuf,
+    /// Window mode to evaluate on (default: the model's).
+    #[arg(long, value_enum)]
+    pub window_mode: Option<WindowModeArg>,
+    /// Also write every window's prediction into the JSON.
+    #[arg(long)]
+    pub with_predictions: bool,
+}
+
+#[derive(Debug, Args)]
+pub struct BenchArgs {
+    /// Run configuration whose data and network are timed (training epoch and inference).
+    #[arg(long)]
+    pub config: PathBuf,
+    /// Inference repetitions for the latency percentiles.
+    #[arg(long, default_value_t = 2000)]
+    pub iterations: usize,
+    /// Training epochs timed per variant.
+    #[arg(long, default_value_t = 3)]
+    pub epochs: usize,
+    /// Write the results as JSON here too.
+    #[arg(long)]
+    pub json: Option<PathBuf>,
+}
+
+fn apply_overrides(config: &mut TrainConfig, args: &TrainArgs) {
+    if let Some(seed) = args.seed {
+        config.seed = seed;
+    }
+    if let Some(window) = args.window {
+        config.window = window;
+    }
+    if let Some(mode) = args.window_mode {
+        config.window_mode = mode.into();
+    }
+    if let Some(epochs) = args.epochs {
+        config.epochs = epochs;
+    }
+}
+
+pub fn run_train(args: &TrainArgs) -> Result<()> {
+    let mut config = TrainConfig::from_yaml_file(&args.config)?;
+    apply_overrides(&mut config, args);
+    let model_id = args.model_id.clone().unwrap_or_else(|| {
+        args.out
+            .file_name()
+            .map_or_else(|| "model".to_owned(), |n| n.to_string_lossy().into_owned())
+    });
+    let data = prepare(&config)
+        .with_context(|| format!("preparing the data of {}", args.config.display()))?;
+    tracing::info!(
+        description = %data.description,
+        train = data.train.len(),
+        validation = data.validation.len(),
+        test = data.test.len(),
+        "windows"
+    );
+    let started = Instant::now();
+    let mut outcome =
+        train(&config, &data, &model_id, true).with_context(|| format!("training {model_id}"))?;
+    let seconds = started.elapsed().as_secs_f64();
+    outcome
+        .model
+        .save(&args.out)
+        .with_context(|| format!("saving the model to {}", args.out.display()))?;
+    write_history(&args.out, &model_id, &outcome.history).context("writing the training log")?;
+    let summary = evaluation_summary(&outcome.validation);
+    let report = args.out.join("validation.json");
+    std::fs::write(
+        &report,
+        serde_json::to_string_pretty(&json!({
+            "model_id": model_id,
+            "best_epoch": outcome.best_epoch,
+            "epochs_run": outcome.history.len(),
+            "train_seconds": seconds,
+            "validation": summary,
+        }))?,
+    )
+    .with_context(|| format!("writing {}", report.display()))?;
+    println!(
+        "{model_id}: best epoch {} of {} ({seconds:.1} s), validation {}",
+        outcome.best_epoch,
+        outcome.history.len(),
+        summary
+    );
+    Ok(())
+}
+
+fn pick_split(
+    data: manigraph_model::data::PreparedData,
+    split: SplitArg,
+) -> (manigraph_core::Schema, WindowSet, String) {
+    let set = match split {
+        SplitArg::Training => data.train,
+        SplitArg::Validation => data.validation,
+        SplitArg::Test => data.test,
+    };
+    (data.schema, set, data.description)
+}
+
+/// The metrics JSON of issue 3: accuracy, macro/weighted/micro P-R-F1, top-3, confusion,
+/// labels, n_samples, per-class, and reconstruction when the model has that branch.
+pub fn evaluation_json(
+    e: &Evaluation,
+    model_id: &str,
+    description: &str,
+    with_predictions: bool,
+) -> serde_json::Value {
+    let mut v = json!({ "model_id": model_id, "data": description });
+    if let Some(c) = &e.classification {
+        let prf = |p: &manigraph_model::metrics::Prf| json!({"precision": p.precision, "recall": p.recall, "f1": p.f1});
+        v["accuracy"] = json!(c.accuracy);
+        v["n_samples"] = json!(c.n_samples);
+        v["labels"] = json!(c.labels);
+        v["confusion"] = json!(c.confusion);
+        v["micro"] = prf(&c.micro);
+        v["macro"] = prf(&c.macro_avg);
+        v["weighted"] = prf(&c.weighted);
+        v["top3_accuracy"] = json!(c.top3_accuracy);
+        v["top3"] = json!({"macro": prf(&c.top3_macro), "weighted": prf(&c.top3_weighted)});
+        v["per_class"] = c
+            .per_class
+            .iter()
+            .map(|(name, p)| (name.clone(), json!({"precision": p.precision, "recall": p.recall, "f1": p.f1, "support": p.support})))
+            .collect::<serde_json::Map<_, _>>()
+            .into();
+    }
+    if let Some(r) = &e.reconstruction {
+        let within = |w: &[(i64, f64)]| {
+            w.iter()
+                .map(|(t, s)| (t.to_string(), json!(s)))
+                .collect::<serde_json::Map<_, _>>()
+        };
+        v["reconstruction"] = json!({
+            "auc": r.auc,
+            "ap": r.ap,
+            "graphs": r.graphs,
+            "nodes_within": within(&r.nodes_within),
+            "edges_within": within(&r.edges_within),
+            "node_class_accuracy": r.node_class_accuracy,
+            "relation_accuracy": r.relation_accuracy,
+            "nodes_beyond_slots": r.nodes_beyond_slots,
+        });
+    }
+    if with_predictions {
+        v["predictions"] = json!(e.predictions);
+    }
+    v
+}
+
+pub fn run_evaluate(args: &EvaluateArgs) -> Result<()> {
+    let model = TrainedModel::load(&args.model)
+        .with_context(|| format!("loading the model {}", args.model.display()))?;
+    let mut config = model.manifest.training.clone();
+    config.dataset = match args.dataset {
+        DatasetKind::Maniac => DatasetName::Maniac,
+        DatasetKind::Bimacs => DatasetName::Bimacs,
+    };
+    config.root = args.root.clone();
+    if let Some(mode) = args.window_mode {
+        config.window_mode = mode.into();
+    }
+    let data = prepare(&config).context("preparing the evaluation windows")?;
+    let (schema, set, description) = pick_split(data, args.split);
+    if schema != model.manifest.schema {
+        bail!(
+            "the dataset's schema ({}) is not the model's ({})",
+            schema.name,
+            model.manifest.schema.name
+        );
+    }
+    let evaluation = evaluate(&model.net, &set, &schema, 256);
+    let description = format!("{description}, split {:?}", args.split);
+    let v = evaluation_json(
+        &evaluation,
+        &model.manifest.model_id,
+        &description,
+        args.with_predictions,
+    );
+    if let Some(parent) = args.json.parent().filter(|p| !p.as_os_str().is_empty()) {
+        std::fs::create_dir_all(parent)
+            .with_context(|| format!("creating {}", parent.display()))?;
+    }
+    std::fs::write(&args.json, serde_json::to_string_pretty(&v)?)
+        .with_context(|| format!("writing {}", args.json.display()))?;
+    if let Some(c) = &evaluation.classification {
+        let png = args.json.with_extension("confusion.png");
+        manigraph_model::plot::confusion_matrix(
+            &png,
+            &format!("{} - {description}", model.manifest.model_id),
+            &c.labels,
+            &c.confusion,
+        )
+        .context("drawing the confusion matrix")?;
+        println!(
+            "{}: accuracy {:.4}, weighted F1 {:.4}, macro F1 {:.4}, top-3 {:.4} on {} windows",
+            model.manifest.model_id,
+            c.accuracy,
+            c.weighted.f1,
+            c.macro_avg.f1,
+            c.top3_accuracy,
+            c.n_samples
+        );
+    }
+    if let Some(r) = &evaluation.reconstruction {
+        println!(
+            "reconstruction: AUC {:.4}, AP {:.4}, nodes exact {:.4}, node classes {:?}",
+            r.auc,
+            r.ap,
+            r.nodes_within.first().map_or(0.0, |x| x.1),
+            r.node_class_accuracy
+        );
+    }
+    Ok(())
+}
+
+fn percentile(sorted: &[f64], q: f64) -> f64 {
+    if sorted.is_empty() {
+        return f64::NAN;
+    }
+    let i = ((sorted.len() - 1) as f64 * q).round() as usize;
+    sorted[i]
+}
+
+pub fn run_bench(args: &BenchArgs) -> Result<()> {
+    let config = TrainConfig::from_yaml_file(&args.config)?;
+    let data = prepare(&config).context("preparing the benchmark windows")?;
+    let mut results = serde_json::Map::new();
+    results.insert("config".into(), json!(args.config));
+    results.insert("threads".into(), json!(config.threads));
+    results.insert("training_windows".into(), json!(data.train.len()));
+    for speedup in [true, false] {
+        let mut c = config.clone();
+        c.model.edge_type_speedup = speedup;
+        c.epochs = args.epochs;
+        c.patience = usize::MAX;
+        let outcome = train(&c, &data, "bench", false)?;
+        let mut epoch_seconds: Vec<f64> = outcome.history.iter().map(|h| h.seconds).collect();
+        epoch_seconds.sort_by(f64::total_cmp);
+        let net = &outcome.model.net;
+        let one: Vec<_> = (0..data.test.len().min(64))
+            .map(|i| (&data.test.graphs[i], None))
+            .collect();
+        let mut latencies = Vec::with_capacity(args.iterations);
+        manigraph_model::tch::no_grad(|| {
+            for k in 0..args.iterations {
+                let window = &one[k % one.len().max(1)];
+                let t = Instant::now();
+                let batch = Batch::new(
+                    std::slice::from_ref(window),
+                    &data.schema,
+                    net.shape.max_nodes,
+                );
+                let _ = net.forward_with(&batch, false, speedup);
+                latencies.push(t.elapsed().as_secs_f64() * 1e3);
+            }
+        });
+        latencies.sort_by(f64::total_cmp);
+        let mut batch64 = Vec::new();
+        manigraph_model::tch::no_grad(|| {
+            for _ in 0..(args.iterations / 20).max(5) {
+                let t = Instant::now();
+                let batch = Batch::new(&one, &data.schema, net.shape.max_nodes);
+                let _ = net.forward_with(&batch, false, speedup);
+                batch64.push(t.elapsed().as_secs_f64() * 1e3);
+            }
+        });
+        batch64.sort_by(f64::total_cmp);
+        let key = if speedup {
+            "edge_type_speedup"
+        } else {
+            "per_edge"
+        };
+        let entry = json!({
+            "train_epoch_seconds_median": percentile(&epoch_seconds, 0.5),
+            "train_epoch_seconds_all": epoch_seconds,
+            "batch1_ms_p50": percentile(&latencies, 0.5),
+            "batch1_ms_p99": percentile(&latencies, 0.99),
+            "batch64_ms_p50": percentile(&batch64, 0.5),
+            "batch64_ms_per_window": percentile(&batch64, 0.5) / one.len().max(1) as f64,
+        });
+        println!("{key}: {entry}");
+        results.insert(key.into(), entry);
+    }
+    if let Some(path) = &args.json {
+        std::fs::write(path, serde_json::to_string_pretty(&results)?)
+            .with_context(|| format!("writing {}", path.display()))?;
+    }
+    Ok(())
+}

@@ -1,0 +1,189 @@
+//! Pre-processing: scene graphs -> tensors (PyG layout) and reconstruction targets.
+
+use manigraph_core::features::{GraphTensors, collate, edge_types};
+use manigraph_core::{ActionId, SceneGraph, Schema};
+use tch::{Kind, Tensor};
+
+/// A batch of windows as tensors on the CPU.
+#[derive(Debug)]
+pub struct Batch {
+    pub num_graphs: i64,
+    pub num_nodes: i64,
+    pub num_edges: i64,
+    /// Graphs per window (time steps) for the temporal head.
+    pub num_steps: i64,
+    /// Decoder node slots N.
+    pub max_nodes: i64,
+    pub num_classes: i64,
+    pub num_relations: i64,
+    /// `[N, C]` one-hot classes.
+    pub x: Tensor,
+    /// `[E]` source and target node of each edge (messages flow source -> target).
+    pub sources: Tensor,
+    pub targets: Tensor,
+    /// `[E, R]` edge features.
+    pub edge_attr: Tensor,
+    /// `[E]` row of `unique_edge_attr` of each edge, and `[U, R]` the distinct rows.
+    pub edge_type: Tensor,
+    pub unique_edge_attr: Tensor,
+    /// `[N]` graph of each node, and `[N]` graph * num_steps + step.
+    pub batch: Tensor,
+    pub step_group: Tensor,
+    /// `[N, 1]` incoming edges per node, at least 1 (mean aggregation).
+    pub in_degree: Tensor,
+    /// `[B, 1]` and `[B * T, 1]` nodes per graph / per (graph, step), at least 1.
+    pub nodes_per_graph: Tensor,
+    pub nodes_per_step: Tensor,
+    /// `[B]` labels (-1 where unlabelled).
+    pub y: Tensor,
+    /// Host copies used to build targets and metrics.
+    pub host: GraphTensors,
+    /// Index of each node inside its graph.
+    pub node_slot: Vec<i64>,
+    /// Nodes per graph.
+    pub graph_sizes: Vec<i64>,
+}
+
+impl Batch {
+    /// Featurises and collates windows. `max_nodes` sets the decoder's slots; nodes beyond
+    /// it are still encoded but cannot be reconstructed (counted by the metrics).
+    pub fn new(
+        graphs: &[(&SceneGraph, Option<ActionId>)],
+        schema: &Schema,
+        max_nodes: i64,
+    ) -> Self {
+        let host = collate(graphs, schema);
+        let types = edge_types(&host);
+        let n = host.num_nodes as i64;
+        let e = host.num_edges as i64;
+        let b = host.num_graphs as i64;
+        let num_steps = graphs
+            .iter()
+            .map(|(g, _)| g.frames.len() as i64)
+            .max()
+            .unwrap_or(1)
+            .max(1);
+        let mut node_slot = Vec::with_capacity(host.num_nodes);
+        let mut graph_sizes = Vec::with_capacity(graphs.len());
+        for (g, _) in graphs {
+            node_slot.extend(0..g.objects.len() as i64);
+            graph_sizes.push(g.objects.len() as i64);
+        }
+        let c = host.node_features as i64;
+        let r = host.edge_features as i64;
+        let x = Tensor::from_slice(&host.x).view([n, c]);
+        let sources = Tensor::from_slice(host.sources());
+        let targets = Tensor::from_slice(host.targets());
+        let edge_attr = Tensor::from_slice(&host.edge_attr).view([e, r]);
+        let edge_type = Tensor::from_slice(&types.edge_type);
+        let unique_edge_attr =
+            Tensor::from_slice(&types.unique_attr).view([types.num_types as i64, r]);
+        let batch = Tensor::from_slice(&host.batch);
+        let step_group: Vec<i64> = host
+            .batch
+            .iter()
+            .zip(&host.node_step)
+            .map(|(g, s)| g * num_steps + s)
+            .collect();
+        let step_group = Tensor::from_slice(&step_group);
+        let ones_e = Tensor::ones([e], (Kind::Float, tch::Device::Cpu));
+        let in_degree = Tensor::zeros([n], (Kind::Float, tch::Device::Cpu))
+            .index_add(0, &targets, &ones_e)
+            .clamp_min(1.0)
+            .unsqueeze(1);
+        let ones_n = Tensor::ones([n], (Kind::Float, tch::Device::Cpu));
+        let nodes_per_graph = Tensor::zeros([b], (Kind::Float, tch::Device::Cpu))
+            .index_add(0, &batch, &ones_n)
+            .clamp_min(1.0)
+            .unsqueeze(1);
+        let nodes_per_step = Tensor::zeros([b * num_steps], (Kind::Float, tch::Device::Cpu))
+            .index_add(0, &step_group, &ones_n)
+            .clamp_min(1.0)
+            .unsqueeze(1);
+        let y = Tensor::from_slice(&host.y);
+        Self {
+            num_graphs: b,
+            num_nodes: n,
+            num_edges: e,
+            num_steps,
+            max_nodes,
+            num_classes: c,
+            num_relations: r,
+            x,
+            sources,
+            targets,
+            edge_attr,
+            edge_type,
+            unique_edge_attr,
+            batch,
+            step_group,
+            in_degree,
+            nodes_per_graph,
+            nodes_per_step,
+            y,
+            host,
+            node_slot,
+            graph_sizes,
+        }
+    }
+
+    /// Flat index `graph * N * N + slot(source) * N + slot(target)` of each edge whose two
+    /// endpoints have a slot.
+    fn pair_indices(&self) -> Vec<(usize, i64)> {
+        let n = self.max_nodes;
+        let host = &self.host;
+        (0..host.num_edges)
+            .filter_map(|k| {
+                let (s, t) = (host.sources()[k] as usize, host.targets()[k] as usize);
+                let (ss, ts) = (self.node_slot[s], self.node_slot[t]);
+                (ss < n && ts < n).then(|| (k, host.batch[s] * n * n + ss * n + ts))
+            })
+            .collect()
+    }
+
+    /// `[B, N, N]` padded adjacency: 1 where an edge (of any relation) joins two slots.
+    pub fn adjacency_target(&self) -> Tensor {
+        let n = self.max_nodes;
+        let mut dense = vec![0f32; (self.num_graphs * n * n) as usize];
+        for (_, flat) in self.pair_indices() {
+            dense[flat as usize] = 1.0;
+        }
+        Tensor::from_slice(&dense).view([self.num_graphs, n, n])
+    }
+
+    /// `[B, N]` class of each slot, `C` (one past the last class) for empty slots.
+    pub fn slot_class_target(&self) -> Tensor {
+        let n = self.max_nodes;
+        let mut target = vec![self.num_classes; (self.num_graphs * n) as usize];
+        for (node, (&slot, &graph)) in self.node_slot.iter().zip(&self.host.batch).enumerate() {
+            if slot < n {
+                target[(graph * n + slot) as usize] = self.host.node_class[node];
+            }
+        }
+        Tensor::from_slice(&target).view([self.num_graphs, n])
+    }
+
+    /// `[B, N, N, R]` multi-hot relations of each ordered slot pair.
+    pub fn relation_target(&self) -> Tensor {
+        let (n, r) = (self.max_nodes, self.num_relations);
+        let mut dense = vec![0f32; (self.num_graphs * n * n * r) as usize];
+        let attr = &self.host.edge_attr;
+        for (k, flat) in self.pair_indices() {
+            let base = (flat * r) as usize;
+            let row = &attr[k * r as usize..(k + 1) * r as usize];
+            dense[base..base + r as usize].copy_from_slice(row);
+        }
+        Tensor::from_slice(&dense).view([self.num_graphs, n, n, r])
+    }
+
+    /// `[B, N]` 1 for slots holding a real node.
+    pub fn slot_mask(&self) -> Tensor {
+        let n = self.max_nodes;
+        let mask: Vec<f32> = self
+            .graph_sizes
+            .iter()
+            .flat_map(|&size| (0..n).map(move |i| if i < size { 1.0 } else { 0.0 }))
+            .collect();
+        Tensor::from_slice(&mask).view([self.num_graphs, n])
+    }
+}

@@ -1,0 +1,228 @@
+//! Typed YAML configuration of the network and of a training run (unknown keys rejected).
+
+use std::path::{Path, PathBuf};
+
+use manigraph_core::window::WindowMode;
+use serde::{Deserialize, Serialize};
+
+use crate::error::{ModelError, Result};
+
+/// The action head on top of the pooled graph embedding.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum ActionHead {
+    /// The thesis code: the pooled vector (hidden) reshaped to `hidden / lstm_input` steps of
+    /// `lstm_input` features, an LSTM over those chunks, the last hidden state to the labels.
+    ThesisLstm,
+    /// Ours: one pooled vector per graph of the window (per time step), a GRU over time, the
+    /// last state concatenated with the whole-window pooling, then an MLP to the labels.
+    TemporalGru,
+}
+
+/// The reconstruction branch.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Reconstruction {
+    /// No reconstruction branch (action only).
+    None,
+    /// The thesis VAE: decoder to one flat padded N x N adjacency.
+    ThesisAdjacency,
+    /// Ours: the same VAE encoder; the decoder emits N node slots (class or "absent") and,
+    /// per ordered pair of slots, the edge's relation types (multi-label).
+    Slots,
+}
+
+/// What the loss optimises.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Objective {
+    Action,
+    Reconstruction,
+    /// `alpha * (reconstruction + KL) + cross-entropy`.
+    EndToEnd,
+}
+
+/// Network hyper-parameters. Defaults are the thesis's MANIAC network.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ModelConfig {
+    /// Width C of the node encoder and of the second convolution's output (thesis: 64).
+    pub hidden: i64,
+    /// Hidden width of the edge network MLP (thesis MANIAC: 64, Bimacs: 512).
+    pub edge_hidden: i64,
+    /// One edge network for both convolutions, as in the thesis code (needs
+    /// `C x 2C == 2C x C`, always true).
+    pub share_edge_network: bool,
+    /// Evaluate the edge network once per distinct edge-feature vector and gather (exact).
+    pub edge_type_speedup: bool,
+    pub head: ActionHead,
+    /// Thesis LSTM: features per chunk (thesis: 8) and hidden size (8).
+    pub lstm_input: i64,
+    pub lstm_hidden: i64,
+    /// Thesis LSTM layers (MANIAC 4, Bimacs 2).
+    pub lstm_layers: i64,
+    /// Dropout inside the LSTM (between layers) and before the output layer.
+    pub head_dropout: f64,
+    /// Temporal GRU hidden size.
+    pub gru_hidden: i64,
+    /// Dropout on node features between the convolutions (0 in the thesis).
+    pub conv_dropout: f64,
+    pub reconstruction: Reconstruction,
+    /// VAE latent size (thesis: not stated; 256 matches its 2.9 M parameters at N = 52).
+    pub latent: i64,
+    /// Decoder node slots N; 0 = the largest window of the training data.
+    pub max_nodes: i64,
+}
+
+impl Default for ModelConfig {
+    fn default() -> Self {
+        Self {
+            hidden: 64,
+            edge_hidden: 64,
+            share_edge_network: true,
+            edge_type_speedup: true,
+            head: ActionHead::ThesisLstm,
+            lstm_input: 8,
+            lstm_hidden: 8,
+            lstm_layers: 4,
+            head_dropout: 0.1,
+            gru_hidden: 64,
+            conv_dropout: 0.0,
+            reconstruction: Reconstruction::None,
+            latent: 256,
+            max_nodes: 0,
+        }
+    }
+}
+
+/// Which dataset and windows a run trains on.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum DatasetName {
+    Maniac,
+    Bimacs,
+}
+
+/// Learning-rate schedule.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum LrSchedule {
+    Constant,
+    /// Cosine decay from `learning_rate` to 1 % of it over `epochs`.
+    Cosine,
+}
+
+/// A training run.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct TrainConfig {
+    pub dataset: DatasetName,
+    /// Dataset root; relative paths are resolved against `$MANIGRAPH_SHARED/datasets`.
+    pub root: PathBuf,
+    /// Graphs per window.
+    pub window: usize,
+    pub window_mode: WindowMode,
+    pub objective: Objective,
+    /// Weight of the reconstruction loss in end-to-end training (thesis: 0.7 MANIAC).
+    pub alpha: f64,
+    /// Weight of the KL term inside the reconstruction loss.
+    pub kl_weight: f64,
+    pub epochs: usize,
+    pub batch_size: usize,
+    pub learning_rate: f64,
+    pub weight_decay: f64,
+    pub lr_schedule: LrSchedule,
+    pub label_smoothing: f64,
+    /// Weight the cross-entropy by inverse class frequency (training split).
+    pub class_balanced: bool,
+    /// Stop after this many epochs without a better validation score.
+    pub patience: usize,
+    pub seed: u64,
+    /// Torch intra-op threads (1 was fastest on the 2-core machines).
+    pub threads: i32,
+    /// Bimacs: the test subject of the leave-one-subject-out fold.
+    pub test_subject: Option<u32>,
+    /// Bimacs: the take of each training subject held out for validation.
+    pub validation_take: u32,
+    /// Bimacs: drop 2 of 3 idle and hold windows from training.
+    pub drop_idle_hold: bool,
+    pub model: ModelConfig,
+}
+
+impl Default for TrainConfig {
+    fn default() -> Self {
+        Self {
+            dataset: DatasetName::Maniac,
+            root: PathBuf::from("maniac"),
+            window: 4,
+            window_mode: WindowMode::DemoBounded,
+            objective: Objective::Action,
+            alpha: 0.7,
+            kl_weight: 1.0,
+            epochs: 500,
+            batch_size: 32,
+            learning_rate: 0.01,
+            weight_decay: 0.0,
+            lr_schedule: LrSchedule::Constant,
+            label_smoothing: 0.0,
+            class_balanced: false,
+            patience: 60,
+            seed: 0,
+            threads: 1,
+            test_subject: None,
+            validation_take: 9,
+            drop_idle_hold: true,
+            model: ModelConfig::default(),
+        }
+    }
+}
+
+impl TrainConfig {
+    /// Reads a YAML file; unknown keys and wrong types are errors naming the file.
+    pub fn from_yaml_file(path: &Path) -> Result<Self> {
+        let text = std::fs::read_to_string(path).map_err(|e| ModelError::io(path, e))?;
+        Self::from_yaml_str(&text).map_err(|e| ModelError::Config {
+            path: path.to_owned(),
+            message: e.to_string(),
+        })
+    }
+
+    pub fn from_yaml_str(text: &str) -> std::result::Result<Self, serde_yaml_ng::Error> {
+        serde_yaml_ng::from_str(text)
+    }
+
+    /// The dataset root with relative paths resolved against the shared datasets folder.
+    pub fn resolved_root(&self) -> PathBuf {
+        if self.root.is_absolute() || self.root.exists() {
+            self.root.clone()
+        } else {
+            manigraph_core::settings::shared_dir()
+                .join("datasets")
+                .join(&self.root)
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn defaults_are_the_thesis_maniac_network() {
+        let c = TrainConfig::from_yaml_str("window: 2\n").expect("yaml");
+        assert_eq!(c.window, 2);
+        assert_eq!(c.model.hidden, 64);
+        assert_eq!(c.model.lstm_layers, 4);
+        assert_eq!(c.model.head, ActionHead::ThesisLstm);
+    }
+
+    #[test]
+    fn unknown_keys_are_rejected() {
+        let e = TrainConfig::from_yaml_str("windw: 2\n").expect_err("typo");
+        assert!(e.to_string().contains("windw"), "{e}");
+        let e = TrainConfig::from_yaml_str("model:\n  hiden: 3\n").expect_err("typo");
+        assert!(e.to_string().contains("hiden"), "{e}");
+        let e = TrainConfig::from_yaml_str("model:\n  head: transformer\n").expect_err("variant");
+        assert!(e.to_string().contains("transformer"), "{e}");
+    }
+}

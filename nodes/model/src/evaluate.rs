@@ -1,0 +1,229 @@
+//! Post-processing of network outputs into reports: classification, reconstruction.
+
+use manigraph_core::Schema;
+use serde::{Deserialize, Serialize};
+use tch::Kind;
+
+use crate::batch::Batch;
+use crate::data::WindowSet;
+use crate::metrics::{ClassificationReport, average_precision, roc_auc, within_tolerances};
+use crate::network::SceneGraphNet;
+
+/// Tolerances of the node / edge count reports.
+pub const COUNT_TOLERANCES: [i64; 4] = [0, 1, 2, 4];
+
+/// How well graphs are reconstructed from their latent code.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ReconstructionReport {
+    /// Mean per-graph ROC-AUC of the padded N x N adjacency.
+    pub auc: f64,
+    /// Mean per-graph average precision of the padded N x N adjacency.
+    pub ap: f64,
+    pub graphs: usize,
+    /// Tolerance -> share of graphs whose node count is within it.
+    pub nodes_within: Vec<(i64, f64)>,
+    /// Tolerance -> share of graphs whose edge count is within it.
+    pub edges_within: Vec<(i64, f64)>,
+    /// Share of real nodes whose slot decodes to their class (slot decoder only).
+    pub node_class_accuracy: Option<f64>,
+    /// Share of existing edges whose relation types all decode right (slot decoder only).
+    pub relation_accuracy: Option<f64>,
+    /// Nodes that did not fit in the decoder's N slots (windows larger than training's).
+    pub nodes_beyond_slots: usize,
+}
+
+/// One window's prediction.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Prediction {
+    pub label: usize,
+    pub predicted: usize,
+    pub probabilities: Vec<f32>,
+}
+
+#[derive(Debug, Clone)]
+pub struct Evaluation {
+    pub classification: Option<ClassificationReport>,
+    pub reconstruction: Option<ReconstructionReport>,
+    pub predictions: Vec<Prediction>,
+}
+
+#[derive(Default)]
+struct ReconstructionAccumulator {
+    aucs: Vec<f64>,
+    aps: Vec<f64>,
+    predicted_nodes: Vec<i64>,
+    true_nodes: Vec<i64>,
+    predicted_edges: Vec<i64>,
+    true_edges: Vec<i64>,
+    class_hits: usize,
+    class_total: usize,
+    relation_hits: usize,
+    relation_total: usize,
+    beyond: usize,
+    slots: bool,
+}
+
+fn host_vec(t: &tch::Tensor) -> Vec<f32> {
+    Vec::<f32>::try_from(t.flatten(0, -1).to_kind(Kind::Float)).unwrap_or_default()
+}
+
+impl ReconstructionAccumulator {
+    fn add(&mut self, out: &crate::network::Forward, batch: &Batch) {
+        let Some(adjacency) = &out.adjacency_logits else {
+            return;
+        };
+        let n = batch.max_nodes as usize;
+        let probs = host_vec(&adjacency.sigmoid());
+        let target = host_vec(&batch.adjacency_target());
+        let classes = out.slot_class_logits.as_ref().map(|c| {
+            let argmax: Vec<i64> =
+                Vec::<i64>::try_from(c.argmax(-1, false).flatten(0, -1)).unwrap_or_default();
+            (argmax, host_vec(&batch.slot_class_target()))
+        });
+        let relations = out
+            .relation_logits
+            .as_ref()
+            .map(|r| (host_vec(&r.sigmoid()), host_vec(&batch.relation_target())));
+        let num_classes = batch.num_classes;
+        let r = batch.num_relations as usize;
+        for g in 0..batch.num_graphs as usize {
+            let (p, t) = (
+                &probs[g * n * n..(g + 1) * n * n],
+                &target[g * n * n..(g + 1) * n * n],
+            );
+            let truth: Vec<bool> = t.iter().map(|v| *v > 0.5).collect();
+            if let Some(auc) = roc_auc(p, &truth) {
+                self.aucs.push(auc);
+            }
+            if let Some(ap) = average_precision(p, &truth) {
+                self.aps.push(ap);
+            }
+            let size = batch.graph_sizes[g];
+            self.beyond += (size - n as i64).max(0) as usize;
+            self.true_nodes.push(size.min(n as i64));
+            self.true_edges
+                .push(truth.iter().filter(|v| **v).count() as i64);
+            self.predicted_edges
+                .push(p.iter().filter(|v| **v > 0.5).count() as i64);
+            let predicted_nodes = match &classes {
+                Some((argmax, class_target)) => {
+                    self.slots = true;
+                    let slot_pred = &argmax[g * n..(g + 1) * n];
+                    let slot_true = &class_target[g * n..(g + 1) * n];
+                    for (pred, truth) in slot_pred.iter().zip(slot_true) {
+                        if (*truth as i64) < num_classes {
+                            self.class_total += 1;
+                            self.class_hits += usize::from(*pred == *truth as i64);
+                        }
+                    }
+                    slot_pred.iter().filter(|c| **c < num_classes).count() as i64
+                }
+                // Thesis decoder: a node exists where its row or column has an edge.
+                None => (0..n)
+                    .filter(|&i| (0..n).any(|j| p[i * n + j] > 0.5 || p[j * n + i] > 0.5))
+                    .count() as i64,
+            };
+            self.predicted_nodes.push(predicted_nodes);
+            if let Some((rel_p, rel_t)) = &relations {
+                for (pair, _) in truth.iter().enumerate().filter(|(_, exists)| **exists) {
+                    {
+                        let base = (g * n * n + pair) * r;
+                        self.relation_total += 1;
+                        let all_right =
+                            (0..r).all(|k| (rel_p[base + k] > 0.5) == (rel_t[base + k] > 0.5));
+                        self.relation_hits += usize::from(all_right);
+                    }
+                }
+            }
+        }
+    }
+
+    fn report(self) -> Option<ReconstructionReport> {
+        if self.true_nodes.is_empty() {
+            return None;
+        }
+        let mean = |v: &[f64]| {
+            if v.is_empty() {
+                0.0
+            } else {
+                v.iter().sum::<f64>() / v.len() as f64
+            }
+        };
+        let share = |hits: usize, total: usize| (total > 0).then(|| hits as f64 / total as f64);
+        Some(ReconstructionReport {
+            auc: mean(&self.aucs),
+            ap: mean(&self.aps),
+            graphs: self.true_nodes.len(),
+            nodes_within: within_tolerances(
+                &self.predicted_nodes,
+                &self.true_nodes,
+                &COUNT_TOLERANCES,
+            ),
+            edges_within: within_tolerances(
+                &self.predicted_edges,
+                &self.true_edges,
+                &COUNT_TOLERANCES,
+            ),
+            node_class_accuracy: if self.slots {
+                share(self.class_hits, self.class_total)
+            } else {
+                None
+            },
+            relation_accuracy: if self.slots {
+                share(self.relation_hits, self.relation_total)
+            } else {
+                None
+            },
+            nodes_beyond_slots: self.beyond,
+        })
+    }
+}
+
+/// Runs the network over a window set in eval mode and scores it.
+pub fn evaluate(
+    net: &SceneGraphNet,
+    set: &WindowSet,
+    schema: &Schema,
+    batch_size: usize,
+) -> Evaluation {
+    let mut predictions = Vec::with_capacity(set.len());
+    let mut reconstruction = ReconstructionAccumulator::default();
+    tch::no_grad(|| {
+        for start in (0..set.len()).step_by(batch_size.max(1)) {
+            let end = (start + batch_size.max(1)).min(set.len());
+            let refs: Vec<_> = (start..end)
+                .map(|i| (&set.graphs[i], Some(set.labels[i])))
+                .collect();
+            let batch = Batch::new(&refs, schema, net.shape.max_nodes);
+            let out = net.forward_t(&batch, false);
+            if let Some(logits) = &out.action_logits {
+                let probs = logits.softmax(-1, Kind::Float);
+                let a = probs.size()[1] as usize;
+                let flat = host_vec(&probs);
+                for (k, i) in (start..end).enumerate() {
+                    let p = flat[k * a..(k + 1) * a].to_vec();
+                    let predicted = crate::metrics::top_k(&p, 1).first().copied().unwrap_or(0);
+                    predictions.push(Prediction {
+                        label: usize::from(set.labels[i]),
+                        predicted,
+                        probabilities: p,
+                    });
+                }
+            }
+            reconstruction.add(&out, &batch);
+        }
+    });
+    let classification = (!predictions.is_empty()).then(|| {
+        let truth: Vec<usize> = predictions.iter().map(|p| p.label).collect();
+        let scores: Vec<Vec<f32>> = predictions
+            .iter()
+            .map(|p| p.probabilities.clone())
+            .collect();
+        ClassificationReport::compute(&truth, &scores, schema.actions.names())
+    });
+    Evaluation {
+        classification,
+        reconstruction: reconstruction.report(),
+        predictions,
+    }
+}

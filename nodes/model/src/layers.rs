@@ -1,0 +1,140 @@
+//! Graph layers in the PyTorch Geometric style: message / aggregate / update over
+//! `edge_index [2, E]` (messages flow source -> target).
+
+use tch::nn::{self, Module};
+use tch::{Kind, Tensor};
+
+use crate::batch::Batch;
+
+/// The edge network h_theta of NNConv: edge features -> a `C_in x C_out` weight matrix,
+/// `Linear(R -> hidden) - ReLU - Linear(hidden -> C_in * C_out)`.
+#[derive(Debug)]
+pub struct EdgeNetwork {
+    first: nn::Linear,
+    second: nn::Linear,
+    pub outputs: i64,
+}
+
+impl EdgeNetwork {
+    pub fn new(path: nn::Path, edge_features: i64, hidden: i64, outputs: i64) -> Self {
+        Self {
+            first: nn::linear(&path / "0", edge_features, hidden, Default::default()),
+            second: nn::linear(&path / "2", hidden, outputs, Default::default()),
+            outputs,
+        }
+    }
+
+    /// `[K, R] -> [K, outputs]`.
+    pub fn forward(&self, edge_attr: &Tensor) -> Tensor {
+        self.second.forward(&self.first.forward(edge_attr).relu())
+    }
+}
+
+/// How messages arriving at a node are combined.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Aggregation {
+    Mean,
+    Max,
+}
+
+/// Edge-conditioned convolution (Simonovsky & Komodakis; PyG `NNConv`):
+/// `x_i' = W_root x_i + b + aggr_{j -> i} x_j h(e_ji)`.
+#[derive(Debug)]
+pub struct NnConv {
+    pub in_channels: i64,
+    pub out_channels: i64,
+    pub aggregation: Aggregation,
+    /// Root weight and bias (PyG's `root_weight=True, bias=True`).
+    root: nn::Linear,
+}
+
+impl NnConv {
+    pub fn new(
+        path: nn::Path,
+        in_channels: i64,
+        out_channels: i64,
+        aggregation: Aggregation,
+    ) -> Self {
+        Self {
+            in_channels,
+            out_channels,
+            aggregation,
+            root: nn::linear(
+                &path / "root",
+                in_channels,
+                out_channels,
+                Default::default(),
+            ),
+        }
+    }
+
+    /// One message per edge, `[E, C_out]`.
+    ///
+    /// With `distinct_edge_types` the edge network runs once per distinct edge-feature
+    /// vector (U of them): every node is multiplied by every type's matrix in one matmul
+    /// (`[N, C_in] x [C_in, U * C_out]`) and each edge gathers its (source, type) row. This
+    /// is exact: the same products as the per-edge path, computed without E matrices.
+    pub fn message(
+        &self,
+        x: &Tensor,
+        batch: &Batch,
+        edge_net: &EdgeNetwork,
+        distinct_edge_types: bool,
+    ) -> Tensor {
+        let (cin, cout) = (self.in_channels, self.out_channels);
+        if distinct_edge_types {
+            let types = batch.unique_edge_attr.size()[0];
+            // [U, cin*cout] -> [U, cin, cout] -> [cin, U, cout] -> [cin, U*cout]
+            let weights = edge_net
+                .forward(&batch.unique_edge_attr)
+                .view([types, cin, cout])
+                .permute([1, 0, 2])
+                .reshape([cin, types * cout]);
+            let per_type = x.mm(&weights).view([-1, cout]); // [N * U, cout]
+            let rows = &batch.sources * types + &batch.edge_type;
+            per_type.index_select(0, &rows)
+        } else {
+            let weights = edge_net.forward(&batch.edge_attr).view([-1, cin, cout]);
+            x.index_select(0, &batch.sources)
+                .unsqueeze(1)
+                .bmm(&weights)
+                .squeeze_dim(1)
+        }
+    }
+
+    /// Combines the messages at their target nodes, `[N, C_out]`; nodes without incoming
+    /// edges get 0 (as in PyG).
+    pub fn aggregate(&self, messages: &Tensor, batch: &Batch) -> Tensor {
+        let zeros = Tensor::zeros(
+            [batch.num_nodes, self.out_channels],
+            (Kind::Float, tch::Device::Cpu),
+        );
+        match self.aggregation {
+            Aggregation::Mean => zeros.index_add(0, &batch.targets, messages) / &batch.in_degree,
+            Aggregation::Max => zeros.index_reduce(0, &batch.targets, messages, "amax", false),
+        }
+    }
+
+    /// Adds the root term.
+    pub fn update(&self, aggregated: &Tensor, x: &Tensor) -> Tensor {
+        aggregated + self.root.forward(x)
+    }
+
+    pub fn forward(
+        &self,
+        x: &Tensor,
+        batch: &Batch,
+        edge_net: &EdgeNetwork,
+        distinct_edge_types: bool,
+    ) -> Tensor {
+        let messages = self.message(x, batch, edge_net, distinct_edge_types);
+        let aggregated = self.aggregate(&messages, batch);
+        self.update(&aggregated, x)
+    }
+}
+
+/// Mean of node rows per group: `groups [N]` in `0..count`, `sizes [count, 1]` (>= 1).
+pub fn mean_pool(x: &Tensor, groups: &Tensor, count: i64, sizes: &Tensor) -> Tensor {
+    let width = x.size()[1];
+    Tensor::zeros([count, width], (Kind::Float, tch::Device::Cpu)).index_add(0, groups, x) / sizes
+}

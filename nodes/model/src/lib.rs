@@ -1,0 +1,25 @@
+//! The scene-graph network in tch (libtorch), split as pre-process / model / post-process:
+//!
+//! - pre-process: [`data`] (windows from a dataset), [`batch`] (graphs -> tensors, targets);
+//! - model: [`layers`] (edge network, NNConv as message / aggregate / update, pooling),
+//!   [`recurrent`], [`network`] (thesis network and our variant), [`loss`];
+//! - post-process: [`evaluate`], [`metrics`], [`plot`];
+//! - [`train`] (the loop), [`manifest`] (weights + manifest on disk), [`config`] (YAML).
+//!
+//! This is the only library crate that links libtorch.
+
+pub mod batch;
+pub mod config;
+pub mod data;
+pub mod error;
+pub mod evaluate;
+pub mod layers;
+pub mod loss;
+pub mod manifest;
+pub mod metrics;
+pub mod network;
+pub mod plot;
+pub mod recurrent;
+pub mod train;
+
+pub use tch;

@@ -1,0 +1,129 @@
+//! Training losses: cross-entropy for the action, BCE + KL (and slot terms) for the VAE.
+
+use tch::{Kind, Reduction, Tensor};
+
+use crate::batch::Batch;
+use crate::config::{Objective, TrainConfig};
+use crate::network::Forward;
+
+/// The parts of one batch's loss (host values for logging).
+#[derive(Debug, Clone, Copy, Default)]
+pub struct LossParts {
+    pub total: f64,
+    pub action: f64,
+    pub reconstruction: f64,
+    pub kl: f64,
+}
+
+/// Per-class cross-entropy weights (inverse frequency, mean 1) from training labels.
+pub fn class_weights(labels: &[u16], num_actions: usize) -> Tensor {
+    let mut counts = vec![0f64; num_actions];
+    for &l in labels {
+        if usize::from(l) < num_actions {
+            counts[usize::from(l)] += 1.0;
+        }
+    }
+    let present = counts.iter().filter(|c| **c > 0.0).count().max(1) as f64;
+    let total: f64 = counts.iter().sum();
+    let weights: Vec<f32> = counts
+        .iter()
+        .map(|&c| {
+            if c > 0.0 {
+                (total / (present * c)) as f32
+            } else {
+                0.0
+            }
+        })
+        .collect();
+    Tensor::from_slice(&weights)
+}
+
+/// KL divergence of N(mu, sigma) from N(0, 1): summed over latent dimensions, mean over
+/// graphs (the thesis's `-0.5 * sum(1 + logvar - mu^2 - exp(logvar))` per graph).
+pub fn kl_divergence(mu: &Tensor, logvar: &Tensor) -> Tensor {
+    let per_graph = (logvar.exp() + mu.pow_tensor_scalar(2) - logvar - 1.0).sum_dim_intlist(
+        [1i64].as_slice(),
+        false,
+        Kind::Float,
+    ) * 0.5;
+    per_graph.mean(Kind::Float)
+}
+
+/// The reconstruction loss (without KL) of a forward pass.
+pub fn reconstruction_loss(out: &Forward, batch: &Batch) -> Option<Tensor> {
+    let adjacency = out.adjacency_logits.as_ref()?;
+    let adjacency_target = batch.adjacency_target();
+    let mut loss = adjacency.binary_cross_entropy_with_logits::<Tensor>(
+        &adjacency_target,
+        None,
+        None,
+        Reduction::Mean,
+    );
+    if let (Some(classes), Some(relations)) = (&out.slot_class_logits, &out.relation_logits) {
+        let c1 = classes.size()[2];
+        let class_target = batch.slot_class_target();
+        loss += classes.view([-1, c1]).cross_entropy_loss::<Tensor>(
+            &class_target.view([-1]),
+            None,
+            Reduction::Mean,
+            -100,
+            0.0,
+        );
+        // Relation types only matter where an edge exists.
+        let relation_target = batch.relation_target();
+        let mask = adjacency_target.unsqueeze(3).expand_as(&relation_target);
+        let per_entry = relations.binary_cross_entropy_with_logits::<Tensor>(
+            &relation_target,
+            None,
+            None,
+            Reduction::None,
+        );
+        let denominator = mask.sum(Kind::Float).clamp_min(1.0);
+        loss += (per_entry * &mask).sum(Kind::Float) / denominator;
+    }
+    Some(loss)
+}
+
+/// Combines the terms for the run's objective.
+pub fn total_loss(
+    out: &Forward,
+    batch: &Batch,
+    config: &TrainConfig,
+    weights: Option<&Tensor>,
+) -> (Tensor, LossParts) {
+    let mut parts = LossParts::default();
+    let action = out.action_logits.as_ref().map(|logits| {
+        logits.cross_entropy_loss(
+            &batch.y,
+            weights,
+            Reduction::Mean,
+            -1,
+            config.label_smoothing,
+        )
+    });
+    let reconstruction = match (reconstruction_loss(out, batch), &out.mu, &out.logvar) {
+        (Some(rec), Some(mu), Some(logvar)) => {
+            let kl = kl_divergence(mu, logvar);
+            parts.reconstruction = rec.double_value(&[]);
+            parts.kl = kl.double_value(&[]);
+            Some(rec + kl * config.kl_weight)
+        }
+        _ => None,
+    };
+    if let Some(a) = &action {
+        parts.action = a.double_value(&[]);
+    }
+    let zero = || Tensor::zeros([], (Kind::Float, tch::Device::Cpu));
+    let total = match config.objective {
+        Objective::Action => action.unwrap_or_else(zero),
+        Objective::Reconstruction => reconstruction.unwrap_or_else(zero),
+        Objective::EndToEnd => match (action, reconstruction) {
+            (Some(a), Some(r)) => a + r * config.alpha,
+            (Some(a), None) => a,
+            (None, Some(r)) => r,
+            (None, None) => zero(),
+        },
+    };
+    parts.total = total.double_value(&[]);
+    (total, parts)
+}

@@ -1,0 +1,128 @@
+//! A trained model on disk: `manifest.json` + `weights.safetensors` (sha256 checked on load).
+
+use std::path::{Path, PathBuf};
+
+use manigraph_core::Schema;
+use manigraph_core::features::FEATURE_SCHEMA_VERSION;
+use manigraph_core::window::WindowMode;
+use serde::{Deserialize, Serialize};
+use sha2::{Digest, Sha256};
+use tch::nn::VarStore;
+
+use crate::config::{ModelConfig, Objective, TrainConfig};
+use crate::error::{ModelError, Result};
+use crate::network::{NetworkShape, SceneGraphNet};
+
+pub const MANIFEST_FORMAT: &str = "manigraph-model/1";
+pub const MANIFEST_FILE: &str = "manifest.json";
+pub const WEIGHTS_FILE: &str = "weights.safetensors";
+
+/// Everything needed to rebuild, check and describe a trained model.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Manifest {
+    pub format: String,
+    /// Short identifier published with every prediction.
+    pub model_id: String,
+    pub schema: Schema,
+    /// Action labels in output order.
+    pub labels: Vec<String>,
+    pub window: usize,
+    pub window_mode: WindowMode,
+    pub feature_schema_version: u32,
+    pub objective: Objective,
+    pub shape: NetworkShape,
+    pub model: ModelConfig,
+    pub training: TrainConfig,
+    pub parameters: i64,
+    pub best_epoch: usize,
+    /// Validation metrics of the chosen checkpoint (never test metrics).
+    pub validation: serde_json::Value,
+    pub weights_file: String,
+    pub weights_sha256: String,
+}
+
+/// A network with its weights and manifest.
+pub struct TrainedModel {
+    pub vs: VarStore,
+    pub net: SceneGraphNet,
+    pub manifest: Manifest,
+}
+
+pub fn sha256_file(path: &Path) -> Result<String> {
+    let bytes = std::fs::read(path).map_err(|e| ModelError::io(path, e))?;
+    Ok(Sha256::digest(&bytes)
+        .iter()
+        .map(|b| format!("{b:02x}"))
+        .collect())
+}
+
+/// Number of trainable scalars.
+pub fn parameter_count(vs: &VarStore) -> i64 {
+    vs.trainable_variables()
+        .iter()
+        .map(|t| t.numel() as i64)
+        .sum()
+}
+
+impl TrainedModel {
+    /// Writes the weights and the manifest (with the weights' sha256) into `dir`.
+    pub fn save(&mut self, dir: &Path) -> Result<()> {
+        std::fs::create_dir_all(dir).map_err(|e| ModelError::io(dir, e))?;
+        let weights = dir.join(WEIGHTS_FILE);
+        self.vs.save(&weights)?;
+        self.manifest.weights_file = WEIGHTS_FILE.into();
+        self.manifest.weights_sha256 = sha256_file(&weights)?;
+        let path = dir.join(MANIFEST_FILE);
+        let text = serde_json::to_string_pretty(&self.manifest)
+            .map_err(|e| ModelError::Invalid(e.to_string()))?;
+        std::fs::write(&path, text).map_err(|e| ModelError::io(&path, e))
+    }
+
+    /// Loads a model directory, checking format, feature-schema version and checksum.
+    pub fn load(dir: &Path) -> Result<Self> {
+        let path: PathBuf = dir.join(MANIFEST_FILE);
+        let bad = |message: String| ModelError::Manifest {
+            path: path.clone(),
+            message,
+        };
+        let text = std::fs::read_to_string(&path).map_err(|e| ModelError::io(&path, e))?;
+        let mut de = serde_json::Deserializer::from_str(&text);
+        let manifest: Manifest = serde_path_to_error_free(&mut de).map_err(bad)?;
+        if manifest.format != MANIFEST_FORMAT {
+            return Err(bad(format!(
+                "format {:?}, expected {MANIFEST_FORMAT:?}",
+                manifest.format
+            )));
+        }
+        if manifest.feature_schema_version != FEATURE_SCHEMA_VERSION {
+            return Err(bad(format!(
+                "feature schema version {} but this build featurises version {FEATURE_SCHEMA_VERSION}",
+                manifest.feature_schema_version
+            )));
+        }
+        if manifest.labels != manifest.schema.actions.names() {
+            return Err(bad("labels disagree with the schema's actions".into()));
+        }
+        let weights = dir.join(&manifest.weights_file);
+        let digest = sha256_file(&weights)?;
+        if digest != manifest.weights_sha256 {
+            return Err(bad(format!(
+                "{} has sha256 {digest}, the manifest says {}",
+                weights.display(),
+                manifest.weights_sha256
+            )));
+        }
+        let mut vs = VarStore::new(tch::Device::Cpu);
+        let with_head = manifest.objective != Objective::Reconstruction;
+        let net = SceneGraphNet::new(&vs.root(), &manifest.model, manifest.shape, with_head)?;
+        vs.load(&weights)?;
+        Ok(Self { vs, net, manifest })
+    }
+}
+
+fn serde_path_to_error_free(
+    de: &mut serde_json::Deserializer<serde_json::de::StrRead<'_>>,
+) -> std::result::Result<Manifest, String> {
+    Manifest::deserialize(de).map_err(|e| e.to_string())
+}

@@ -1,0 +1,364 @@
+//! The scene-graph network: encoder (Linear + NNConv x 2), action head, VAE reconstruction.
+
+use tch::nn::{self, Module};
+use tch::{Kind, Tensor};
+
+use crate::batch::Batch;
+use crate::config::{ActionHead, ModelConfig, Reconstruction};
+use crate::error::{ModelError, Result};
+use crate::layers::{Aggregation, EdgeNetwork, NnConv, mean_pool};
+use crate::recurrent::{Cell, Recurrent};
+
+/// Sizes the network is built for (from the dataset schema and the training windows).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+pub struct NetworkShape {
+    pub num_classes: i64,
+    pub num_relations: i64,
+    pub num_actions: i64,
+    /// Decoder slots N.
+    pub max_nodes: i64,
+}
+
+#[derive(Debug)]
+enum Head {
+    ThesisLstm {
+        lstm: Recurrent,
+        out: nn::Linear,
+        chunk: i64,
+    },
+    TemporalGru {
+        gru: Recurrent,
+        hidden: nn::Linear,
+        out: nn::Linear,
+    },
+}
+
+#[derive(Debug)]
+enum Decoder {
+    Adjacency {
+        first: nn::Linear,
+        second: nn::Linear,
+    },
+    Slots {
+        first: nn::Linear,
+        slots: nn::Linear,
+        class: nn::Linear,
+        pair_source: nn::Linear,
+        pair_target: nn::Linear,
+        /// R relation logits + 1 "edge exists" logit per ordered pair.
+        pair_out: nn::Linear,
+        slot_width: i64,
+    },
+}
+
+#[derive(Debug)]
+struct Vae {
+    edge_net: EdgeNetwork,
+    mu: NnConv,
+    logvar: NnConv,
+    decoder: Decoder,
+}
+
+/// What one forward pass produces.
+#[derive(Debug)]
+pub struct Forward {
+    /// `[B, A]`
+    pub action_logits: Option<Tensor>,
+    /// `[B, latent]`
+    pub mu: Option<Tensor>,
+    pub logvar: Option<Tensor>,
+    /// `[B, N, N]` edge-exists logits.
+    pub adjacency_logits: Option<Tensor>,
+    /// `[B, N, C + 1]` slot class logits (last = empty slot).
+    pub slot_class_logits: Option<Tensor>,
+    /// `[B, N, N, R]` relation logits per ordered slot pair.
+    pub relation_logits: Option<Tensor>,
+}
+
+/// The network; its variables live in the caller's `VarStore`.
+#[derive(Debug)]
+pub struct SceneGraphNet {
+    pub config: ModelConfig,
+    pub shape: NetworkShape,
+    node_encoder: nn::Linear,
+    edge_net: EdgeNetwork,
+    second_edge_net: Option<EdgeNetwork>,
+    conv1: NnConv,
+    norm: nn::BatchNorm,
+    conv2: NnConv,
+    head: Option<Head>,
+    vae: Option<Vae>,
+}
+
+impl SceneGraphNet {
+    pub fn new(
+        root: &nn::Path,
+        config: &ModelConfig,
+        shape: NetworkShape,
+        with_action_head: bool,
+    ) -> Result<Self> {
+        let c = config.hidden;
+        if c <= 0 || config.edge_hidden <= 0 {
+            return Err(ModelError::Invalid("hidden sizes must be positive".into()));
+        }
+        let edge_net = EdgeNetwork::new(
+            root / "edge_nn",
+            shape.num_relations,
+            config.edge_hidden,
+            c * 2 * c,
+        );
+        let second_edge_net = (!config.share_edge_network).then(|| {
+            EdgeNetwork::new(
+                root / "edge_nn2",
+                shape.num_relations,
+                config.edge_hidden,
+                2 * c * c,
+            )
+        });
+        let head = if with_action_head {
+            Some(match config.head {
+                ActionHead::ThesisLstm => {
+                    if config.lstm_input <= 0 || c % config.lstm_input != 0 {
+                        return Err(ModelError::Invalid(format!(
+                            "thesis LSTM: hidden {c} is not a multiple of lstm_input {}",
+                            config.lstm_input
+                        )));
+                    }
+                    Head::ThesisLstm {
+                        lstm: Recurrent::new(
+                            root / "lstm",
+                            Cell::Lstm,
+                            config.lstm_input,
+                            config.lstm_hidden,
+                            config.lstm_layers,
+                            config.head_dropout,
+                        ),
+                        out: nn::linear(
+                            root / "action_out",
+                            config.lstm_hidden,
+                            shape.num_actions,
+                            Default::default(),
+                        ),
+                        chunk: config.lstm_input,
+                    }
+                }
+                ActionHead::TemporalGru => Head::TemporalGru {
+                    gru: Recurrent::new(root / "gru", Cell::Gru, c, config.gru_hidden, 1, 0.0),
+                    hidden: nn::linear(
+                        root / "action_hidden",
+                        config.gru_hidden + c,
+                        c,
+                        Default::default(),
+                    ),
+                    out: nn::linear(
+                        root / "action_out",
+                        c,
+                        shape.num_actions,
+                        Default::default(),
+                    ),
+                },
+            })
+        } else {
+            None
+        };
+        let vae = match config.reconstruction {
+            Reconstruction::None => None,
+            kind => {
+                let (latent, n) = (config.latent, shape.max_nodes);
+                if n <= 0 {
+                    return Err(ModelError::Invalid(
+                        "reconstruction needs max_nodes > 0".into(),
+                    ));
+                }
+                let decoder = if kind == Reconstruction::ThesisAdjacency {
+                    Decoder::Adjacency {
+                        first: nn::linear(root / "dec1", latent, 64, Default::default()),
+                        second: nn::linear(root / "dec2", 64, n * n, Default::default()),
+                    }
+                } else {
+                    let width = 32;
+                    Decoder::Slots {
+                        first: nn::linear(root / "dec1", latent, 256, Default::default()),
+                        slots: nn::linear(root / "dec_slots", 256, n * width, Default::default()),
+                        class: nn::linear(
+                            root / "dec_class",
+                            width,
+                            shape.num_classes + 1,
+                            Default::default(),
+                        ),
+                        pair_source: nn::linear(
+                            root / "dec_pair_s",
+                            width,
+                            width,
+                            Default::default(),
+                        ),
+                        pair_target: nn::linear(
+                            root / "dec_pair_t",
+                            width,
+                            width,
+                            Default::default(),
+                        ),
+                        pair_out: nn::linear(
+                            root / "dec_pair_out",
+                            width,
+                            shape.num_relations + 1,
+                            Default::default(),
+                        ),
+                        slot_width: width,
+                    }
+                };
+                Some(Vae {
+                    edge_net: EdgeNetwork::new(
+                        root / "edge_nn_vae",
+                        shape.num_relations,
+                        config.edge_hidden,
+                        2 * c * latent,
+                    ),
+                    mu: NnConv::new(root / "conv_mu", 2 * c, latent, Aggregation::Max),
+                    logvar: NnConv::new(root / "conv_logvar", 2 * c, latent, Aggregation::Max),
+                    decoder,
+                })
+            }
+        };
+        Ok(Self {
+            config: config.clone(),
+            shape,
+            node_encoder: nn::linear(
+                root / "node_encoder",
+                shape.num_classes,
+                c,
+                Default::default(),
+            ),
+            edge_net,
+            second_edge_net,
+            conv1: NnConv::new(root / "conv1", c, 2 * c, Aggregation::Mean),
+            norm: nn::batch_norm1d(root / "norm", 2 * c, Default::default()),
+            conv2: NnConv::new(root / "conv2", 2 * c, c, Aggregation::Mean),
+            head,
+            vae,
+        })
+    }
+
+    /// Runs the network. `train` switches dropout, batch-norm statistics and VAE sampling.
+    pub fn forward_t(&self, batch: &Batch, train: bool) -> Forward {
+        self.forward_with(batch, train, self.config.edge_type_speedup)
+    }
+
+    /// As [`forward_t`](Self::forward_t) with the edge-type speed-up chosen explicitly.
+    pub fn forward_with(&self, batch: &Batch, train: bool, distinct_edge_types: bool) -> Forward {
+        let h0 = self.node_encoder.forward(&batch.x).relu();
+        let h1 = self
+            .conv1
+            .forward(&h0, batch, &self.edge_net, distinct_edge_types)
+            .relu()
+            .apply_t(&self.norm, train);
+        let h1_dropped = h1.dropout(self.config.conv_dropout, train);
+        let second = self.second_edge_net.as_ref().unwrap_or(&self.edge_net);
+        let h2 = self
+            .conv2
+            .forward(&h1_dropped, batch, second, distinct_edge_types)
+            .relu();
+        let pooled = mean_pool(&h2, &batch.batch, batch.num_graphs, &batch.nodes_per_graph);
+
+        let action_logits = self.head.as_ref().map(|head| match head {
+            Head::ThesisLstm { lstm, out, chunk } => {
+                let steps = pooled.view([batch.num_graphs, -1, *chunk]);
+                let last = lstm.last_hidden(&steps, train);
+                out.forward(&last.dropout(self.config.head_dropout, train))
+            }
+            Head::TemporalGru { gru, hidden, out } => {
+                let per_step = mean_pool(
+                    &h2,
+                    &batch.step_group,
+                    batch.num_graphs * batch.num_steps,
+                    &batch.nodes_per_step,
+                )
+                .view([batch.num_graphs, batch.num_steps, -1]);
+                let last = gru.last_hidden(&per_step, train);
+                let joined = Tensor::cat(&[last, pooled.shallow_clone()], 1)
+                    .dropout(self.config.head_dropout, train);
+                out.forward(
+                    &hidden
+                        .forward(&joined)
+                        .relu()
+                        .dropout(self.config.head_dropout, train),
+                )
+            }
+        });
+
+        let mut result = Forward {
+            action_logits,
+            mu: None,
+            logvar: None,
+            adjacency_logits: None,
+            slot_class_logits: None,
+            relation_logits: None,
+        };
+        if let Some(vae) = &self.vae {
+            let mu_nodes = vae
+                .mu
+                .forward(&h1, batch, &vae.edge_net, distinct_edge_types);
+            let logvar_nodes = vae
+                .logvar
+                .forward(&h1, batch, &vae.edge_net, distinct_edge_types);
+            let mu = mean_pool(
+                &mu_nodes,
+                &batch.batch,
+                batch.num_graphs,
+                &batch.nodes_per_graph,
+            );
+            let logvar = mean_pool(
+                &logvar_nodes,
+                &batch.batch,
+                batch.num_graphs,
+                &batch.nodes_per_graph,
+            );
+            let z = if train {
+                &mu + (&logvar * 0.5).exp() * mu.randn_like()
+            } else {
+                mu.shallow_clone()
+            };
+            let (b, n) = (batch.num_graphs, self.shape.max_nodes);
+            match &vae.decoder {
+                Decoder::Adjacency { first, second } => {
+                    result.adjacency_logits =
+                        Some(second.forward(&first.forward(&z).relu()).view([b, n, n]));
+                }
+                Decoder::Slots {
+                    first,
+                    slots,
+                    class,
+                    pair_source,
+                    pair_target,
+                    pair_out,
+                    slot_width,
+                } => {
+                    let s = slots
+                        .forward(&first.forward(&z).relu())
+                        .view([b, n, *slot_width])
+                        .relu();
+                    result.slot_class_logits = Some(class.forward(&s));
+                    let pair = (pair_source.forward(&s).unsqueeze(2)
+                        + pair_target.forward(&s).unsqueeze(1))
+                    .relu();
+                    let logits = pair_out.forward(&pair); // [B, N, N, R + 1]
+                    let r = self.shape.num_relations;
+                    result.relation_logits = Some(logits.narrow(3, 0, r));
+                    result.adjacency_logits = Some(logits.select(3, r));
+                }
+            }
+            result.mu = Some(mu);
+            result.logvar = Some(logvar);
+        }
+        result
+    }
+
+    /// Class probabilities `[B, A]` for inference.
+    pub fn predict_proba(&self, batch: &Batch) -> Option<Tensor> {
+        tch::no_grad(|| {
+            self.forward_t(batch, false)
+                .action_logits
+                .map(|l| l.softmax(-1, Kind::Float))
+        })
+    }
+}

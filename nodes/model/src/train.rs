@@ -1,0 +1,364 @@
+//! The training loop: seeded shuffling, Adam(W), LR schedule, per-epoch validation, early
+//! stopping, checkpoint chosen by validation, logs and curves.
+
+use std::path::Path;
+use std::time::Instant;
+
+use indicatif::{ProgressBar, ProgressStyle};
+use serde::{Deserialize, Serialize};
+use tch::nn::{self, OptimizerConfig, VarStore};
+use tch::{Device, Tensor};
+
+use crate::batch::Batch;
+use crate::config::{LrSchedule, Objective, TrainConfig};
+use crate::data::PreparedData;
+use crate::error::{ModelError, Result};
+use crate::evaluate::{Evaluation, evaluate};
+use crate::loss::{class_weights, total_loss};
+use crate::manifest::{MANIFEST_FORMAT, Manifest, TrainedModel, parameter_count};
+use crate::network::{NetworkShape, SceneGraphNet};
+
+/// Deterministic shuffling (SplitMix64), independent of torch's generator.
+#[derive(Debug, Clone)]
+pub struct SplitMix64(u64);
+
+impl SplitMix64 {
+    pub fn new(seed: u64) -> Self {
+        Self(seed)
+    }
+
+    pub fn next_u64(&mut self) -> u64 {
+        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        z ^ (z >> 31)
+    }
+
+    /// Fisher-Yates shuffle.
+    pub fn shuffle<T>(&mut self, items: &mut [T]) {
+        for i in (1..items.len()).rev() {
+            let j = (self.next_u64() % (i as u64 + 1)) as usize;
+            items.swap(i, j);
+        }
+    }
+}
+
+/// One row of the training log.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct EpochLog {
+    pub epoch: usize,
+    pub learning_rate: f64,
+    pub train_loss: f64,
+    pub train_action_loss: f64,
+    pub train_reconstruction_loss: f64,
+    pub train_kl: f64,
+    pub validation_accuracy: f64,
+    pub validation_weighted_f1: f64,
+    pub validation_macro_f1: f64,
+    pub validation_auc: f64,
+    /// The score the checkpoint is chosen by (weighted F1, or AUC without an action head).
+    pub selection_score: f64,
+    pub seconds: f64,
+}
+
+/// What a run produced.
+pub struct TrainOutcome {
+    pub model: TrainedModel,
+    pub history: Vec<EpochLog>,
+    pub best_epoch: usize,
+    pub validation: Evaluation,
+}
+
+/// A copy of every variable (trainable or not, e.g. batch-norm statistics), by name.
+type Snapshot = Vec<(String, Tensor)>;
+
+/// The best checkpoint so far: (selection score, epoch, weights).
+type Best = (f64, usize, Snapshot);
+
+fn snapshot(vs: &VarStore) -> Snapshot {
+    let mut vars: Vec<(String, Tensor)> = vs
+        .variables()
+        .into_iter()
+        .map(|(k, v)| (k, v.detach().copy()))
+        .collect();
+    vars.sort_by(|a, b| a.0.cmp(&b.0));
+    vars
+}
+
+fn restore(vs: &VarStore, saved: &[(String, Tensor)]) {
+    let current = vs.variables();
+    tch::no_grad(|| {
+        for (name, value) in saved {
+            if let Some(var) = current.get(name) {
+                let mut var = var.shallow_clone();
+                var.copy_(value);
+            }
+        }
+    });
+}
+
+fn selection_score(evaluation: &Evaluation) -> f64 {
+    match (&evaluation.classification, &evaluation.reconstruction) {
+        (Some(c), _) => c.weighted.f1,
+        (None, Some(r)) => r.auc,
+        (None, None) => 0.0,
+    }
+}
+
+/// Summary of an evaluation for manifests and logs.
+pub fn evaluation_summary(e: &Evaluation) -> serde_json::Value {
+    let mut v = serde_json::Map::new();
+    if let Some(c) = &e.classification {
+        v.insert("accuracy".into(), c.accuracy.into());
+        v.insert("weighted_f1".into(), c.weighted.f1.into());
+        v.insert("macro_f1".into(), c.macro_avg.f1.into());
+        v.insert("top3_accuracy".into(), c.top3_accuracy.into());
+        v.insert("n_samples".into(), c.n_samples.into());
+    }
+    if let Some(r) = &e.reconstruction {
+        v.insert("reconstruction_auc".into(), r.auc.into());
+        v.insert("reconstruction_ap".into(), r.ap.into());
+        v.insert(
+            "nodes_exact".into(),
+            r.nodes_within.first().map_or(0.0, |x| x.1).into(),
+        );
+        if let Some(acc) = r.node_class_accuracy {
+            v.insert("node_class_accuracy".into(), acc.into());
+        }
+    }
+    serde_json::Value::Object(v)
+}
+
+/// Trains a model on prepared windows. `model_id` names it in manifests and predictions.
+pub fn train(
+    config: &TrainConfig,
+    data: &PreparedData,
+    model_id: &str,
+    show_progress: bool,
+) -> Result<TrainOutcome> {
+    if data.train.is_empty() || data.validation.is_empty() {
+        return Err(ModelError::Invalid(format!(
+            "{}: empty training or validation windows",
+            data.description
+        )));
+    }
+    tch::set_num_threads(config.threads.max(1));
+    tch::manual_seed(config.seed as i64);
+    let schema = &data.schema;
+    let max_nodes = if config.model.max_nodes > 0 {
+        config.model.max_nodes
+    } else {
+        data.train.max_nodes() as i64
+    };
+    let shape = NetworkShape {
+        num_classes: schema.objects.len() as i64,
+        num_relations: schema.relations.len() as i64,
+        num_actions: schema.actions.len() as i64,
+        max_nodes,
+    };
+    let vs = VarStore::new(Device::Cpu);
+    let with_head = config.objective != Objective::Reconstruction;
+    let net = SceneGraphNet::new(&vs.root(), &config.model, shape, with_head)?;
+    let mut optimizer = nn::AdamW {
+        wd: config.weight_decay,
+        ..Default::default()
+    }
+    .build(&vs, config.learning_rate)?;
+    let weights = config
+        .class_balanced
+        .then(|| class_weights(&data.train.labels, schema.actions.len()));
+
+    let mut rng = SplitMix64::new(config.seed);
+    let mut order: Vec<usize> = (0..data.train.len()).collect();
+    let mut history = Vec::new();
+    let mut best: Option<Best> = None;
+    let progress = if show_progress {
+        ProgressBar::new(config.epochs as u64)
+    } else {
+        ProgressBar::hidden()
+    };
+    progress.set_style(
+        ProgressStyle::with_template("{prefix} [{bar:30}] epoch {pos}/{len} {msg}")
+            .unwrap_or_else(|_| ProgressStyle::default_bar()),
+    );
+    progress.set_prefix(model_id.to_owned());
+    let batch_size = config.batch_size.max(1);
+    for epoch in 1..=config.epochs {
+        let started = Instant::now();
+        let lr = match config.lr_schedule {
+            LrSchedule::Constant => config.learning_rate,
+            LrSchedule::Cosine => {
+                let t = (epoch - 1) as f64 / config.epochs.max(1) as f64;
+                let floor = 0.01 * config.learning_rate;
+                floor
+                    + 0.5
+                        * (config.learning_rate - floor)
+                        * (1.0 + (std::f64::consts::PI * t).cos())
+            }
+        };
+        optimizer.set_lr(lr);
+        rng.shuffle(&mut order);
+        let (mut sums, mut batches) = ([0f64; 4], 0usize);
+        for chunk in order.chunks(batch_size) {
+            // BatchNorm needs more than one graph's worth of nodes; a last batch of one is skipped.
+            if chunk.len() < 2 {
+                continue;
+            }
+            let refs: Vec<_> = chunk
+                .iter()
+                .map(|&i| (&data.train.graphs[i], Some(data.train.labels[i])))
+                .collect();
+            let batch = Batch::new(&refs, schema, max_nodes);
+            let out = net.forward_t(&batch, true);
+            let (loss, parts) = total_loss(&out, &batch, config, weights.as_ref());
+            optimizer.zero_grad();
+            loss.backward();
+            optimizer.step();
+            sums[0] += parts.total;
+            sums[1] += parts.action;
+            sums[2] += parts.reconstruction;
+            sums[3] += parts.kl;
+            batches += 1;
+        }
+        let validation = evaluate(&net, &data.validation, schema, 256);
+        let score = selection_score(&validation);
+        let n = batches.max(1) as f64;
+        let log = EpochLog {
+            epoch,
+            learning_rate: lr,
+            train_loss: sums[0] / n,
+            train_action_loss: sums[1] / n,
+            train_reconstruction_loss: sums[2] / n,
+            train_kl: sums[3] / n,
+            validation_accuracy: validation
+                .classification
+                .as_ref()
+                .map_or(0.0, |c| c.accuracy),
+            validation_weighted_f1: validation
+                .classification
+                .as_ref()
+                .map_or(0.0, |c| c.weighted.f1),
+            validation_macro_f1: validation
+                .classification
+                .as_ref()
+                .map_or(0.0, |c| c.macro_avg.f1),
+            validation_auc: validation.reconstruction.as_ref().map_or(0.0, |r| r.auc),
+            selection_score: score,
+            seconds: started.elapsed().as_secs_f64(),
+        };
+        progress.set_message(format!(
+            "loss {:.4} val acc {:.3} wF1 {:.3} auc {:.3}",
+            log.train_loss, log.validation_accuracy, log.validation_weighted_f1, log.validation_auc
+        ));
+        progress.inc(1);
+        tracing::debug!(?log, "epoch");
+        history.push(log);
+        if !sums[0].is_finite() {
+            return Err(ModelError::Invalid(format!(
+                "{model_id}: loss became {} at epoch {epoch}",
+                sums[0]
+            )));
+        }
+        if best.as_ref().is_none_or(|(s, _, _)| score > *s) {
+            best = Some((score, epoch, snapshot(&vs)));
+        } else if best
+            .as_ref()
+            .is_some_and(|(_, e, _)| epoch - e >= config.patience)
+        {
+            break;
+        }
+    }
+    progress.finish_and_clear();
+    let (_, best_epoch, saved) =
+        best.ok_or_else(|| ModelError::Invalid("no epoch was trained".into()))?;
+    restore(&vs, &saved);
+    let validation = evaluate(&net, &data.validation, schema, 256);
+    let manifest = Manifest {
+        format: MANIFEST_FORMAT.into(),
+        model_id: model_id.to_owned(),
+        schema: schema.clone(),
+        labels: schema.actions.names().to_vec(),
+        window: config.window,
+        window_mode: config.window_mode,
+        feature_schema_version: manigraph_core::features::FEATURE_SCHEMA_VERSION,
+        objective: config.objective,
+        shape,
+        model: config.model.clone(),
+        training: config.clone(),
+        parameters: parameter_count(&vs),
+        best_epoch,
+        validation: evaluation_summary(&validation),
+        weights_file: String::new(),
+        weights_sha256: String::new(),
+    };
+    Ok(TrainOutcome {
+        model: TrainedModel { vs, net, manifest },
+        history,
+        best_epoch,
+        validation,
+    })
+}
+
+/// Writes `training_log.csv`, `training_log.json` and `training_curve.png` into `dir`.
+pub fn write_history(dir: &Path, title: &str, history: &[EpochLog]) -> Result<()> {
+    std::fs::create_dir_all(dir).map_err(|e| ModelError::io(dir, e))?;
+    let mut csv = String::from(
+        "epoch,learning_rate,train_loss,train_action_loss,train_reconstruction_loss,train_kl,validation_accuracy,validation_weighted_f1,validation_macro_f1,validation_auc,selection_score,seconds\n",
+    );
+    for h in history {
+        csv.push_str(&format!(
+            "{},{},{},{},{},{},{},{},{},{},{},{}\n",
+            h.epoch,
+            h.learning_rate,
+            h.train_loss,
+            h.train_action_loss,
+            h.train_reconstruction_loss,
+            h.train_kl,
+            h.validation_accuracy,
+            h.validation_weighted_f1,
+            h.validation_macro_f1,
+            h.validation_auc,
+            h.selection_score,
+            h.seconds
+        ));
+    }
+    let csv_path = dir.join("training_log.csv");
+    std::fs::write(&csv_path, csv).map_err(|e| ModelError::io(&csv_path, e))?;
+    let json_path = dir.join("training_log.json");
+    let json =
+        serde_json::to_string_pretty(history).map_err(|e| ModelError::Invalid(e.to_string()))?;
+    std::fs::write(&json_path, json).map_err(|e| ModelError::io(&json_path, e))?;
+    let col = |f: fn(&EpochLog) -> f64| history.iter().map(f).collect::<Vec<f64>>();
+    let (loss, acc, wf1, auc) = (
+        col(|h| h.train_loss),
+        col(|h| h.validation_accuracy),
+        col(|h| h.validation_weighted_f1),
+        col(|h| h.validation_auc),
+    );
+    let mut scores = vec![
+        crate::plot::Series {
+            name: "validation accuracy",
+            values: &acc,
+        },
+        crate::plot::Series {
+            name: "validation weighted F1",
+            values: &wf1,
+        },
+    ];
+    if auc.iter().any(|v| *v > 0.0) {
+        scores.push(crate::plot::Series {
+            name: "validation adjacency AUC",
+            values: &auc,
+        });
+    }
+    crate::plot::training_curves(
+        &dir.join("training_curve.png"),
+        title,
+        &[crate::plot::Series {
+            name: "training loss",
+            values: &loss,
+        }],
+        &scores,
+    )
+}
