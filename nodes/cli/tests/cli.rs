@@ -185,3 +185,104 @@ fn bad_input_gives_a_clear_error_and_exit_code() {
     assert!(!out.status.success());
     assert!(String::from_utf8_lossy(&out.stderr).contains("--window must be at least 1"));
 }
+
+#[test]
+fn train_then_evaluate_writes_model_logs_metrics_and_plots() {
+    let tmp = tempfile::tempdir().expect("tempdir");
+    let config = tmp.path().join("tiny.yaml");
+    std::fs::write(
+        &config,
+        format!(
+            "dataset: maniac\nroot: {}\nwindow: 2\nobjective: end-to-end\nepochs: 2\nbatch_size: 64\nmodel:\n  reconstruction: thesis-adjacency\n  latent: 16\n",
+            path(&maniac_dir())
+        ),
+    )
+    .expect("config");
+    let model = tmp.path().join("model");
+    let out = manigraph(&["train", "--config", path(&config), "--out", path(&model)]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    for file in [
+        "manifest.json",
+        "weights.safetensors",
+        "training_log.csv",
+        "training_log.json",
+        "training_curve.png",
+        "validation.json",
+    ] {
+        assert!(model.join(file).exists(), "missing {file}");
+    }
+    let manifest: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(model.join("manifest.json")).expect("manifest"),
+    )
+    .expect("json");
+    assert_eq!(manifest["window"], 2);
+    assert_eq!(manifest["labels"].as_array().map(Vec::len), Some(8));
+    assert_eq!(manifest["weights_sha256"].as_str().map(str::len), Some(64));
+
+    let report = tmp.path().join("test.json");
+    let out = manigraph(&[
+        "evaluate",
+        "--model",
+        path(&model),
+        "--dataset",
+        "maniac",
+        "--root",
+        path(&maniac_dir()),
+        "--split",
+        "test",
+        "--json",
+        path(&report),
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&report).expect("report")).expect("json");
+    assert_eq!(v["n_samples"], 339);
+    for key in ["accuracy", "top3_accuracy"] {
+        assert!(
+            v[key].as_f64().is_some_and(|x| (0.0..=1.0).contains(&x)),
+            "{key}"
+        );
+    }
+    for avg in ["macro", "weighted", "micro"] {
+        for m in ["precision", "recall", "f1"] {
+            assert!(v[avg][m].as_f64().is_some(), "{avg}.{m}");
+        }
+    }
+    assert_eq!(v["confusion"].as_array().map(Vec::len), Some(8));
+    let total: u64 = v["confusion"]
+        .as_array()
+        .expect("rows")
+        .iter()
+        .flat_map(|r| r.as_array().expect("row"))
+        .map(|c| c.as_u64().unwrap_or(0))
+        .sum();
+    assert_eq!(total, 339);
+    assert!(v["reconstruction"]["auc"].as_f64().is_some());
+    assert!(v["reconstruction"]["nodes_within"]["0"].as_f64().is_some());
+    assert!(tmp.path().join("test.confusion.png").exists());
+}
+
+#[test]
+fn a_config_with_an_unknown_key_is_refused_naming_the_file() {
+    let tmp = tempfile::tempdir().expect("tempdir");
+    let config = tmp.path().join("typo.yaml");
+    std::fs::write(&config, "windw: 2\n").expect("config");
+    let out = manigraph(&[
+        "train",
+        "--config",
+        path(&config),
+        "--out",
+        path(&tmp.path().join("m")),
+    ]);
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("typo.yaml") && err.contains("windw"), "{err}");
+}

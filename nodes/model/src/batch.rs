@@ -36,6 +36,8 @@ pub struct Batch {
     pub nodes_per_step: Tensor,
     /// `[B]` labels (-1 where unlabelled).
     pub y: Tensor,
+    /// `[N]` time step of each node in its window.
+    pub node_step: Tensor,
     /// Host copies used to build targets and metrics.
     pub host: GraphTensors,
     /// Index of each node inside its graph.
@@ -52,10 +54,54 @@ impl Batch {
         schema: &Schema,
         max_nodes: i64,
     ) -> Self {
+        Self::with_ignored_relations(graphs, schema, max_nodes, 0)
+    }
+
+    /// As [`new`](Self::new), but messages skip the relation types in the bit mask
+    /// `ignored` (an edge left with no type carries no message). Reconstruction targets
+    /// still see every edge.
+    pub fn with_ignored_relations(
+        graphs: &[(&SceneGraph, Option<ActionId>)],
+        schema: &Schema,
+        max_nodes: i64,
+        ignored: u32,
+    ) -> Self {
         let host = collate(graphs, schema);
-        let types = edge_types(&host);
+        let r = host.edge_features;
+        let message_host = if ignored == 0 {
+            None
+        } else {
+            let mut m = GraphTensors {
+                edge_index: Vec::new(),
+                edge_attr: Vec::new(),
+                num_edges: 0,
+                ..host.clone()
+            };
+            let (mut sources, mut targets) = (Vec::new(), Vec::new());
+            for k in 0..host.num_edges {
+                let row: Vec<f32> = (0..r)
+                    .map(|t| {
+                        if ignored & (1 << t) != 0 {
+                            0.0
+                        } else {
+                            host.edge_attr[k * r + t]
+                        }
+                    })
+                    .collect();
+                if row.iter().any(|v| *v != 0.0) {
+                    sources.push(host.sources()[k]);
+                    targets.push(host.targets()[k]);
+                    m.edge_attr.extend(row);
+                }
+            }
+            m.num_edges = sources.len();
+            m.edge_index = sources.into_iter().chain(targets).collect();
+            Some(m)
+        };
+        let messages = message_host.as_ref().unwrap_or(&host);
+        let types = edge_types(messages);
         let n = host.num_nodes as i64;
-        let e = host.num_edges as i64;
+        let e = messages.num_edges as i64;
         let b = host.num_graphs as i64;
         let num_steps = graphs
             .iter()
@@ -70,11 +116,11 @@ impl Batch {
             graph_sizes.push(g.objects.len() as i64);
         }
         let c = host.node_features as i64;
-        let r = host.edge_features as i64;
+        let r = r as i64;
         let x = Tensor::from_slice(&host.x).view([n, c]);
-        let sources = Tensor::from_slice(host.sources());
-        let targets = Tensor::from_slice(host.targets());
-        let edge_attr = Tensor::from_slice(&host.edge_attr).view([e, r]);
+        let sources = Tensor::from_slice(messages.sources());
+        let targets = Tensor::from_slice(messages.targets());
+        let edge_attr = Tensor::from_slice(&messages.edge_attr).view([e, r]);
         let edge_type = Tensor::from_slice(&types.edge_type);
         let unique_edge_attr =
             Tensor::from_slice(&types.unique_attr).view([types.num_types as i64, r]);
@@ -101,6 +147,7 @@ impl Batch {
             .clamp_min(1.0)
             .unsqueeze(1);
         let y = Tensor::from_slice(&host.y);
+        let node_step = Tensor::from_slice(&host.node_step);
         Self {
             num_graphs: b,
             num_nodes: n,
@@ -121,10 +168,27 @@ impl Batch {
             nodes_per_graph,
             nodes_per_step,
             y,
+            node_step,
             host,
             node_slot,
             graph_sizes,
         }
+    }
+
+    /// Reorders each graph's reconstruction slots by (step, class, position in the graph).
+    #[must_use]
+    pub fn with_canonical_slots(mut self) -> Self {
+        let mut start = 0usize;
+        for &size in &self.graph_sizes {
+            let end = start + size as usize;
+            let mut nodes: Vec<usize> = (start..end).collect();
+            nodes.sort_by_key(|&i| (self.host.node_step[i], self.host.node_class[i], i));
+            for (rank, node) in nodes.into_iter().enumerate() {
+                self.node_slot[node] = rank as i64;
+            }
+            start = end;
+        }
+        self
     }
 
     /// Flat index `graph * N * N + slot(source) * N + slot(target)` of each edge whose two

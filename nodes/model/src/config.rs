@@ -19,6 +19,14 @@ pub enum ActionHead {
     TemporalGru,
 }
 
+/// How node embeddings are pooled into one vector per graph (temporal head).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Readout {
+    Mean,
+    MeanMax,
+}
+
 /// The reconstruction branch.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
@@ -67,11 +75,25 @@ pub struct ModelConfig {
     pub gru_hidden: i64,
     /// Dropout on node features between the convolutions (0 in the thesis).
     pub conv_dropout: f64,
+    /// Temporal head: pool each graph's nodes by their mean, or by mean and max side by
+    /// side (max keeps a single touching pair from being averaged away).
+    pub readout: Readout,
     pub reconstruction: Reconstruction,
     /// VAE latent size (thesis: not stated; 256 matches its 2.9 M parameters at N = 52).
     pub latent: i64,
     /// Decoder node slots N; 0 = the largest window of the training data.
     pub max_nodes: i64,
+    /// Append a one-hot of the node's time step in the window to its class one-hot (ours;
+    /// the thesis gives nodes their class only).
+    pub step_features: bool,
+    /// Order the reconstruction targets' slots canonically by (step, class, position)
+    /// instead of file order, so a permutation-invariant encoder can know the target
+    /// (ours; the thesis used file order).
+    pub canonical_slots: bool,
+    /// Relation types that carry no message (ours: `noconnection`, so that MANIAC's
+    /// complete graphs pass messages along touching and temporal edges only). The
+    /// reconstruction targets still contain them.
+    pub message_free_relations: Vec<String>,
 }
 
 impl Default for ModelConfig {
@@ -88,9 +110,13 @@ impl Default for ModelConfig {
             head_dropout: 0.1,
             gru_hidden: 64,
             conv_dropout: 0.0,
+            readout: Readout::Mean,
             reconstruction: Reconstruction::None,
             latent: 256,
             max_nodes: 0,
+            step_features: false,
+            canonical_slots: false,
+            message_free_relations: Vec::new(),
         }
     }
 }

@@ -194,7 +194,7 @@ pub fn evaluate(
             let refs: Vec<_> = (start..end)
                 .map(|i| (&set.graphs[i], Some(set.labels[i])))
                 .collect();
-            let batch = Batch::new(&refs, schema, net.shape.max_nodes);
+            let batch = net.batch(&refs, schema);
             let out = net.forward_t(&batch, false);
             if let Some(logits) = &out.action_logits {
                 let probs = logits.softmax(-1, Kind::Float);

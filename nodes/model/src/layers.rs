@@ -138,3 +138,11 @@ pub fn mean_pool(x: &Tensor, groups: &Tensor, count: i64, sizes: &Tensor) -> Ten
     let width = x.size()[1];
     Tensor::zeros([count, width], (Kind::Float, tch::Device::Cpu)).index_add(0, groups, x) / sizes
 }
+
+/// Element-wise max of node rows per group (node embeddings are >= 0 after ReLU, so empty
+/// groups stay 0).
+pub fn max_pool(x: &Tensor, groups: &Tensor, count: i64) -> Tensor {
+    let width = x.size()[1];
+    Tensor::zeros([count, width], (Kind::Float, tch::Device::Cpu))
+        .index_reduce(0, groups, x, "amax", false)
+}

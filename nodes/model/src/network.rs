@@ -4,9 +4,9 @@ use tch::nn::{self, Module};
 use tch::{Kind, Tensor};
 
 use crate::batch::Batch;
-use crate::config::{ActionHead, ModelConfig, Reconstruction};
+use crate::config::{ActionHead, ModelConfig, Readout, Reconstruction};
 use crate::error::{ModelError, Result};
-use crate::layers::{Aggregation, EdgeNetwork, NnConv, mean_pool};
+use crate::layers::{Aggregation, EdgeNetwork, NnConv, max_pool, mean_pool};
 use crate::recurrent::{Cell, Recurrent};
 
 /// Sizes the network is built for (from the dataset schema and the training windows).
@@ -17,6 +17,8 @@ pub struct NetworkShape {
     pub num_actions: i64,
     /// Decoder slots N.
     pub max_nodes: i64,
+    /// Graphs per window W (width of the optional step one-hot).
+    pub window: i64,
 }
 
 #[derive(Debug)]
@@ -73,6 +75,14 @@ pub struct Forward {
     pub slot_class_logits: Option<Tensor>,
     /// `[B, N, N, R]` relation logits per ordered slot pair.
     pub relation_logits: Option<Tensor>,
+}
+
+/// Width of one pooled graph vector of the temporal head.
+fn readout_width(config: &ModelConfig) -> i64 {
+    match config.readout {
+        Readout::Mean => config.hidden,
+        Readout::MeanMax => 2 * config.hidden,
+    }
 }
 
 /// The network; its variables live in the caller's `VarStore`.
@@ -143,10 +153,17 @@ impl SceneGraphNet {
                     }
                 }
                 ActionHead::TemporalGru => Head::TemporalGru {
-                    gru: Recurrent::new(root / "gru", Cell::Gru, c, config.gru_hidden, 1, 0.0),
+                    gru: Recurrent::new(
+                        root / "gru",
+                        Cell::Gru,
+                        readout_width(config),
+                        config.gru_hidden,
+                        1,
+                        0.0,
+                    ),
                     hidden: nn::linear(
                         root / "action_hidden",
-                        config.gru_hidden + c,
+                        config.gru_hidden + readout_width(config),
                         c,
                         Default::default(),
                     ),
@@ -225,7 +242,12 @@ impl SceneGraphNet {
             shape,
             node_encoder: nn::linear(
                 root / "node_encoder",
-                shape.num_classes,
+                shape.num_classes
+                    + if config.step_features {
+                        shape.window
+                    } else {
+                        0
+                    },
                 c,
                 Default::default(),
             ),
@@ -246,7 +268,18 @@ impl SceneGraphNet {
 
     /// As [`forward_t`](Self::forward_t) with the edge-type speed-up chosen explicitly.
     pub fn forward_with(&self, batch: &Batch, train: bool, distinct_edge_types: bool) -> Forward {
-        let h0 = self.node_encoder.forward(&batch.x).relu();
+        let h0 = if self.config.step_features {
+            let steps = batch
+                .node_step
+                .clamp(0, self.shape.window - 1)
+                .one_hot(self.shape.window)
+                .to_kind(Kind::Float);
+            self.node_encoder
+                .forward(&Tensor::cat(&[&batch.x, &steps], 1))
+                .relu()
+        } else {
+            self.node_encoder.forward(&batch.x).relu()
+        };
         let h1 = self
             .conv1
             .forward(&h0, batch, &self.edge_net, distinct_edge_types)
@@ -267,16 +300,18 @@ impl SceneGraphNet {
                 out.forward(&last.dropout(self.config.head_dropout, train))
             }
             Head::TemporalGru { gru, hidden, out } => {
-                let per_step = mean_pool(
-                    &h2,
-                    &batch.step_group,
-                    batch.num_graphs * batch.num_steps,
-                    &batch.nodes_per_step,
-                )
-                .view([batch.num_graphs, batch.num_steps, -1]);
+                let groups = batch.num_graphs * batch.num_steps;
+                let mut per_step = mean_pool(&h2, &batch.step_group, groups, &batch.nodes_per_step);
+                let mut whole = pooled.shallow_clone();
+                if self.config.readout == Readout::MeanMax {
+                    per_step =
+                        Tensor::cat(&[per_step, max_pool(&h2, &batch.step_group, groups)], 1);
+                    whole = Tensor::cat(&[whole, max_pool(&h2, &batch.batch, batch.num_graphs)], 1);
+                }
+                let per_step = per_step.view([batch.num_graphs, batch.num_steps, -1]);
                 let last = gru.last_hidden(&per_step, train);
-                let joined = Tensor::cat(&[last, pooled.shallow_clone()], 1)
-                    .dropout(self.config.head_dropout, train);
+                let joined =
+                    Tensor::cat(&[last, whole], 1).dropout(self.config.head_dropout, train);
                 out.forward(
                     &hidden
                         .forward(&joined)
@@ -301,18 +336,16 @@ impl SceneGraphNet {
             let logvar_nodes = vae
                 .logvar
                 .forward(&h1, batch, &vae.edge_net, distinct_edge_types);
-            let mu = mean_pool(
-                &mu_nodes,
-                &batch.batch,
-                batch.num_graphs,
-                &batch.nodes_per_graph,
-            );
-            let logvar = mean_pool(
-                &logvar_nodes,
-                &batch.batch,
-                batch.num_graphs,
-                &batch.nodes_per_graph,
-            );
+            // The slot decoder must know how many nodes there are: pool by sum (scaled by
+            // N) there; the thesis pooled by mean.
+            let sizes = match vae.decoder {
+                Decoder::Adjacency { .. } => batch.nodes_per_graph.shallow_clone(),
+                Decoder::Slots { .. } => {
+                    batch.nodes_per_graph.full_like(self.shape.max_nodes as f64)
+                }
+            };
+            let mu = mean_pool(&mu_nodes, &batch.batch, batch.num_graphs, &sizes);
+            let logvar = mean_pool(&logvar_nodes, &batch.batch, batch.num_graphs, &sizes);
             let z = if train {
                 &mu + (&logvar * 0.5).exp() * mu.randn_like()
             } else {
@@ -351,6 +384,29 @@ impl SceneGraphNet {
             result.logvar = Some(logvar);
         }
         result
+    }
+
+    /// Featurises windows for this network (its decoder slots and slot order).
+    pub fn batch(
+        &self,
+        graphs: &[(
+            &manigraph_core::SceneGraph,
+            Option<manigraph_core::ActionId>,
+        )],
+        schema: &manigraph_core::Schema,
+    ) -> Batch {
+        let ignored = self
+            .config
+            .message_free_relations
+            .iter()
+            .filter_map(|name| schema.relations.resolve(name).ok())
+            .fold(0u32, |mask, r| mask | (1 << r));
+        let batch = Batch::with_ignored_relations(graphs, schema, self.shape.max_nodes, ignored);
+        if self.config.canonical_slots {
+            batch.with_canonical_slots()
+        } else {
+            batch
+        }
     }
 
     /// Class probabilities `[B, A]` for inference.

@@ -9,7 +9,6 @@ use serde::{Deserialize, Serialize};
 use tch::nn::{self, OptimizerConfig, VarStore};
 use tch::{Device, Tensor};
 
-use crate::batch::Batch;
 use crate::config::{LrSchedule, Objective, TrainConfig};
 use crate::data::PreparedData;
 use crate::error::{ModelError, Result};
@@ -146,6 +145,12 @@ pub fn train(
     tch::set_num_threads(config.threads.max(1));
     tch::manual_seed(config.seed as i64);
     let schema = &data.schema;
+    for name in &config.model.message_free_relations {
+        schema
+            .relations
+            .resolve(name)
+            .map_err(|e| ModelError::Invalid(format!("model.message_free_relations: {e}")))?;
+    }
     let max_nodes = if config.model.max_nodes > 0 {
         config.model.max_nodes
     } else {
@@ -156,6 +161,7 @@ pub fn train(
         num_relations: schema.relations.len() as i64,
         num_actions: schema.actions.len() as i64,
         max_nodes,
+        window: config.window.max(1) as i64,
     };
     let vs = VarStore::new(Device::Cpu);
     let with_head = config.objective != Objective::Reconstruction;
@@ -209,7 +215,7 @@ pub fn train(
                 .iter()
                 .map(|&i| (&data.train.graphs[i], Some(data.train.labels[i])))
                 .collect();
-            let batch = Batch::new(&refs, schema, max_nodes);
+            let batch = net.batch(&refs, schema);
             let out = net.forward_t(&batch, true);
             let (loss, parts) = total_loss(&out, &batch, config, weights.as_ref());
             optimizer.zero_grad();
@@ -252,7 +258,18 @@ pub fn train(
             log.train_loss, log.validation_accuracy, log.validation_weighted_f1, log.validation_auc
         ));
         progress.inc(1);
-        tracing::debug!(?log, "epoch");
+        if epoch % 10 == 0 {
+            // Progress for non-interactive runs (the bar only draws on a terminal).
+            tracing::info!(
+                model = model_id,
+                epoch,
+                loss = log.train_loss,
+                validation_accuracy = log.validation_accuracy,
+                validation_weighted_f1 = log.validation_weighted_f1,
+                validation_auc = log.validation_auc,
+                "epoch"
+            );
+        }
         history.push(log);
         if !sums[0].is_finite() {
             return Err(ModelError::Invalid(format!(

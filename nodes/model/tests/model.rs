@@ -38,6 +38,7 @@ fn shape(schema: &manigraph_core::Schema, max_nodes: i64) -> NetworkShape {
         num_relations: schema.relations.len() as i64,
         num_actions: schema.actions.len() as i64,
         max_nodes,
+        window: 4,
     }
 }
 

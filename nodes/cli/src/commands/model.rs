@@ -6,7 +6,6 @@ use std::time::Instant;
 use anyhow::{Context, Result, bail};
 use clap::Args;
 
-use manigraph_model::batch::Batch;
 use manigraph_model::config::{DatasetName, TrainConfig};
 use manigraph_model::data::{WindowSet, prepare};
 use manigraph_model::evaluate::{Evaluation, evaluate};
@@ -36,6 +35,9 @@ pub struct TrainArgs {
     /// Override the config's epochs.
     #[arg(long)]
     pub epochs: Option<usize>,
+    /// Override the config's learning rate.
+    #[arg(long)]
+    pub learning_rate: Option<f64>,
     /// Identifier stored in the manifest and published with predictions (default: the
     /// output folder's name).
     #[arg(long)]
@@ -99,6 +101,9 @@ fn apply_overrides(config: &mut TrainConfig, args: &TrainArgs) {
     }
     if let Some(epochs) = args.epochs {
         config.epochs = epochs;
+    }
+    if let Some(lr) = args.learning_rate {
+        config.learning_rate = lr;
     }
 }
 
@@ -310,11 +315,7 @@ pub fn run_bench(args: &BenchArgs) -> Result<()> {
             for k in 0..args.iterations {
                 let window = &one[k % one.len().max(1)];
                 let t = Instant::now();
-                let batch = Batch::new(
-                    std::slice::from_ref(window),
-                    &data.schema,
-                    net.shape.max_nodes,
-                );
+                let batch = net.batch(std::slice::from_ref(window), &data.schema);
                 let _ = net.forward_with(&batch, false, speedup);
                 latencies.push(t.elapsed().as_secs_f64() * 1e3);
             }
@@ -324,7 +325,7 @@ pub fn run_bench(args: &BenchArgs) -> Result<()> {
         manigraph_model::tch::no_grad(|| {
             for _ in 0..(args.iterations / 20).max(5) {
                 let t = Instant::now();
-                let batch = Batch::new(&one, &data.schema, net.shape.max_nodes);
+                let batch = net.batch(&one, &data.schema);
                 let _ = net.forward_with(&batch, false, speedup);
                 batch64.push(t.elapsed().as_secs_f64() * 1e3);
             }

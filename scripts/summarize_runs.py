@@ -1,0 +1,61 @@
+"""Summarises scripts/experiments.sh runs: median and min-max over seeds of the test metrics.
+
+Usage: summarize_runs.py RUNS_DIR  -> prints Markdown tables (stdlib only).
+"""
+
+import json
+import pathlib
+import statistics
+import sys
+
+
+def cell(values):
+    if not values:
+        return "-"
+    med = statistics.median(values)
+    if len(values) == 1:
+        return f"{med:.3f}"
+    return f"{med:.3f} ({min(values):.3f}-{max(values):.3f})"
+
+
+def main() -> int:
+    root = pathlib.Path(sys.argv[1])
+    groups = {}
+    for test in sorted(root.glob("*/*/w*/seed*/test.json")):
+        seed_dir = test.parent
+        variant, mode, window = seed_dir.parts[-4], seed_dir.parts[-3], seed_dir.parts[-2]
+        data = json.loads(test.read_text())
+        val = json.loads((seed_dir / "validation.json").read_text())
+        groups.setdefault((variant, mode, window), []).append((data, val))
+    print("| variant | windows | W | seeds | accuracy | weighted F1 | weighted P | weighted R | macro F1 | top-3 | val weighted F1 | AUC | AP | nodes exact | nodes +-1 | node classes | epochs |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
+    for (variant, mode, window), runs in sorted(groups.items()):
+        get = lambda f: [f(d) for d, _ in runs if f(d) is not None]
+        rec = lambda k: (lambda d: d.get("reconstruction", {}).get(k) if d.get("reconstruction") else None)
+        within = lambda tol: (lambda d: d["reconstruction"]["nodes_within"][tol] if d.get("reconstruction") else None)
+        print(
+            "| {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} |".format(
+                variant,
+                mode,
+                window[1:],
+                len(runs),
+                cell(get(lambda d: d.get("accuracy"))),
+                cell(get(lambda d: d["weighted"]["f1"] if "weighted" in d else None)),
+                cell(get(lambda d: d["weighted"]["precision"] if "weighted" in d else None)),
+                cell(get(lambda d: d["weighted"]["recall"] if "weighted" in d else None)),
+                cell(get(lambda d: d["macro"]["f1"] if "macro" in d else None)),
+                cell(get(lambda d: d.get("top3_accuracy"))),
+                cell([v["validation"].get("weighted_f1") for _, v in runs if v["validation"].get("weighted_f1") is not None]),
+                cell(get(rec("auc"))),
+                cell(get(rec("ap"))),
+                cell(get(within("0"))),
+                cell(get(within("1"))),
+                cell(get(rec("node_class_accuracy"))),
+                cell([float(v["best_epoch"]) for _, v in runs]),
+            )
+        )
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
