@@ -5,9 +5,9 @@ dataset: bimacs
 root: bimacs_zed
 window: 4
 objective: action
-epochs: 40
-patience: 10
-batch_size: 64
+epochs: 15
+patience: 5
+batch_size: 128
 learning_rate: 0.003
 weight_decay: 0.0001
 lr_schedule: cosine

@@ -19,7 +19,10 @@ for variant in $variants; do
   [ "$variant" = thesis_action ] && modes="demo-bounded thesis"
   for mode in $modes; do
     for w in $windows; do
-      for seed in $seeds; do
+      mode_seeds="$seeds"
+      # The thesis-compatible window count is for comparison only: one seed.
+      [ "$mode" = thesis ] && mode_seeds="${THESIS_MODE_SEEDS:-0}"
+      for seed in $mode_seeds; do
         tasks+=("$variant $mode $w $seed")
       done
     done
@@ -47,4 +50,14 @@ for t in "${tasks[@]}"; do
   mkdir -p "$out/$variant/$mode/w$w"
 done
 printf '%s\n' "${tasks[@]}" | xargs -P "$jobs" -I{} bash -c 'run_one "$@"' _ {}
+# Seed ensembles (average of the seeds' probabilities), scored on validation and test.
+for group in "$out"/*/demo-bounded/w*; do
+  members=()
+  for m in "$group"/seed*/manifest.json; do members+=(--model "$(dirname "$m")"); done
+  [ "${#members[@]}" -ge 4 ] || continue
+  for split in validation test; do
+    [ -f "$group/ensemble_$split.json" ] || RUST_LOG=warn "$M" evaluate "${members[@]}" --dataset maniac \
+      --root "$MANIGRAPH_SHARED/datasets/maniac" --split "$split" --json "$group/ensemble_$split.json"
+  done
+done
 "$MANIGRAPH_PYTHON" scripts/summarize_runs.py "$out"

@@ -54,6 +54,20 @@ def main() -> int:
                 cell([float(v["best_epoch"]) for _, v in runs]),
             )
         )
+    print()
+    print("Seed ensembles (mean of the seeds' probabilities):")
+    print()
+    print("| variant | W | val accuracy | val weighted F1 | test accuracy | test weighted F1 | test weighted P | test weighted R | test macro F1 | test top-3 |")
+    print("|---|---|---|---|---|---|---|---|---|---|")
+    for test in sorted(root.glob("*/demo-bounded/w*/ensemble_test.json")):
+        group = test.parent
+        t = json.loads(test.read_text())
+        v = json.loads((group / "ensemble_validation.json").read_text())
+        print(
+            f"| {group.parts[-3]} | {group.parts[-1][1:]} | {v['accuracy']:.3f} | {v['weighted']['f1']:.3f} | "
+            f"{t['accuracy']:.3f} | {t['weighted']['f1']:.3f} | {t['weighted']['precision']:.3f} | "
+            f"{t['weighted']['recall']:.3f} | {t['macro']['f1']:.3f} | {t['top3_accuracy']:.3f} |"
+        )
     return 0
 
 

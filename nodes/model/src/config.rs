@@ -94,6 +94,12 @@ pub struct ModelConfig {
     /// complete graphs pass messages along touching and temporal edges only). The
     /// reconstruction targets still contain them.
     pub message_free_relations: Vec<String>,
+    /// Training only: probability of hiding a node's class (an "unknown object"), so the
+    /// network also learns from relations, not only from which objects are present.
+    pub class_dropout: f64,
+    /// Treat object classes never seen in training as unknown (zero class vector) instead
+    /// of feeding their untrained weights; the known set is saved with the weights.
+    pub unknown_unseen_classes: bool,
 }
 
 impl Default for ModelConfig {
@@ -117,6 +123,8 @@ impl Default for ModelConfig {
             step_features: false,
             canonical_slots: false,
             message_free_relations: Vec::new(),
+            class_dropout: 0.0,
+            unknown_unseen_classes: false,
         }
     }
 }

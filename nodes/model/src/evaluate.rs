@@ -227,3 +227,43 @@ pub fn evaluate(
         predictions,
     }
 }
+
+/// Averages the class probabilities of several evaluations of the same windows (a seed
+/// ensemble) and scores the average; reconstruction is taken from the first.
+pub fn ensemble(evaluations: Vec<Evaluation>, schema: &Schema) -> Option<Evaluation> {
+    let mut iter = evaluations.into_iter();
+    let first = iter.next()?;
+    let mut predictions = first.predictions.clone();
+    let mut members = 1.0f32;
+    for e in iter {
+        if e.predictions.len() != predictions.len() {
+            return None;
+        }
+        for (p, q) in predictions.iter_mut().zip(&e.predictions) {
+            if p.label != q.label || p.probabilities.len() != q.probabilities.len() {
+                return None;
+            }
+            for (a, b) in p.probabilities.iter_mut().zip(&q.probabilities) {
+                *a += b;
+            }
+        }
+        members += 1.0;
+    }
+    for p in &mut predictions {
+        for a in &mut p.probabilities {
+            *a /= members;
+        }
+        p.predicted = crate::metrics::top_k(&p.probabilities, 1)
+            .first()
+            .copied()
+            .unwrap_or(0);
+    }
+    let truth: Vec<usize> = predictions.iter().map(|p| p.label).collect();
+    let scores: Vec<Vec<f32>> = predictions.iter().map(|p| p.probabilities.clone()).collect();
+    Some(Evaluation {
+        classification: (!predictions.is_empty())
+            .then(|| ClassificationReport::compute(&truth, &scores, schema.actions.names())),
+        reconstruction: first.reconstruction,
+        predictions,
+    })
+}

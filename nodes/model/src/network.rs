@@ -98,6 +98,9 @@ pub struct SceneGraphNet {
     conv2: NnConv,
     head: Option<Head>,
     vae: Option<Vae>,
+    /// `[C]` 1 for object classes the network was trained on (a saved, non-trainable
+    /// buffer; see `unknown_unseen_classes`).
+    known_classes: Option<Tensor>,
 }
 
 impl SceneGraphNet {
@@ -258,7 +261,20 @@ impl SceneGraphNet {
             conv2: NnConv::new(root / "conv2", 2 * c, c, Aggregation::Mean),
             head,
             vae,
+            known_classes: config
+                .unknown_unseen_classes
+                .then(|| root.ones_no_train("known_classes", &[shape.num_classes])),
         })
+    }
+
+    /// Records which object classes occur in the training data.
+    pub fn set_known_classes(&mut self, known: &[bool]) {
+        let values: Vec<f32> = known.iter().map(|&k| if k { 1.0 } else { 0.0 }).collect();
+        if let Some(buffer) = &mut self.known_classes
+            && values.len() as i64 == self.shape.num_classes
+        {
+            tch::no_grad(|| buffer.copy_(&Tensor::from_slice(&values)));
+        }
     }
 
     /// Runs the network. `train` switches dropout, batch-norm statistics and VAE sampling.
@@ -268,6 +284,15 @@ impl SceneGraphNet {
 
     /// As [`forward_t`](Self::forward_t) with the edge-type speed-up chosen explicitly.
     pub fn forward_with(&self, batch: &Batch, train: bool, distinct_edge_types: bool) -> Forward {
+        let mut classes = batch.x.shallow_clone();
+        if let Some(known) = &self.known_classes {
+            classes = classes * known;
+        }
+        if train && self.config.class_dropout > 0.0 {
+            let keep = Tensor::ones([batch.num_nodes, 1], (Kind::Float, tch::Device::Cpu))
+                .bernoulli_float_(1.0 - self.config.class_dropout);
+            classes = classes * keep;
+        }
         let h0 = if self.config.step_features {
             let steps = batch
                 .node_step
@@ -275,10 +300,10 @@ impl SceneGraphNet {
                 .one_hot(self.shape.window)
                 .to_kind(Kind::Float);
             self.node_encoder
-                .forward(&Tensor::cat(&[&batch.x, &steps], 1))
+                .forward(&Tensor::cat(&[&classes, &steps], 1))
                 .relu()
         } else {
-            self.node_encoder.forward(&batch.x).relu()
+            self.node_encoder.forward(&classes).relu()
         };
         let h1 = self
             .conv1

@@ -165,7 +165,16 @@ pub fn train(
     };
     let vs = VarStore::new(Device::Cpu);
     let with_head = config.objective != Objective::Reconstruction;
-    let net = SceneGraphNet::new(&vs.root(), &config.model, shape, with_head)?;
+    let mut net = SceneGraphNet::new(&vs.root(), &config.model, shape, with_head)?;
+    if config.model.unknown_unseen_classes {
+        let mut known = vec![false; schema.objects.len()];
+        for o in data.train.graphs.iter().flat_map(|g| &g.objects) {
+            if let Some(k) = known.get_mut(usize::from(o.class)) {
+                *k = true;
+            }
+        }
+        net.set_known_classes(&known);
+    }
     let mut optimizer = nn::AdamW {
         wd: config.weight_decay,
         ..Default::default()

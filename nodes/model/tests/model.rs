@@ -214,3 +214,24 @@ fn save_then_load_gives_identical_outputs() {
         .to_string();
     assert!(err.contains("sha256"), "{err}");
 }
+
+#[test]
+fn every_shipped_config_parses() {
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../configs");
+    let mut files = Vec::new();
+    let mut dirs = vec![root];
+    while let Some(dir) = dirs.pop() {
+        for entry in std::fs::read_dir(&dir).unwrap_or_else(|e| panic!("{}: {e}", dir.display())) {
+            let path = entry.expect("entry").path();
+            if path.is_dir() {
+                dirs.push(path);
+            } else if path.extension().is_some_and(|e| e == "yaml") {
+                files.push(path);
+            }
+        }
+    }
+    assert!(files.len() >= 5, "{files:?}");
+    for f in files {
+        TrainConfig::from_yaml_file(&f).unwrap_or_else(|e| panic!("{e}"));
+    }
+}

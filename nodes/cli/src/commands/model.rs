@@ -53,9 +53,10 @@ pub enum SplitArg {
 
 #[derive(Debug, Args)]
 pub struct EvaluateArgs {
-    /// Model folder (manifest.json + weights).
-    #[arg(long)]
-    pub model: PathBuf,
+    /// Model folder (manifest.json + weights); repeat it to score the average of several
+    /// models' probabilities (a seed ensemble of the same configuration).
+    #[arg(long, required = true)]
+    pub model: Vec<PathBuf>,
     #[arg(long)]
     pub dataset: DatasetKind,
     #[arg(long)]
@@ -218,8 +219,17 @@ pub fn evaluation_json(
 }
 
 pub fn run_evaluate(args: &EvaluateArgs) -> Result<()> {
-    let model = TrainedModel::load(&args.model)
-        .with_context(|| format!("loading the model {}", args.model.display()))?;
+    let models = args
+        .model
+        .iter()
+        .map(|dir| TrainedModel::load(dir).with_context(|| format!("loading the model {}", dir.display())))
+        .collect::<Result<Vec<_>>>()?;
+    let model = &models[0];
+    for other in &models[1..] {
+        if other.manifest.window != model.manifest.window || other.manifest.labels != model.manifest.labels {
+            bail!("{} and {} differ in window or labels: not an ensemble", model.manifest.model_id, other.manifest.model_id);
+        }
+    }
     let mut config = model.manifest.training.clone();
     config.dataset = match args.dataset {
         DatasetKind::Maniac => DatasetName::Maniac,
@@ -238,11 +248,18 @@ pub fn run_evaluate(args: &EvaluateArgs) -> Result<()> {
             model.manifest.schema.name
         );
     }
-    let evaluation = evaluate(&model.net, &set, &schema, 256);
-    let description = format!("{description}, split {:?}", args.split);
+    let evaluations = models.iter().map(|m| evaluate(&m.net, &set, &schema, 256)).collect();
+    let evaluation = manigraph_model::evaluate::ensemble(evaluations, &schema)
+        .context("the models scored different windows")?;
+    let description = if models.len() > 1 {
+        format!("{description}, split {:?}, ensemble of {} models", args.split, models.len())
+    } else {
+        format!("{description}, split {:?}", args.split)
+    };
+    let model_id = models.iter().map(|m| m.manifest.model_id.as_str()).collect::<Vec<_>>().join("+");
     let v = evaluation_json(
         &evaluation,
-        &model.manifest.model_id,
+        &model_id,
         &description,
         args.with_predictions,
     );

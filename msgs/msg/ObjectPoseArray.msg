@@ -1,0 +1,3 @@
+# Every object found in one image.
+std_msgs/Header header
+ObjectPose[] objects

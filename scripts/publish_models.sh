@@ -1,0 +1,19 @@
+#!/usr/bin/env bash
+# Copies the seed-0 models of scripts/experiments.sh into models/ (what the repository
+# ships): manifest, weights, logs, curve, validation and test reports.
+#   usage: scripts/publish_models.sh [RUNS_DIR (default runs/maniac)]
+set -euo pipefail
+source "$(dirname "${BASH_SOURCE[0]}")/common.sh"
+cd "$REPO_ROOT"
+runs="${1:-runs/maniac}"
+for variant in ours_action ours_e2e; do
+  for w in 1 2 4; do
+    src="$runs/$variant/demo-bounded/w$w/seed0"
+    name="maniac-${variant//_/-}-w$w"
+    dst="models/$name"
+    [ -f "$src/test.json" ] || { log "skipping $name: $src has no test.json"; continue; }
+    mkdir -p "$dst"
+    cp "$src"/{manifest.json,weights.safetensors,training_log.csv,training_curve.png,validation.json,test.json,test.confusion.png} "$dst/"
+    log "published $dst"
+  done
+done
