@@ -18,8 +18,8 @@ fn parse_msg(text: &str) -> Vec<(String, String)> {
 }
 
 const PRIMITIVES: [&str; 14] = [
-    "bool", "byte", "char", "float32", "float64", "int8", "uint8", "int16", "uint16", "int32", "uint32", "int64",
-    "uint64", "string",
+    "bool", "byte", "char", "float32", "float64", "int8", "uint8", "int16", "uint16", "int32",
+    "uint32", "int64", "uint64", "string",
 ];
 
 /// A `.msg` field type with same-package message types qualified (`Pose` in a geometry_msgs
@@ -64,10 +64,9 @@ fn ros_type(rust: &str) -> String {
     if !primitive.is_empty() {
         return primitive.to_owned();
     }
-    let message: &MessageInfo = REGISTRY
-        .iter()
-        .find(|m| m.name == rust)
-        .unwrap_or_else(|| panic!("Rust type {rust} is neither primitive nor a registered message"));
+    let message: &MessageInfo = REGISTRY.iter().find(|m| m.name == rust).unwrap_or_else(|| {
+        panic!("Rust type {rust} is neither primitive nor a registered message")
+    });
     format!("{}/{}", message.package, message.name)
 }
 
@@ -77,8 +76,18 @@ fn every_struct_matches_its_msg_file() {
         let msg = parse_msg(m.definition);
         assert_eq!(msg.len(), m.fields.len(), "{}: field count", m.type_name);
         for ((msg_ty, msg_name), (rust_name, rust_ty)) in msg.iter().zip(m.fields) {
-            assert_eq!(rust_name.trim_start_matches("r#"), msg_name, "{}: field order", m.type_name);
-            assert_eq!(ros_type(rust_ty), qualify(msg_ty, m.package), "{}.{msg_name}: type", m.type_name);
+            assert_eq!(
+                rust_name.trim_start_matches("r#"),
+                msg_name,
+                "{}: field order",
+                m.type_name
+            );
+            assert_eq!(
+                ros_type(rust_ty),
+                qualify(msg_ty, m.package),
+                "{}.{msg_name}: type",
+                m.type_name
+            );
         }
         assert_eq!(m.type_name, format!("{}/msg/{}", m.package, m.name));
     }
@@ -103,15 +112,27 @@ fn every_msg_file_of_the_package_has_a_mirror() {
             .unwrap_or_else(|| panic!("msg/{name}.msg has no Rust mirror"));
         let file = std::fs::read_to_string(dir.join(format!("{name}.msg"))).expect("msg");
         assert_eq!(file, m.definition);
-        assert!(cmake.contains(&format!("\"msg/{name}.msg\"")), "CMakeLists.txt does not generate {name}");
+        assert!(
+            cmake.contains(&format!("\"msg/{name}.msg\"")),
+            "CMakeLists.txt does not generate {name}"
+        );
     }
 }
 
 #[test]
 fn the_parser_catches_a_reordered_field() {
     let parsed = parse_msg("# c\nstring a  # x\nuint32 N=3\nfloat32[4] b\n");
-    assert_eq!(parsed, vec![("string".into(), "a".into()), ("float32[4]".into(), "b".into())]);
+    assert_eq!(
+        parsed,
+        vec![
+            ("string".into(), "a".into()),
+            ("float32[4]".into(), "b".into())
+        ]
+    );
     assert_eq!(ros_type("Vec<Point>"), "geometry_msgs/Point[]");
     assert_eq!(ros_type("[f32; 4]"), "float32[4]");
-    assert_eq!(qualify("SceneObject[]", "manigraph_msgs"), "manigraph_msgs/SceneObject[]");
+    assert_eq!(
+        qualify("SceneObject[]", "manigraph_msgs"),
+        "manigraph_msgs/SceneObject[]"
+    );
 }

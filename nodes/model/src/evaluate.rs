@@ -259,7 +259,10 @@ pub fn ensemble(evaluations: Vec<Evaluation>, schema: &Schema) -> Option<Evaluat
             .unwrap_or(0);
     }
     let truth: Vec<usize> = predictions.iter().map(|p| p.label).collect();
-    let scores: Vec<Vec<f32>> = predictions.iter().map(|p| p.probabilities.clone()).collect();
+    let scores: Vec<Vec<f32>> = predictions
+        .iter()
+        .map(|p| p.probabilities.clone())
+        .collect();
     Some(Evaluation {
         classification: (!predictions.is_empty())
             .then(|| ClassificationReport::compute(&truth, &scores, schema.actions.names())),

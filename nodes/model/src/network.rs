@@ -286,12 +286,12 @@ impl SceneGraphNet {
     pub fn forward_with(&self, batch: &Batch, train: bool, distinct_edge_types: bool) -> Forward {
         let mut classes = batch.x.shallow_clone();
         if let Some(known) = &self.known_classes {
-            classes = classes * known;
+            classes = &classes * known;
         }
         if train && self.config.class_dropout > 0.0 {
             let keep = Tensor::ones([batch.num_nodes, 1], (Kind::Float, tch::Device::Cpu))
                 .bernoulli_float_(1.0 - self.config.class_dropout);
-            classes = classes * keep;
+            classes = &classes * keep;
         }
         let h0 = if self.config.step_features {
             let steps = batch

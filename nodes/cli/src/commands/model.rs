@@ -222,12 +222,20 @@ pub fn run_evaluate(args: &EvaluateArgs) -> Result<()> {
     let models = args
         .model
         .iter()
-        .map(|dir| TrainedModel::load(dir).with_context(|| format!("loading the model {}", dir.display())))
+        .map(|dir| {
+            TrainedModel::load(dir).with_context(|| format!("loading the model {}", dir.display()))
+        })
         .collect::<Result<Vec<_>>>()?;
     let model = &models[0];
     for other in &models[1..] {
-        if other.manifest.window != model.manifest.window || other.manifest.labels != model.manifest.labels {
-            bail!("{} and {} differ in window or labels: not an ensemble", model.manifest.model_id, other.manifest.model_id);
+        if other.manifest.window != model.manifest.window
+            || other.manifest.labels != model.manifest.labels
+        {
+            bail!(
+                "{} and {} differ in window or labels: not an ensemble",
+                model.manifest.model_id,
+                other.manifest.model_id
+            );
         }
     }
     let mut config = model.manifest.training.clone();
@@ -248,21 +256,27 @@ pub fn run_evaluate(args: &EvaluateArgs) -> Result<()> {
             model.manifest.schema.name
         );
     }
-    let evaluations = models.iter().map(|m| evaluate(&m.net, &set, &schema, 256)).collect();
+    let evaluations = models
+        .iter()
+        .map(|m| evaluate(&m.net, &set, &schema, 256))
+        .collect();
     let evaluation = manigraph_model::evaluate::ensemble(evaluations, &schema)
         .context("the models scored different windows")?;
     let description = if models.len() > 1 {
-        format!("{description}, split {:?}, ensemble of {} models", args.split, models.len())
+        format!(
+            "{description}, split {:?}, ensemble of {} models",
+            args.split,
+            models.len()
+        )
     } else {
         format!("{description}, split {:?}", args.split)
     };
-    let model_id = models.iter().map(|m| m.manifest.model_id.as_str()).collect::<Vec<_>>().join("+");
-    let v = evaluation_json(
-        &evaluation,
-        &model_id,
-        &description,
-        args.with_predictions,
-    );
+    let model_id = models
+        .iter()
+        .map(|m| m.manifest.model_id.as_str())
+        .collect::<Vec<_>>()
+        .join("+");
+    let v = evaluation_json(&evaluation, &model_id, &description, args.with_predictions);
     if let Some(parent) = args.json.parent().filter(|p| !p.as_os_str().is_empty()) {
         std::fs::create_dir_all(parent)
             .with_context(|| format!("creating {}", parent.display()))?;
