@@ -17,6 +17,7 @@ label_smoothing: 0.1
 class_balanced: false
 seed: 0
 threads: 1
+selection: action-and-reconstruction   # an end-to-end checkpoint must reconstruct too
 model:
   hidden: 64
   edge_hidden: 64

@@ -180,7 +180,20 @@ pub struct TrainConfig {
     pub validation_take: u32,
     /// Bimacs: drop 2 of 3 idle and hold windows from training.
     pub drop_idle_hold: bool,
+    /// The validation score that picks the checkpoint.
+    pub selection: Selection,
     pub model: ModelConfig,
+}
+
+/// Which validation score picks the checkpoint (and drives early stopping).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Selection {
+    /// Weighted F1 of the action (adjacency AUC when there is no action head).
+    WeightedF1,
+    /// Mean of weighted F1, adjacency AUC, share of graphs with the exact node count and
+    /// node-class accuracy (those that exist): an end-to-end model must do both jobs.
+    ActionAndReconstruction,
 }
 
 impl Default for TrainConfig {
@@ -206,6 +219,7 @@ impl Default for TrainConfig {
             test_subject: None,
             validation_take: 9,
             drop_idle_hold: true,
+            selection: Selection::WeightedF1,
             model: ModelConfig::default(),
         }
     }

@@ -9,7 +9,7 @@ use serde::{Deserialize, Serialize};
 use tch::nn::{self, OptimizerConfig, VarStore};
 use tch::{Device, Tensor};
 
-use crate::config::{LrSchedule, Objective, TrainConfig};
+use crate::config::{LrSchedule, Objective, Selection, TrainConfig};
 use crate::data::PreparedData;
 use crate::error::{ModelError, Result};
 use crate::evaluate::{Evaluation, evaluate};
@@ -97,11 +97,21 @@ fn restore(vs: &VarStore, saved: &[(String, Tensor)]) {
     });
 }
 
-fn selection_score(evaluation: &Evaluation) -> f64 {
-    match (&evaluation.classification, &evaluation.reconstruction) {
-        (Some(c), _) => c.weighted.f1,
-        (None, Some(r)) => r.auc,
-        (None, None) => 0.0,
+fn selection_score(evaluation: &Evaluation, selection: Selection) -> f64 {
+    match (
+        selection,
+        &evaluation.classification,
+        &evaluation.reconstruction,
+    ) {
+        (Selection::ActionAndReconstruction, c, Some(r)) => {
+            let mut terms = vec![r.auc, r.nodes_within.first().map_or(0.0, |x| x.1)];
+            terms.extend(r.node_class_accuracy);
+            terms.extend(c.as_ref().map(|c| c.weighted.f1));
+            terms.iter().sum::<f64>() / terms.len() as f64
+        }
+        (_, Some(c), _) => c.weighted.f1,
+        (_, None, Some(r)) => r.auc,
+        (_, None, None) => 0.0,
     }
 }
 
@@ -237,7 +247,7 @@ pub fn train(
             batches += 1;
         }
         let validation = evaluate(&net, &data.validation, schema, 256);
-        let score = selection_score(&validation);
+        let score = selection_score(&validation, config.selection);
         let n = batches.max(1) as f64;
         let log = EpochLog {
             epoch,
