@@ -1,0 +1,118 @@
+//! The online predictor (messages in, one window at a time) says exactly what offline
+//! evaluation says about the same windows, with the committed model.
+
+use manigraph_bridge::{message_from_graph, nanos_to_time};
+use manigraph_core::settings::maniac_dir;
+use manigraph_datasets::maniac::{ManiacDataset, Split};
+use manigraph_gnn_predictor::{Predictor, PredictorConfig, PredictorError};
+use manigraph_model::data::WindowSet;
+use manigraph_model::evaluate::evaluate;
+use manigraph_model::manifest::TrainedModel;
+
+fn committed_model() -> TrainedModel {
+    let dir =
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../models/maniac-ours-action-w4");
+    TrainedModel::load(&dir).unwrap_or_else(|e| panic!("committed model: {e}"))
+}
+
+#[test]
+fn online_predictions_equal_offline_evaluation() {
+    let ds = ManiacDataset::load(&maniac_dir()).expect("MANIAC");
+    let model = committed_model();
+    let window = model.manifest.window;
+    let sequences = ds.sequences(Split::Test);
+    // Offline: the evaluation path over the demo-bounded windows.
+    let mut offline_set = WindowSet::default();
+    let planned = manigraph_core::window::plan_windows(
+        &sequences,
+        window,
+        manigraph_core::window::WindowMode::DemoBounded,
+    );
+    for w in &planned {
+        offline_set.graphs.push(manigraph_core::window::materialise(
+            &sequences,
+            w,
+            ds.schema.temporal_relation,
+        ));
+        offline_set.labels.push(w.label);
+    }
+    let offline = evaluate(&model.net, &offline_set, &ds.schema, 64);
+
+    // Online: every keyframe as a message, one demonstration after the other.
+    let mut predictor =
+        Predictor::new(&PredictorConfig::default(), committed_model()).expect("predictor");
+    let mut online = Vec::new();
+    for s in &sequences {
+        predictor.reset();
+        for (k, g) in s.graphs.iter().enumerate() {
+            let msg = message_from_graph(
+                g,
+                &ds.schema,
+                nanos_to_time(1_000_000 * (k as i64 + 1)),
+                true,
+            );
+            if let Some(p) = predictor.process(&msg).expect("valid message") {
+                online.push(p);
+            }
+        }
+    }
+    assert_eq!(online.len(), offline.predictions.len());
+    for (on, off) in online.iter().zip(&offline.predictions) {
+        assert_eq!(on.window_size as usize, window);
+        assert_eq!(on.labels[off.predicted], on.action);
+        let diff = on
+            .probabilities
+            .iter()
+            .zip(&off.probabilities)
+            .map(|(a, b)| (a - b).abs())
+            .fold(0.0f32, f32::max);
+        assert!(diff < 1e-5, "online and offline differ by {diff}");
+    }
+}
+
+#[test]
+fn bad_and_out_of_order_messages_are_errors_and_the_predictor_goes_on() {
+    let ds = ManiacDataset::load(&maniac_dir()).expect("MANIAC");
+    let mut predictor =
+        Predictor::new(&PredictorConfig::default(), committed_model()).expect("predictor");
+    let graphs = &ds.sequences(Split::Test)[0].graphs;
+    let msg = |k: usize, stamp: i64| {
+        message_from_graph(&graphs[k], &ds.schema, nanos_to_time(stamp), true)
+    };
+    let mut bad = msg(0, 10);
+    bad.objects[0].class_name = "Spaceship".into();
+    assert!(matches!(
+        predictor.process(&bad),
+        Err(PredictorError::BadMessage(_))
+    ));
+    let mut outputs = 0;
+    for k in 0..6 {
+        outputs += usize::from(
+            predictor
+                .process(&msg(k, 100 + k as i64))
+                .expect("valid")
+                .is_some(),
+        );
+    }
+    assert_eq!(outputs, 6 - predictor.window() + 1);
+    assert!(matches!(
+        predictor.process(&msg(6, 50)),
+        Err(PredictorError::OutOfOrder { .. })
+    ));
+    // Not a keyframe: ignored by default.
+    let mut not_key = msg(6, 500);
+    not_key.keyframe = false;
+    assert_eq!(predictor.process(&not_key), Ok(None));
+    assert!(predictor.process(&msg(6, 600)).expect("valid").is_some());
+    let e = Predictor::new(
+        &PredictorConfig {
+            window: 3,
+            ..Default::default()
+        },
+        committed_model(),
+    )
+    .err();
+    assert!(matches!(e, Some(PredictorError::WindowMismatch { .. })));
+    let _: PredictorConfig = serde_yaml_ng::from_str("keyframes_only: false\n").expect("yaml");
+    assert!(serde_yaml_ng::from_str::<PredictorConfig>("keyframe_only: false\n").is_err());
+}
