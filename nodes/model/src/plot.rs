@@ -87,16 +87,20 @@ pub fn training_curves(
         .draw()
         .map_err(|e| plot_error(path, e))?;
     let palette = [BLUE, RED, GREEN, MAGENTA, CYAN, BLACK];
+    // Epoch numbers start at 1.
+    let line = |s: &Series, color: RGBColor| {
+        let points: Vec<(f64, f64)> = s
+            .values
+            .iter()
+            .enumerate()
+            .map(|(i, v)| ((i + 1) as f64, *v))
+            .collect();
+        LineSeries::new(points, color.stroke_width(2))
+    };
     for (k, s) in losses.iter().enumerate() {
         let color = palette[k % palette.len()];
         chart
-            .draw_series(LineSeries::new(
-                s.values
-                    .iter()
-                    .enumerate()
-                    .map(|(i, v)| ((i + 1) as f64, *v)),
-                color.stroke_width(2),
-            ))
+            .draw_series(line(s, color))
             .map_err(|e| plot_error(path, e))?
             .label(s.name)
             .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], color));
@@ -104,13 +108,7 @@ pub fn training_curves(
     for (k, s) in scores.iter().enumerate() {
         let color = palette[(k + losses.len()) % palette.len()];
         chart
-            .draw_secondary_series(LineSeries::new(
-                s.values
-                    .iter()
-                    .enumerate()
-                    .map(|(i, v)| ((i + 1) as f64, *v)),
-                color.stroke_width(2),
-            ))
+            .draw_secondary_series(line(s, color))
             .map_err(|e| plot_error(path, e))?
             .label(s.name)
             .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], color));
