@@ -398,3 +398,53 @@ pub fn write_history(dir: &Path, title: &str, history: &[EpochLog]) -> Result<()
         &scores,
     )
 }
+
+/// Times training steps (forward, backward, Adam step) of a freshly initialised network
+/// over the first `max_batches` training batches, with or without the edge-type speed-up.
+/// Returns (mean seconds per step, batches per epoch).
+pub fn time_training_steps(
+    config: &TrainConfig,
+    data: &PreparedData,
+    distinct_edge_types: bool,
+    max_batches: usize,
+) -> Result<(f64, usize)> {
+    tch::set_num_threads(config.threads.max(1));
+    tch::manual_seed(config.seed as i64);
+    let schema = &data.schema;
+    let shape = NetworkShape {
+        num_classes: schema.objects.len() as i64,
+        num_relations: schema.relations.len() as i64,
+        num_actions: schema.actions.len() as i64,
+        max_nodes: data.train.max_nodes() as i64,
+        window: config.window.max(1) as i64,
+    };
+    let vs = VarStore::new(Device::Cpu);
+    let net = SceneGraphNet::new(
+        &vs.root(),
+        &config.model,
+        shape,
+        config.objective != Objective::Reconstruction,
+    )?;
+    let mut optimizer = nn::Adam::default().build(&vs, config.learning_rate)?;
+    let indices: Vec<usize> = (0..data.train.len()).collect();
+    let batches: Vec<&[usize]> = indices.chunks(config.batch_size.max(1)).collect();
+    let mut seconds = Vec::new();
+    for chunk in batches.iter().take(max_batches.max(1)) {
+        let started = Instant::now();
+        let refs: Vec<_> = chunk
+            .iter()
+            .map(|&i| (&data.train.graphs[i], Some(data.train.labels[i])))
+            .collect();
+        let batch = net.batch(&refs, schema);
+        let out = net.forward_with(&batch, true, distinct_edge_types);
+        let (loss, _) = total_loss(&out, &batch, config, None);
+        optimizer.zero_grad();
+        loss.backward();
+        optimizer.step();
+        seconds.push(started.elapsed().as_secs_f64());
+    }
+    Ok((
+        seconds.iter().sum::<f64>() / seconds.len().max(1) as f64,
+        batches.len(),
+    ))
+}

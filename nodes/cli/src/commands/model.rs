@@ -82,9 +82,13 @@ pub struct BenchArgs {
     /// Inference repetitions for the latency percentiles.
     #[arg(long, default_value_t = 2000)]
     pub iterations: usize,
-    /// Training epochs timed per variant.
+    /// Epochs to train the network whose inference is timed.
     #[arg(long, default_value_t = 3)]
     pub epochs: usize,
+    /// Training steps timed on the (slow) per-edge path; the speed-up path times a whole
+    /// epoch of steps.
+    #[arg(long, default_value_t = 8)]
+    pub per_edge_steps: usize,
     /// Write the results as JSON here too.
     #[arg(long)]
     pub json: Option<PathBuf>,
@@ -329,14 +333,22 @@ pub fn run_bench(args: &BenchArgs) -> Result<()> {
     results.insert("config".into(), json!(args.config));
     results.insert("threads".into(), json!(config.threads));
     results.insert("training_windows".into(), json!(data.train.len()));
+    // One trained network serves both paths' inference timings (same weights).
+    let mut c = config.clone();
+    c.epochs = args.epochs;
+    c.patience = usize::MAX;
+    c.model.edge_type_speedup = true;
+    let outcome = train(&c, &data, "bench", false)?;
     for speedup in [true, false] {
-        let mut c = config.clone();
-        c.model.edge_type_speedup = speedup;
-        c.epochs = args.epochs;
-        c.patience = usize::MAX;
-        let outcome = train(&c, &data, "bench", false)?;
-        let mut epoch_seconds: Vec<f64> = outcome.history.iter().map(|h| h.seconds).collect();
-        epoch_seconds.sort_by(f64::total_cmp);
+        // The per-edge path builds one C_in x C_out matrix per edge: time a few steps.
+        let steps = if speedup {
+            usize::MAX
+        } else {
+            args.per_edge_steps
+        };
+        let (step_seconds, batches) =
+            manigraph_model::train::time_training_steps(&c, &data, speedup, steps)?;
+        let epoch_seconds = step_seconds * batches as f64;
         let net = &outcome.model.net;
         let one: Vec<_> = (0..data.test.len().min(64))
             .map(|i| (&data.test.graphs[i], None))
@@ -368,8 +380,9 @@ pub fn run_bench(args: &BenchArgs) -> Result<()> {
             "per_edge"
         };
         let entry = json!({
-            "train_epoch_seconds_median": percentile(&epoch_seconds, 0.5),
-            "train_epoch_seconds_all": epoch_seconds,
+            "train_step_ms_mean": step_seconds * 1e3,
+            "train_batches_per_epoch": batches,
+            "train_epoch_seconds": epoch_seconds,
             "batch1_ms_p50": percentile(&latencies, 0.5),
             "batch1_ms_p99": percentile(&latencies, 0.99),
             "batch64_ms_p50": percentile(&batch64, 0.5),
