@@ -126,13 +126,11 @@ impl ReconstructionAccumulator {
             self.predicted_nodes.push(predicted_nodes);
             if let Some((rel_p, rel_t)) = &relations {
                 for (pair, _) in truth.iter().enumerate().filter(|(_, exists)| **exists) {
-                    {
-                        let base = (g * n * n + pair) * r;
-                        self.relation_total += 1;
-                        let all_right =
-                            (0..r).all(|k| (rel_p[base + k] > 0.5) == (rel_t[base + k] > 0.5));
-                        self.relation_hits += usize::from(all_right);
-                    }
+                    let base = (g * n * n + pair) * r;
+                    self.relation_total += 1;
+                    let all_right =
+                        (0..r).all(|k| (rel_p[base + k] > 0.5) == (rel_t[base + k] > 0.5));
+                    self.relation_hits += usize::from(all_right);
                 }
             }
         }
