@@ -88,7 +88,8 @@ impl TrainedModel {
         };
         let text = std::fs::read_to_string(&path).map_err(|e| ModelError::io(&path, e))?;
         let mut de = serde_json::Deserializer::from_str(&text);
-        let manifest: Manifest = serde_path_to_error_free(&mut de).map_err(bad)?;
+        let manifest: Manifest = serde_path_to_error::deserialize(&mut de)
+            .map_err(|e| bad(format!("at JSON path {}: {}", e.path(), e.inner())))?;
         if manifest.format != MANIFEST_FORMAT {
             return Err(bad(format!(
                 "format {:?}, expected {MANIFEST_FORMAT:?}",
@@ -119,10 +120,4 @@ impl TrainedModel {
         vs.load(&weights)?;
         Ok(Self { vs, net, manifest })
     }
-}
-
-fn serde_path_to_error_free(
-    de: &mut serde_json::Deserializer<serde_json::de::StrRead<'_>>,
-) -> std::result::Result<Manifest, String> {
-    Manifest::deserialize(de).map_err(|e| e.to_string())
 }

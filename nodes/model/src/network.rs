@@ -21,6 +21,19 @@ pub struct NetworkShape {
     pub window: i64,
 }
 
+impl NetworkShape {
+    /// The sizes a network for `schema` needs, with `max_nodes` decoder slots.
+    pub fn for_schema(schema: &manigraph_core::Schema, max_nodes: i64, window: usize) -> Self {
+        Self {
+            num_classes: schema.objects.len() as i64,
+            num_relations: schema.relations.len() as i64,
+            num_actions: schema.actions.len() as i64,
+            max_nodes,
+            window: window.max(1) as i64,
+        }
+    }
+}
+
 #[derive(Debug)]
 enum Head {
     ThesisLstm {

@@ -166,13 +166,7 @@ pub fn train(
     } else {
         data.train.max_nodes() as i64
     };
-    let shape = NetworkShape {
-        num_classes: schema.objects.len() as i64,
-        num_relations: schema.relations.len() as i64,
-        num_actions: schema.actions.len() as i64,
-        max_nodes,
-        window: config.window.max(1) as i64,
-    };
+    let shape = NetworkShape::for_schema(schema, max_nodes, config.window);
     let vs = VarStore::new(Device::Cpu);
     let with_head = config.objective != Objective::Reconstruction;
     let mut net = SceneGraphNet::new(&vs.root(), &config.model, shape, with_head)?;
@@ -411,13 +405,7 @@ pub fn time_training_steps(
     tch::set_num_threads(config.threads.max(1));
     tch::manual_seed(config.seed as i64);
     let schema = &data.schema;
-    let shape = NetworkShape {
-        num_classes: schema.objects.len() as i64,
-        num_relations: schema.relations.len() as i64,
-        num_actions: schema.actions.len() as i64,
-        max_nodes: data.train.max_nodes() as i64,
-        window: config.window.max(1) as i64,
-    };
+    let shape = NetworkShape::for_schema(schema, data.train.max_nodes() as i64, config.window);
     let vs = VarStore::new(Device::Cpu);
     let net = SceneGraphNet::new(
         &vs.root(),
