@@ -1,9 +1,9 @@
 #!/usr/bin/env bash
-# The main job on its built-in default input: sets up, then prints the MANIAC statistics
-# (graphs per split and action, and demo-bounded windows of 4 graphs) from the shared data.
+# The main job on its built-in default input: sets up, then runs launch_scripts/demo_maniac.yaml
+# inside the private loopback-only network namespace: the MANIAC test split is replayed on
+# /scene_graph, the GNN predictor (committed model) publishes /action_prediction and prints
+# each prediction; the launcher stops both when the replay ends.
 set -euo pipefail
 source "$(dirname "${BASH_SOURCE[0]}")/common.sh"
 bash "$REPO_ROOT/scripts/setup.sh"
-cd "$REPO_ROOT"
-exec ./target/release/manigraph dataset stats --dataset maniac \
-  --root "$MANIGRAPH_SHARED/datasets/maniac" --window 4 "$@"
+exec bash "$REPO_ROOT/launch_scripts/demo_maniac.sh" "$@"

@@ -45,6 +45,9 @@ if [ ! -f /usr/share/fonts/truetype/dejavu/DejaVuSans.ttf ]; then
   apt-get update -qq && apt-get install -y -qq fonts-dejavu-core >/dev/null
 fi
 
+# ROS 2 peers (rclpy, rosbags) and our msgs/ built with rosidl, for the interop tests.
+bash "$REPO_ROOT/scripts/setup_ros.sh"
+
 log "building the workspace (release)"
 cargo build --release --workspace --quiet
 log "setup done"

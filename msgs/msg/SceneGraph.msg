@@ -6,3 +6,6 @@ Relation[] relations
 bool keyframe
 # Capture stamps of the source frames the graph was built from (colour, depth, ...).
 builtin_interfaces/Time[] source_stamps
+# Recording (demonstration, take) the graph belongs to; when it changes, a window of graphs
+# starts afresh. Empty for a live camera.
+string recording_id

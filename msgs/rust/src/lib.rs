@@ -103,6 +103,7 @@ ros_message! {
         relations: Vec<Relation>,
         keyframe: bool,
         source_stamps: Vec<Time>,
+        recording_id: String,
     }
 }
 
@@ -153,6 +154,118 @@ ros_message! {
     }
 }
 
+ros_message! {
+    /// builtin_interfaces/Duration
+    Duration in "builtin_interfaces" from "../std_msg/Duration.msg" { sec: i32, nanosec: u32 }
+}
+
+ros_message! {
+    /// std_msgs/ColorRGBA
+    ColorRGBA in "std_msgs" from "../std_msg/ColorRGBA.msg" { r: f32, g: f32, b: f32, a: f32 }
+}
+
+ros_message! {
+    /// sensor_msgs/Image: `data` holds `step * height` bytes.
+    Image in "sensor_msgs" from "../std_msg/Image.msg" {
+        header: Header,
+        height: u32,
+        width: u32,
+        encoding: String,
+        is_bigendian: u8,
+        step: u32,
+        data: Vec<u8>,
+    }
+}
+
+ros_message! {
+    /// sensor_msgs/RegionOfInterest
+    RegionOfInterest in "sensor_msgs" from "../std_msg/RegionOfInterest.msg" {
+        x_offset: u32,
+        y_offset: u32,
+        height: u32,
+        width: u32,
+        do_rectify: bool,
+    }
+}
+
+ros_message! {
+    /// sensor_msgs/CameraInfo: `k` 3x3, `r` 3x3, `p` 3x4, all row-major.
+    CameraInfo in "sensor_msgs" from "../std_msg/CameraInfo.msg" {
+        header: Header,
+        height: u32,
+        width: u32,
+        distortion_model: String,
+        d: Vec<f64>,
+        k: [f64; 9],
+        r: [f64; 9],
+        p: [f64; 12],
+        binning_x: u32,
+        binning_y: u32,
+        roi: RegionOfInterest,
+    }
+}
+
+ros_message! {
+    /// sensor_msgs/CompressedImage
+    CompressedImage in "sensor_msgs" from "../std_msg/CompressedImage.msg" {
+        header: Header,
+        format: String,
+        data: Vec<u8>,
+    }
+}
+
+ros_message! {
+    /// visualization_msgs/UVCoordinate
+    UVCoordinate in "visualization_msgs" from "../std_msg/UVCoordinate.msg" { u: f32, v: f32 }
+}
+
+ros_message! {
+    /// visualization_msgs/MeshFile
+    MeshFile in "visualization_msgs" from "../std_msg/MeshFile.msg" { filename: String, data: Vec<u8> }
+}
+
+ros_message! {
+    /// visualization_msgs/Marker (constants: [`Marker::CUBE`], [`Marker::ADD`], ...).
+    Marker in "visualization_msgs" from "../std_msg/Marker.msg" {
+        header: Header,
+        ns: String,
+        id: i32,
+        /// `type` in the .msg (a Rust keyword).
+        r#type: i32,
+        action: i32,
+        pose: Pose,
+        scale: Vector3,
+        color: ColorRGBA,
+        lifetime: Duration,
+        frame_locked: bool,
+        points: Vec<Point>,
+        colors: Vec<ColorRGBA>,
+        texture_resource: String,
+        texture: CompressedImage,
+        uv_coordinates: Vec<UVCoordinate>,
+        text: String,
+        mesh_resource: String,
+        mesh_file: MeshFile,
+        mesh_use_embedded_materials: bool,
+    }
+}
+
+impl Marker {
+    pub const ARROW: i32 = 0;
+    pub const CUBE: i32 = 1;
+    pub const SPHERE: i32 = 2;
+    pub const LINE_LIST: i32 = 5;
+    pub const TEXT_VIEW_FACING: i32 = 9;
+    pub const ADD: i32 = 0;
+    pub const DELETE: i32 = 2;
+    pub const DELETEALL: i32 = 3;
+}
+
+ros_message! {
+    /// visualization_msgs/MarkerArray
+    MarkerArray in "visualization_msgs" from "../std_msg/MarkerArray.msg" { markers: Vec<Marker> }
+}
+
 /// Metadata of one mirrored message.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct MessageInfo {
@@ -188,4 +301,96 @@ pub const REGISTRY: &[MessageInfo] = &[
     info::<HandDetection>(),
     info::<ObjectPose>(),
     info::<ObjectPoseArray>(),
+    info::<Duration>(),
+    info::<ColorRGBA>(),
+    info::<Image>(),
+    info::<RegionOfInterest>(),
+    info::<CameraInfo>(),
+    info::<CompressedImage>(),
+    info::<UVCoordinate>(),
+    info::<MeshFile>(),
+    info::<Marker>(),
+    info::<MarkerArray>(),
 ];
+
+/// The mirrored message with this full type name (`pkg/msg/Name` or `pkg/Name`).
+pub fn message_info(type_name: &str) -> Option<&'static MessageInfo> {
+    let (package, name) = split_type_name(type_name)?;
+    REGISTRY
+        .iter()
+        .find(|m| m.package == package && m.name == name)
+}
+
+fn split_type_name(type_name: &str) -> Option<(&str, &str)> {
+    let mut parts = type_name.split('/');
+    let package = parts.next()?;
+    let name = match (parts.next()?, parts.next()) {
+        ("msg", Some(name)) => name,
+        (name, None) => name,
+        _ => return None,
+    };
+    Some((package, name))
+}
+
+const PRIMITIVE_TYPES: [&str; 16] = [
+    "bool", "byte", "char", "float32", "float64", "int8", "uint8", "int16", "uint16", "int32",
+    "uint32", "int64", "uint64", "string", "wstring", "duration",
+];
+
+/// `(type, name)` of every field line of a `.msg` text; comments and constants skipped.
+pub fn parse_fields(definition: &str) -> Vec<(String, String)> {
+    definition
+        .lines()
+        .map(|l| l.split('#').next().unwrap_or("").trim())
+        .filter(|l| !l.is_empty() && !l.contains('='))
+        .filter_map(|l| {
+            let mut parts = l.split_whitespace();
+            Some((parts.next()?.to_owned(), parts.next()?.to_owned()))
+        })
+        .collect()
+}
+
+/// The message types a definition's fields use, as `pkg/Name`, in first-use order
+/// (same-package names qualified with `package`).
+fn direct_dependencies(info: &MessageInfo) -> Vec<String> {
+    let mut deps = Vec::new();
+    for (ty, _) in parse_fields(info.definition) {
+        let base = ty.split('[').next().unwrap_or(&ty);
+        let base = base.split("<=").next().unwrap_or(base);
+        if PRIMITIVE_TYPES.contains(&base) || base.starts_with("string<") {
+            continue;
+        }
+        let qualified = if base.contains('/') {
+            base.to_owned()
+        } else {
+            format!("{}/{base}", info.package)
+        };
+        if !deps.contains(&qualified) {
+            deps.push(qualified);
+        }
+    }
+    deps
+}
+
+/// The rosbag2 `ros2msg` schema of a message: its definition, then every message it uses
+/// (transitively) after a line of 80 `=` and `MSG: pkg/Name`. The error names the first
+/// dependency that has no mirror.
+pub fn schema_text(info: &MessageInfo) -> Result<String, String> {
+    let mut text = info.definition.trim_end().to_owned();
+    text.push('\n');
+    let mut seen: Vec<String> = Vec::new();
+    let mut queue = direct_dependencies(info);
+    while let Some(dep) = (!queue.is_empty()).then(|| queue.remove(0)) {
+        if seen.contains(&dep) {
+            continue;
+        }
+        let dep_info = message_info(&dep).ok_or_else(|| dep.clone())?;
+        text.push_str(&"=".repeat(80));
+        text.push_str(&format!("\nMSG: {dep}\n"));
+        text.push_str(dep_info.definition.trim_end());
+        text.push('\n');
+        queue.extend(direct_dependencies(dep_info));
+        seen.push(dep);
+    }
+    Ok(text)
+}

@@ -1,21 +1,9 @@
 //! Every Rust message struct has exactly the fields of its `.msg` file, in order, with the
 //! matching types; and every `.msg` file of the interface package has a Rust mirror.
 
-use manigraph_msgs::{MessageInfo, REGISTRY};
-
-/// `(type, name)` of each field line of a `.msg` text (comments and constants skipped).
-fn parse_msg(text: &str) -> Vec<(String, String)> {
-    text.lines()
-        .map(|l| l.split('#').next().unwrap_or("").trim())
-        .filter(|l| !l.is_empty() && !l.contains('='))
-        .map(|l| {
-            let mut parts = l.split_whitespace();
-            let ty = parts.next().unwrap_or_default().to_owned();
-            let name = parts.next().unwrap_or_default().to_owned();
-            (ty, name)
-        })
-        .collect()
-}
+use manigraph_msgs::{
+    MessageInfo, REGISTRY, RosMessage, SceneGraph, parse_fields as parse_msg, schema_text,
+};
 
 const PRIMITIVES: [&str; 14] = [
     "bool", "byte", "char", "float32", "float64", "int8", "uint8", "int16", "uint16", "int32",
@@ -135,4 +123,34 @@ fn the_parser_catches_a_reordered_field() {
         qualify("SceneObject[]", "manigraph_msgs"),
         "manigraph_msgs/SceneObject[]"
     );
+}
+
+#[test]
+fn bag_schema_lists_every_dependency_once() {
+    let info = manigraph_msgs::message_info(SceneGraph::TYPE_NAME).expect("registered");
+    let schema = schema_text(info).expect("all dependencies mirrored");
+    assert!(schema.starts_with(SceneGraph::DEFINITION.trim_end()));
+    let separator = "=".repeat(80);
+    let deps: Vec<&str> = schema
+        .lines()
+        .filter_map(|l| l.strip_prefix("MSG: "))
+        .collect();
+    assert_eq!(
+        deps,
+        [
+            "std_msgs/Header",
+            "manigraph_msgs/SceneObject",
+            "manigraph_msgs/Relation",
+            "builtin_interfaces/Time",
+            "geometry_msgs/Pose",
+            "geometry_msgs/Vector3",
+            "geometry_msgs/Point",
+            "geometry_msgs/Quaternion",
+        ]
+    );
+    assert_eq!(schema.matches(&separator).count(), deps.len());
+    // Every registered message has a complete schema.
+    for m in REGISTRY {
+        schema_text(m).unwrap_or_else(|dep| panic!("{}: {dep} not mirrored", m.type_name));
+    }
 }

@@ -43,16 +43,16 @@ fn finite(values: &[f64], what: &str) -> Result<(), MessageError> {
     }
 }
 
+/// Camera frame the replayed dataset graphs are stamped in (datasets name none).
+pub const DATASET_FRAME_ID: &str = "camera_color_optical_frame";
+
 /// Converts a message into a single-frame scene graph; its frame number is the header
-/// stamp in nanoseconds and its sequence the header's frame id.
+/// stamp in nanoseconds and its sequence the message's recording id.
 pub fn graph_from_message(
     msg: &SceneGraphMsg,
     schema: &Schema,
 ) -> Result<SceneGraph, MessageError> {
-    let mut graph = SceneGraph::new(
-        msg.header.frame_id.clone(),
-        time_to_nanos(&msg.header.stamp),
-    );
+    let mut graph = SceneGraph::new(msg.recording_id.clone(), time_to_nanos(&msg.header.stamp));
     for (i, o) in msg.objects.iter().enumerate() {
         let class = schema
             .objects
@@ -196,12 +196,13 @@ pub fn message_from_graph(
     SceneGraphMsg {
         header: Header {
             stamp: stamp.clone(),
-            frame_id: graph.sequence.clone(),
+            frame_id: DATASET_FRAME_ID.to_owned(),
         },
         objects,
         relations,
         keyframe,
         source_stamps: vec![stamp],
+        recording_id: graph.sequence.clone(),
     }
 }
 
@@ -233,6 +234,7 @@ mod tests {
         assert_eq!(msg.relations.len(), 2);
         let back = graph_from_message(&msg, &schema).expect("convert");
         assert_eq!(back.frames, vec![1_500_000_000]);
+        assert_eq!(back.sequence, "take_0");
         assert_eq!(back.relations, g.relations);
         assert_eq!(back.objects[0].class, 15);
         let (a, b) = (

@@ -87,7 +87,8 @@ impl Predictor {
         self.last_stamp_ns = None;
     }
 
-    /// Takes one scene graph; returns a prediction once W keyframes are in the window.
+    /// Takes one scene graph; returns a prediction once W keyframes are in the window. A
+    /// graph of another recording than the last one starts a new window.
     pub fn process(
         &mut self,
         msg: &SceneGraphMsg,
@@ -97,6 +98,15 @@ impl Predictor {
         }
         let schema = &self.model.manifest.schema;
         let graph = graph_from_message(msg, schema)?;
+        if self
+            .history
+            .back()
+            .is_some_and(|last| last.sequence != graph.sequence)
+        {
+            // Field by field: `schema` still borrows the model.
+            self.history.clear();
+            self.last_stamp_ns = None;
+        }
         let stamp_ns = time_to_nanos(&msg.header.stamp);
         if let Some(last_ns) = self.last_stamp_ns
             && stamp_ns <= last_ns

@@ -38,12 +38,12 @@ fn online_predictions_equal_offline_evaluation() {
     }
     let offline = evaluate(&model.net, &offline_set, &ds.schema, 64);
 
-    // Online: every keyframe as a message, one demonstration after the other.
+    // Online: every keyframe as a message, one demonstration after the other; a new
+    // recording id starts a new window by itself.
     let mut predictor =
         Predictor::new(&PredictorConfig::default(), committed_model()).expect("predictor");
     let mut online = Vec::new();
     for s in &sequences {
-        predictor.reset();
         for (k, g) in s.graphs.iter().enumerate() {
             let msg = message_from_graph(
                 g,

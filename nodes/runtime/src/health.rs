@@ -1,0 +1,114 @@
+//! Per-node health counters (received, published, dropped, errors, processing latency),
+//! logged every period and once at the end.
+
+use std::time::{Duration, Instant};
+
+#[derive(Debug)]
+pub struct Health {
+    node: String,
+    period: Option<Duration>,
+    last_log: Instant,
+    pub received: u64,
+    pub published: u64,
+    pub dropped: u64,
+    pub errors: u64,
+    /// Processing latencies since the last log.
+    latencies_us: Vec<u64>,
+}
+
+/// Latency percentiles of one period.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LatencySummary {
+    pub count: usize,
+    pub p50_us: u64,
+    pub p99_us: u64,
+    pub max_us: u64,
+}
+
+impl Health {
+    pub fn new(node: &str, period: Option<Duration>) -> Self {
+        Self {
+            node: node.to_owned(),
+            period,
+            last_log: Instant::now(),
+            received: 0,
+            published: 0,
+            dropped: 0,
+            errors: 0,
+            latencies_us: Vec::new(),
+        }
+    }
+
+    pub fn record_latency(&mut self, latency: Duration) {
+        self.latencies_us
+            .push(u64::try_from(latency.as_micros()).unwrap_or(u64::MAX));
+    }
+
+    pub fn latency_summary(&self) -> Option<LatencySummary> {
+        let mut sorted = self.latencies_us.clone();
+        if sorted.is_empty() {
+            return None;
+        }
+        sorted.sort_unstable();
+        let at = |q: f64| sorted[((sorted.len() - 1) as f64 * q).round() as usize];
+        Some(LatencySummary {
+            count: sorted.len(),
+            p50_us: at(0.5),
+            p99_us: at(0.99),
+            max_us: at(1.0),
+        })
+    }
+
+    /// Logs the counters when the period has passed (call it from the node's loop).
+    pub fn maybe_log(&mut self) {
+        if let Some(period) = self.period
+            && self.last_log.elapsed() >= period
+        {
+            self.log();
+        }
+    }
+
+    /// Logs the counters now and starts a new latency period.
+    pub fn log(&mut self) {
+        let latency = self
+            .latency_summary()
+            .map(|l| {
+                format!(
+                    "latency p50 {} us p99 {} us max {} us",
+                    l.p50_us, l.p99_us, l.max_us
+                )
+            })
+            .unwrap_or_else(|| "no latency samples".into());
+        tracing::info!(
+            node = %self.node,
+            received = self.received,
+            published = self.published,
+            dropped = self.dropped,
+            errors = self.errors,
+            "health: {latency}"
+        );
+        self.latencies_us.clear();
+        self.last_log = Instant::now();
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn percentiles_of_known_latencies() {
+        let mut health = Health::new("test", None);
+        assert_eq!(health.latency_summary(), None);
+        for us in 1..=100 {
+            health.record_latency(Duration::from_micros(us));
+        }
+        let summary = health.latency_summary().expect("samples");
+        assert_eq!(summary.count, 100);
+        assert_eq!(summary.p50_us, 51);
+        assert_eq!(summary.p99_us, 99);
+        assert_eq!(summary.max_us, 100);
+        health.log();
+        assert_eq!(health.latency_summary(), None);
+    }
+}

@@ -1,0 +1,356 @@
+//! The ROS 2 node graph against real peers, each test inside its own private loopback-only
+//! network namespace: our predictor's predictions reach an rclpy subscriber and equal
+//! `manigraph evaluate`; an rclpy publisher drives our predictor; a late joiner gets the
+//! latest prediction; a predictor killed with SIGKILL and restarted resumes within 2 s.
+
+use std::io::{BufRead, BufReader};
+use std::process::{Command, Stdio};
+use std::sync::mpsc;
+use std::time::{Duration, Instant};
+
+use manigraph_system_tests::{
+    ChildGuard, in_private_network, ros_python, workspace_bin, workspace_root,
+};
+use serde_json::Value;
+
+const MODEL: &str = "models/maniac-ours-action-w4";
+
+/// Writes a node config file and returns its path.
+fn config(dir: &std::path::Path, name: &str, text: &str) -> String {
+    let path = dir.join(name);
+    std::fs::write(&path, text).expect("write config");
+    path.display().to_string()
+}
+
+/// `manigraph evaluate --with-predictions` of the committed model on the MANIAC test split.
+fn offline_predictions(dir: &std::path::Path) -> Vec<Value> {
+    let out = dir.join("offline.json");
+    let status = Command::new(workspace_bin("manigraph"))
+        .args([
+            "evaluate",
+            "--model",
+            MODEL,
+            "--dataset",
+            "maniac",
+            "--split",
+            "test",
+        ])
+        .arg("--root")
+        .arg(manigraph_core::settings::maniac_dir())
+        .arg("--json")
+        .arg(&out)
+        .arg("--with-predictions")
+        .current_dir(workspace_root())
+        .stdout(Stdio::null())
+        .status()
+        .expect("run manigraph evaluate");
+    assert!(status.success());
+    let v: Value =
+        serde_json::from_str(&std::fs::read_to_string(out).expect("read")).expect("json");
+    v["predictions"].as_array().expect("predictions").clone()
+}
+
+fn assert_same_prediction(online: &Value, offline: &Value, k: usize) {
+    let labels = online["labels"].as_array().expect("labels");
+    let predicted = offline["predicted"].as_u64().expect("predicted") as usize;
+    assert_eq!(
+        online["action"], labels[predicted],
+        "prediction {k}: action"
+    );
+    let on = online["probabilities"].as_array().expect("probabilities");
+    let off = offline["probabilities"].as_array().expect("probabilities");
+    assert_eq!(on.len(), off.len());
+    for (a, b) in on.iter().zip(off) {
+        let (a, b) = (a.as_f64().expect("f"), b.as_f64().expect("f"));
+        assert!(
+            (a - b).abs() < 1e-5,
+            "prediction {k}: probability {a} vs {b}"
+        );
+    }
+}
+
+#[test]
+fn online_demo_reaches_rclpy_and_equals_offline_evaluation() {
+    if !in_private_network("online_demo_reaches_rclpy_and_equals_offline_evaluation") {
+        return;
+    }
+    let dir = tempfile::tempdir().expect("tempdir");
+    let offline = offline_predictions(dir.path());
+    assert_eq!(offline.len(), 307);
+    let predictor = config(
+        dir.path(),
+        "predictor.yaml",
+        &format!("ros: {{health_period_s: 0}}\nmodel: {MODEL}\nprint_predictions: false\n"),
+    );
+    let replay = config(
+        dir.path(),
+        "replay.yaml",
+        "ros: {health_period_s: 0}\nreplay:\n  rate_hz: 200\n  wait_for_subscribers: 1\n",
+    );
+    // The demo's node graph plus the rclpy listener, under our launcher.
+    let launch = config(
+        dir.path(),
+        "launch.yaml",
+        &format!(
+            r#"
+environment: {{ROS_AUTOMATIC_DISCOVERY_RANGE: LOCALHOST}}
+nodes:
+  - name: gnn_predictor
+    executable: gnn_predictor
+    args: [--config, {predictor}]
+  - name: listener
+    executable: bash
+    args: [-c, 'source .deps/ros-env.sh && exec python -u examples/python/action_listener.py --json --count 307 --timeout 60']
+  - name: scene_graph_replay
+    executable: scene_graph_replay
+    args: [--config, {replay}]
+    start_delay_s: 1.0
+    on_exit: ignore
+"#
+        ),
+    );
+    let output = Command::new(workspace_bin("manigraph_launch"))
+        .arg(&launch)
+        .current_dir(workspace_root())
+        .output()
+        .expect("run the launcher");
+    let stdout = String::from_utf8_lossy(&output.stdout);
+    assert!(output.status.success(), "launch failed:\n{stdout}");
+    let online: Vec<Value> = stdout
+        .lines()
+        .filter_map(|l| l.strip_prefix("[listener] {"))
+        .map(|l| serde_json::from_str(&format!("{{{l}")).expect("listener JSON"))
+        .collect();
+    assert_eq!(online.len(), 307, "{stdout}");
+    let model_id = serde_json::from_str::<Value>(
+        &std::fs::read_to_string(workspace_root().join(MODEL).join("manifest.json"))
+            .expect("manifest"),
+    )
+    .expect("json")["model_id"]
+        .clone();
+    for (k, (on, off)) in online.iter().zip(&offline).enumerate() {
+        assert_same_prediction(on, off, k);
+        assert_eq!(on["window_size"], 4);
+        assert_eq!(on["model_id"], model_id);
+        let stamps = on["window_stamps"].as_array().expect("stamps");
+        assert_eq!(stamps.len(), 4);
+        assert_eq!(
+            stamps[3], on["stamp"],
+            "newest window stamp is the header stamp"
+        );
+    }
+    assert!(
+        stdout.contains("[launch]   listener: exited normally"),
+        "{stdout}"
+    );
+}
+
+#[test]
+fn rclpy_publisher_drives_the_predictor() {
+    if !in_private_network("rclpy_publisher_drives_the_predictor") {
+        return;
+    }
+    let dir = tempfile::tempdir().expect("tempdir");
+    let offline = offline_predictions(dir.path());
+    // The first two test demonstrations as messages, written for the Python publisher.
+    let ds =
+        manigraph_datasets::maniac::ManiacDataset::load(&manigraph_core::settings::maniac_dir())
+            .expect("MANIAC");
+    let demos: Vec<_> = ds
+        .demonstrations(manigraph_datasets::maniac::Split::Test)
+        .take(2)
+        .collect();
+    let mut lines = String::new();
+    let mut stamp = 1_000_000_000i64;
+    for demo in &demos {
+        for graph in &demo.keyframes {
+            stamp += 10_000_000;
+            let msg = manigraph_bridge::message_from_graph(
+                graph,
+                &ds.schema,
+                manigraph_bridge::nanos_to_time(stamp),
+                true,
+            );
+            lines.push_str(&serde_json::to_string(&msg).expect("json"));
+            lines.push('\n');
+        }
+    }
+    let expected: usize = demos
+        .iter()
+        .map(|d| d.keyframes.len().saturating_sub(3))
+        .sum();
+    let messages = dir.path().join("messages.jsonl");
+    std::fs::write(&messages, lines).expect("write");
+    let predictor_config = config(
+        dir.path(),
+        "predictor.yaml",
+        &format!("ros: {{health_period_s: 0}}\nmodel: {MODEL}\n"),
+    );
+    let mut predictor = ChildGuard::spawn(
+        Command::new(workspace_bin("gnn_predictor"))
+            .args(["--config", &predictor_config])
+            .current_dir(workspace_root())
+            .stdout(Stdio::piped())
+            .stderr(Stdio::null()),
+    );
+    let publisher = ros_python("tests/python/publish_scene_graphs.py")
+        .arg(&messages)
+        .args(["--rate-hz", "100"])
+        .output()
+        .expect("run the rclpy publisher");
+    assert!(
+        publisher.status.success(),
+        "rclpy publisher: {}",
+        String::from_utf8_lossy(&publisher.stderr)
+    );
+    std::thread::sleep(Duration::from_millis(500));
+    let stdout = predictor.0.stdout.take().expect("stdout");
+    predictor.interrupt();
+    let printed: Vec<String> = BufReader::new(stdout)
+        .lines()
+        .map_while(Result::ok)
+        .filter(|l| l.starts_with("prediction "))
+        .collect();
+    assert_eq!(printed.len(), expected, "{printed:?}");
+    let labels = ds.schema.actions.names();
+    for (k, (line, off)) in printed.iter().zip(&offline).enumerate() {
+        let predicted = off["predicted"].as_u64().expect("predicted") as usize;
+        assert!(
+            line.contains(&format!(" action={} ", labels[predicted])),
+            "prediction {k}: {line}"
+        );
+    }
+}
+
+fn replay_config(dir: &std::path::Path, extra: &str) -> String {
+    config(
+        dir,
+        "replay.yaml",
+        &format!("ros: {{health_period_s: 0}}\nreplay:\n  wait_for_subscribers: 1\n{extra}"),
+    )
+}
+
+#[test]
+fn a_late_joining_subscriber_gets_the_latest_prediction() {
+    if !in_private_network("a_late_joining_subscriber_gets_the_latest_prediction") {
+        return;
+    }
+    let dir = tempfile::tempdir().expect("tempdir");
+    let mut predictor = ChildGuard::spawn(
+        Command::new(workspace_bin("gnn_predictor"))
+            .args(["--model", MODEL])
+            .current_dir(workspace_root())
+            .stdout(Stdio::piped())
+            .stderr(Stdio::null()),
+    );
+    let replay = replay_config(dir.path(), "  rate_hz: 100\n  max_graphs: 30\n");
+    let status = Command::new(workspace_bin("scene_graph_replay"))
+        .args(["--config", &replay])
+        .current_dir(workspace_root())
+        .stderr(Stdio::null())
+        .status()
+        .expect("replay");
+    assert!(status.success());
+    // The replay has ended; only now does the subscriber start.
+    let listener = ros_python("examples/python/action_listener.py")
+        .args(["--json", "--timeout", "4"])
+        .output()
+        .expect("listener");
+    let stdout = predictor.0.stdout.take().expect("stdout");
+    predictor.interrupt();
+    let printed: Vec<String> = BufReader::new(stdout)
+        .lines()
+        .map_while(Result::ok)
+        .filter(|l| l.starts_with("prediction "))
+        .collect();
+    let last_printed = printed.last().expect("the predictor predicted");
+    let received: Vec<Value> = String::from_utf8_lossy(&listener.stdout)
+        .lines()
+        .map(|l| serde_json::from_str(l).expect("json"))
+        .collect();
+    let latest = received
+        .last()
+        .expect("the late joiner received predictions");
+    let stamp = format!(
+        "stamp={}.{:09} ",
+        latest["stamp"][0].as_i64().expect("sec"),
+        latest["stamp"][1].as_i64().expect("nsec")
+    );
+    assert!(
+        last_printed.contains(&stamp),
+        "latest received {stamp} but the last prediction was {last_printed}"
+    );
+}
+
+#[test]
+fn a_killed_predictor_resumes_within_two_seconds_after_restart() {
+    if !in_private_network("a_killed_predictor_resumes_within_two_seconds_after_restart") {
+        return;
+    }
+    let dir = tempfile::tempdir().expect("tempdir");
+    let start_predictor = || {
+        ChildGuard::spawn(
+            Command::new(workspace_bin("gnn_predictor"))
+                .args(["--model", MODEL])
+                .current_dir(workspace_root())
+                .stdout(Stdio::null())
+                .stderr(Stdio::null()),
+        )
+    };
+    let mut predictor = start_predictor();
+    // The replay and the listener run throughout; neither is restarted.
+    let replay = replay_config(dir.path(), "  rate_hz: 50\n  loop: true\n");
+    let _replay = ChildGuard::spawn(
+        Command::new(workspace_bin("scene_graph_replay"))
+            .args(["--config", &replay])
+            .current_dir(workspace_root())
+            .stderr(Stdio::null()),
+    );
+    let mut listener = ChildGuard::spawn(
+        ros_python("examples/python/action_listener.py")
+            .args(["--json", "--timeout", "40"])
+            .stdout(Stdio::piped()),
+    );
+    let (sender, arrivals) = mpsc::channel::<(Instant, Value)>();
+    let stdout = listener.0.stdout.take().expect("stdout");
+    std::thread::spawn(move || {
+        for line in BufReader::new(stdout).lines().map_while(Result::ok) {
+            if let Ok(v) = serde_json::from_str(&line)
+                && sender.send((Instant::now(), v)).is_err()
+            {
+                break;
+            }
+        }
+    });
+    let stamp_of = |v: &Value| {
+        v["stamp"][0].as_i64().unwrap_or(0) * 1_000_000_000 + v["stamp"][1].as_i64().unwrap_or(0)
+    };
+    // Predictions flow...
+    let mut last_stamp = 0;
+    for _ in 0..20 {
+        let (_, v) = arrivals
+            .recv_timeout(Duration::from_secs(15))
+            .expect("predictions before the kill");
+        last_stamp = stamp_of(&v);
+    }
+    // ... until SIGKILL.
+    predictor.0.kill().expect("SIGKILL");
+    predictor.0.wait().expect("reap");
+    std::thread::sleep(Duration::from_millis(500));
+    while let Ok((_, v)) = arrivals.try_recv() {
+        last_stamp = last_stamp.max(stamp_of(&v));
+    }
+    let restarted = Instant::now();
+    let _predictor = start_predictor();
+    let resumed = loop {
+        let (at, v) = arrivals
+            .recv_timeout(Duration::from_secs(10))
+            .expect("predictions after the restart");
+        if stamp_of(&v) > last_stamp {
+            break at;
+        }
+    };
+    let gap = resumed.duration_since(restarted);
+    assert!(gap < Duration::from_secs(2), "resumed after {gap:?}");
+    println!("predictions resumed {gap:?} after the restart");
+}
