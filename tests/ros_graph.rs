@@ -153,34 +153,8 @@ fn rclpy_publisher_drives_the_predictor() {
     let dir = tempfile::tempdir().expect("tempdir");
     let offline = offline_predictions(dir.path());
     // The first two test demonstrations as messages, written for the Python publisher.
-    let ds =
-        manigraph_datasets::maniac::ManiacDataset::load(&manigraph_core::settings::maniac_dir())
-            .expect("MANIAC");
-    let demos: Vec<_> = ds
-        .demonstrations(manigraph_datasets::maniac::Split::Test)
-        .take(2)
-        .collect();
-    let mut lines = String::new();
-    let mut stamp = 1_000_000_000i64;
-    for demo in &demos {
-        for graph in &demo.keyframes {
-            stamp += 10_000_000;
-            let msg = manigraph_bridge::message_from_graph(
-                graph,
-                &ds.schema,
-                manigraph_bridge::nanos_to_time(stamp),
-                true,
-            );
-            lines.push_str(&serde_json::to_string(&msg).expect("json"));
-            lines.push('\n');
-        }
-    }
-    let expected: usize = demos
-        .iter()
-        .map(|d| d.keyframes.len().saturating_sub(3))
-        .sum();
     let messages = dir.path().join("messages.jsonl");
-    std::fs::write(&messages, lines).expect("write");
+    let expected = scene_graph_messages(&messages, 2);
     let predictor_config = config(
         dir.path(),
         "predictor.yaml",
@@ -212,7 +186,11 @@ fn rclpy_publisher_drives_the_predictor() {
         .filter(|l| l.starts_with("prediction "))
         .collect();
     assert_eq!(printed.len(), expected, "{printed:?}");
-    let labels = ds.schema.actions.names();
+    let labels = manigraph_core::Schema::maniac()
+        .expect("schema")
+        .actions
+        .names()
+        .to_vec();
     for (k, (line, off)) in printed.iter().zip(&offline).enumerate() {
         let predicted = off["predicted"].as_u64().expect("predicted") as usize;
         assert!(
@@ -226,7 +204,7 @@ fn replay_config(dir: &std::path::Path, extra: &str) -> String {
     config(
         dir,
         "replay.yaml",
-        &format!("ros: {{health_period_s: 0}}\nreplay:\n  wait_for_subscribers: 1\n{extra}"),
+        &format!("ros: {{health_period_s: 0}}\nreplay:\n{extra}"),
     )
 }
 
@@ -243,7 +221,10 @@ fn a_late_joining_subscriber_gets_the_latest_prediction() {
             .stdout(Stdio::piped())
             .stderr(Stdio::null()),
     );
-    let replay = replay_config(dir.path(), "  rate_hz: 100\n  max_graphs: 30\n");
+    let replay = replay_config(
+        dir.path(),
+        "  rate_hz: 100\n  max_graphs: 30\n  wait_for_subscribers: 1\n",
+    );
     let status = Command::new(workspace_bin("scene_graph_replay"))
         .args(["--config", &replay])
         .current_dir(workspace_root())
@@ -299,7 +280,10 @@ fn a_killed_predictor_resumes_within_two_seconds_after_restart() {
     };
     let mut predictor = start_predictor();
     // The replay and the listener run throughout; neither is restarted.
-    let replay = replay_config(dir.path(), "  rate_hz: 50\n  loop: true\n");
+    let replay = replay_config(
+        dir.path(),
+        "  rate_hz: 50\n  loop: true\n  wait_for_subscribers: 1\n",
+    );
     let _replay = ChildGuard::spawn(
         Command::new(workspace_bin("scene_graph_replay"))
             .args(["--config", &replay])
@@ -353,4 +337,143 @@ fn a_killed_predictor_resumes_within_two_seconds_after_restart() {
     let gap = resumed.duration_since(restarted);
     assert!(gap < Duration::from_secs(2), "resumed after {gap:?}");
     println!("predictions resumed {gap:?} after the restart");
+}
+
+/// The first `demos` MANIAC test demonstrations as JSON-lines SceneGraph messages, 10 ms
+/// apart, and the number of W=4 windows they hold.
+fn scene_graph_messages(path: &std::path::Path, demos: usize) -> usize {
+    let ds =
+        manigraph_datasets::maniac::ManiacDataset::load(&manigraph_core::settings::maniac_dir())
+            .expect("MANIAC");
+    let mut lines = String::new();
+    let mut stamp = 1_000_000_000i64;
+    let mut windows = 0;
+    for demo in ds
+        .demonstrations(manigraph_datasets::maniac::Split::Test)
+        .take(demos)
+    {
+        windows += demo.keyframes.len().saturating_sub(3);
+        for graph in &demo.keyframes {
+            stamp += 10_000_000;
+            let msg = manigraph_bridge::message_from_graph(
+                graph,
+                &ds.schema,
+                manigraph_bridge::nanos_to_time(stamp),
+                true,
+            );
+            lines.push_str(&serde_json::to_string(&msg).expect("json"));
+            lines.push('\n');
+        }
+    }
+    std::fs::write(path, lines).expect("write");
+    windows
+}
+
+#[test]
+fn rosbags_reads_our_bag_and_our_player_replays_a_rosbags_bag() {
+    if !in_private_network("rosbags_reads_our_bag_and_our_player_replays_a_rosbags_bag") {
+        return;
+    }
+    let dir = tempfile::tempdir().expect("tempdir");
+    // 1. Our recorder records the replay and the predictions.
+    let bag = dir.path().join("recorded");
+    let recorder = ChildGuard::spawn(
+        Command::new(workspace_bin("recorder"))
+            .arg("--output")
+            .arg(&bag)
+            .args(["--topics", "/scene_graph", "/action_prediction"])
+            .current_dir(workspace_root())
+            .stderr(Stdio::null()),
+    );
+    let predictor = ChildGuard::spawn(
+        Command::new(workspace_bin("gnn_predictor"))
+            .args(["--model", MODEL])
+            .current_dir(workspace_root())
+            .stdout(Stdio::null())
+            .stderr(Stdio::null()),
+    );
+    // Both subscribers (predictor and recorder) must have matched before the first graph.
+    let replay = replay_config(
+        dir.path(),
+        "  rate_hz: 100\n  max_graphs: 40\n  wait_for_subscribers: 2\n",
+    );
+    let status = Command::new(workspace_bin("scene_graph_replay"))
+        .args(["--config", &replay])
+        .current_dir(workspace_root())
+        .stderr(Stdio::null())
+        .status()
+        .expect("replay");
+    assert!(status.success());
+    std::thread::sleep(Duration::from_millis(300));
+    assert!(recorder.interrupt().success());
+    predictor.interrupt();
+    let read = ros_python("tests/python/rosbags_check.py")
+        .arg("read")
+        .arg(&bag)
+        .output()
+        .expect("rosbags read");
+    assert!(
+        read.status.success(),
+        "rosbags: {}",
+        String::from_utf8_lossy(&read.stderr)
+    );
+    let summary: Value = serde_json::from_slice(&read.stdout).expect("summary JSON");
+    assert_eq!(summary["topics"]["/scene_graph"]["count"], 40);
+    assert_eq!(summary["topics"]["/scene_graph"]["decoded"], 40);
+    let predictions = &summary["topics"]["/action_prediction"];
+    assert_eq!(predictions["count"], predictions["decoded"]);
+    // Every W=4 window of the 40 replayed graphs was predicted and recorded.
+    let ds =
+        manigraph_datasets::maniac::ManiacDataset::load(&manigraph_core::settings::maniac_dir())
+            .expect("MANIAC");
+    let mut left = 40usize;
+    let mut windows_in_40 = 0;
+    for demo in ds.demonstrations(manigraph_datasets::maniac::Split::Test) {
+        let n = demo.keyframes.len().min(left);
+        windows_in_40 += n.saturating_sub(3);
+        left -= n;
+        if left == 0 {
+            break;
+        }
+    }
+    assert_eq!(predictions["count"], windows_in_40);
+
+    // 2. rosbags writes a bag; our player replays it into our predictor.
+    let messages = dir.path().join("messages.jsonl");
+    let windows = scene_graph_messages(&messages, 2);
+    let foreign = dir.path().join("foreign");
+    let write = ros_python("tests/python/rosbags_check.py")
+        .arg("write")
+        .arg(&foreign)
+        .arg(&messages)
+        .output()
+        .expect("rosbags write");
+    assert!(
+        write.status.success(),
+        "rosbags: {}",
+        String::from_utf8_lossy(&write.stderr)
+    );
+    let mut predictor = ChildGuard::spawn(
+        Command::new(workspace_bin("gnn_predictor"))
+            .args(["--model", MODEL])
+            .current_dir(workspace_root())
+            .stdout(Stdio::piped())
+            .stderr(Stdio::null()),
+    );
+    let status = Command::new(workspace_bin("bag_player"))
+        .arg(&foreign)
+        .args(["--rate", "2", "--wait-for-subscribers", "1"])
+        .current_dir(workspace_root())
+        .stderr(Stdio::null())
+        .status()
+        .expect("bag_player");
+    assert!(status.success());
+    let stdout = predictor.0.stdout.take().expect("stdout");
+    predictor.interrupt();
+    let printed = BufReader::new(stdout)
+        .lines()
+        .map_while(Result::ok)
+        .filter(|l| l.starts_with("prediction "))
+        .count();
+    assert_eq!(printed, windows);
 }

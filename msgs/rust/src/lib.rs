@@ -5,8 +5,11 @@
 
 use serde::{Deserialize, Serialize};
 
+pub mod cdr;
+pub mod topics;
+
 /// What every mirrored message knows about itself.
-pub trait RosMessage: Serialize + for<'de> Deserialize<'de> {
+pub trait RosMessage: Serialize + for<'de> Deserialize<'de> + std::fmt::Debug + Clone {
     /// ROS package, e.g. `manigraph_msgs`.
     const PACKAGE: &'static str;
     /// Message name, e.g. `SceneGraph`.
@@ -393,4 +396,114 @@ pub fn schema_text(info: &MessageInfo) -> Result<String, String> {
         seen.push(dep);
     }
     Ok(text)
+}
+
+/// Field type ids of `type_description_interfaces/FieldType` (REP 2011).
+fn primitive_type_id(base: &str) -> Option<u8> {
+    Some(match base {
+        "int8" => 2,
+        "uint8" => 3,
+        "int16" => 4,
+        "uint16" => 5,
+        "int32" => 6,
+        "uint32" => 7,
+        "int64" => 8,
+        "uint64" => 9,
+        "float32" => 10,
+        "float64" => 11,
+        "char" => 13,
+        "bool" => 15,
+        "byte" => 16,
+        "string" => 17,
+        _ => return None,
+    })
+}
+
+/// `{"name": ..., "type": {...}}` of one field, as Python's `json.dumps` writes it, and the
+/// nested type it refers to (`pkg/msg/Name`), if any.
+fn field_description(
+    package: &str,
+    ty: &str,
+    name: &str,
+) -> Result<(String, Option<String>), String> {
+    let (base, increment, capacity) = match ty.split_once('[') {
+        None => (ty, 0, 0),
+        Some((base, rest)) => {
+            let inside = rest.trim_end_matches(']');
+            if inside.is_empty() {
+                (base, 144, 0)
+            } else if let Some(bound) = inside.strip_prefix("<=") {
+                (base, 96, bound.parse().map_err(|_| ty.to_owned())?)
+            } else {
+                (base, 48, inside.parse().map_err(|_| ty.to_owned())?)
+            }
+        }
+    };
+    let (type_id, string_capacity, nested) = if let Some(bound) = base.strip_prefix("string<=") {
+        (21, bound.parse::<u64>().map_err(|_| ty.to_owned())?, None)
+    } else if let Some(id) = primitive_type_id(base) {
+        (id, 0, None)
+    } else {
+        let (pkg, msg) = base.split_once('/').unwrap_or((package, base));
+        (1, 0, Some(format!("{pkg}/msg/{msg}")))
+    };
+    let nested_name = nested.clone().unwrap_or_default();
+    Ok((
+        format!(
+            "{{\"name\": \"{name}\", \"type\": {{\"type_id\": {}, \"capacity\": {capacity}, \"string_capacity\": {string_capacity}, \"nested_type_name\": \"{nested_name}\"}}}}",
+            u32::from(type_id) + increment
+        ),
+        nested,
+    ))
+}
+
+fn struct_description(
+    info: &MessageInfo,
+    referenced: &mut std::collections::BTreeMap<String, String>,
+) -> Result<String, String> {
+    let mut fields = Vec::new();
+    let parsed = parse_fields(info.definition);
+    let parsed = if parsed.is_empty() {
+        vec![(
+            "uint8".to_owned(),
+            "structure_needs_at_least_one_member".to_owned(),
+        )]
+    } else {
+        parsed
+    };
+    for (ty, name) in parsed {
+        let (text, nested) = field_description(info.package, &ty, &name)?;
+        fields.push(text);
+        if let Some(nested) = nested
+            && !referenced.contains_key(&nested)
+        {
+            let nested_info = message_info(&nested).ok_or_else(|| nested.clone())?;
+            // Placeholder first: a type refers to itself at most through this map.
+            referenced.insert(nested.clone(), String::new());
+            let text = struct_description(nested_info, referenced)?;
+            referenced.insert(nested, text);
+        }
+    }
+    Ok(format!(
+        "{{\"type_name\": \"{}\", \"fields\": [{}]}}",
+        info.type_name,
+        fields.join(", ")
+    ))
+}
+
+/// The ROS 2 type hash (`RIHS01_<sha256>`, REP 2011) of a message: what rosidl writes into
+/// the generated code and rosbag2 into `metadata.yaml`. The error names an unmirrored type
+/// or a malformed field type.
+pub fn type_hash(info: &MessageInfo) -> Result<String, String> {
+    use sha2::{Digest, Sha256};
+    let mut referenced = std::collections::BTreeMap::new();
+    let main = struct_description(info, &mut referenced)?;
+    let referenced: Vec<String> = referenced.into_values().collect();
+    let json = format!(
+        "{{\"type_description\": {main}, \"referenced_type_descriptions\": [{}]}}",
+        referenced.join(", ")
+    );
+    let digest = Sha256::digest(json.as_bytes());
+    let hex: String = digest.iter().map(|b| format!("{b:02x}")).collect();
+    Ok(format!("RIHS01_{hex}"))
 }

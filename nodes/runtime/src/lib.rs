@@ -4,6 +4,7 @@
 //! wire it to this runtime.
 
 pub mod config;
+pub mod erased;
 pub mod health;
 pub mod node;
 pub mod registry;

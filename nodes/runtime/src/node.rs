@@ -125,7 +125,7 @@ impl RosNode {
             .create_topic(
                 &name,
                 MessageTypeName::new(M::PACKAGE, M::NAME),
-                &spec.qos.profile(),
+                &crate::registry::qos_profile(spec.qos),
             )
             .map_err(|e| endpoint_error(e.to_string()))
     }
@@ -136,7 +136,7 @@ impl RosNode {
     ) -> Result<Publisher<M>, RuntimeError> {
         let topic = self.topic(spec, "publisher")?;
         self.node
-            .create_publisher(&topic, Some(spec.qos.profile()))
+            .create_publisher(&topic, Some(crate::registry::qos_profile(spec.qos)))
             .map_err(|e| RuntimeError::Endpoint {
                 what: "publisher",
                 topic: spec.name,
@@ -150,7 +150,7 @@ impl RosNode {
     ) -> Result<Subscription<M>, RuntimeError> {
         let topic = self.topic(spec, "subscription")?;
         self.node
-            .create_subscription(&topic, Some(spec.qos.profile()))
+            .create_subscription(&topic, Some(crate::registry::qos_profile(spec.qos)))
             .map_err(|e| RuntimeError::Endpoint {
                 what: "subscription",
                 topic: spec.name,
