@@ -140,6 +140,31 @@ pub fn topic(name: &str) -> Option<TopicInfo> {
     topics().into_iter().find(|t| t.name == name)
 }
 
+/// Something to do with a registered topic whose message type is only known at run time
+/// (the recorder, the player, `topic_echo`): [`visit_topic`] calls `visit` with the typed
+/// spec.
+pub trait TopicVisitor {
+    type Output;
+    fn visit<M: RosMessage + Send + Sync + 'static>(self, spec: TopicSpec<M>) -> Self::Output;
+}
+
+/// Calls `visitor` with the typed spec of the registered topic `name`; `None` if no such
+/// topic is registered.
+pub fn visit_topic<V: TopicVisitor>(name: &str, visitor: V) -> Option<V::Output> {
+    Some(match name {
+        n if n == SCENE_GRAPH.name => visitor.visit(SCENE_GRAPH),
+        n if n == ACTION_PREDICTION.name => visitor.visit(ACTION_PREDICTION),
+        n if n == HAND_DETECTION.name => visitor.visit(HAND_DETECTION),
+        n if n == OBJECT_POSES.name => visitor.visit(OBJECT_POSES),
+        n if n == COLOR_IMAGE.name => visitor.visit(COLOR_IMAGE),
+        n if n == DEPTH_IMAGE.name => visitor.visit(DEPTH_IMAGE),
+        n if n == CAMERA_INFO.name => visitor.visit(CAMERA_INFO),
+        n if n == OBJECT_MARKERS.name => visitor.visit(OBJECT_MARKERS),
+        n if n == SCENE_GRAPH_MARKERS.name => visitor.visit(SCENE_GRAPH_MARKERS),
+        _ => return None,
+    })
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -185,29 +210,4 @@ mod tests {
         assert!(latest.reliable && latest.transient_local);
         assert_eq!(QosPreset::SceneState.policy().depth, 100);
     }
-}
-
-/// Something to do with a registered topic whose message type is only known at run time
-/// (the recorder, the player, `topic_echo`): [`visit_topic`] calls `visit` with the typed
-/// spec.
-pub trait TopicVisitor {
-    type Output;
-    fn visit<M: RosMessage + Send + Sync + 'static>(self, spec: TopicSpec<M>) -> Self::Output;
-}
-
-/// Calls `visitor` with the typed spec of the registered topic `name`; `None` if no such
-/// topic is registered.
-pub fn visit_topic<V: TopicVisitor>(name: &str, visitor: V) -> Option<V::Output> {
-    Some(match name {
-        n if n == SCENE_GRAPH.name => visitor.visit(SCENE_GRAPH),
-        n if n == ACTION_PREDICTION.name => visitor.visit(ACTION_PREDICTION),
-        n if n == HAND_DETECTION.name => visitor.visit(HAND_DETECTION),
-        n if n == OBJECT_POSES.name => visitor.visit(OBJECT_POSES),
-        n if n == COLOR_IMAGE.name => visitor.visit(COLOR_IMAGE),
-        n if n == DEPTH_IMAGE.name => visitor.visit(DEPTH_IMAGE),
-        n if n == CAMERA_INFO.name => visitor.visit(CAMERA_INFO),
-        n if n == OBJECT_MARKERS.name => visitor.visit(OBJECT_MARKERS),
-        n if n == SCENE_GRAPH_MARKERS.name => visitor.visit(SCENE_GRAPH_MARKERS),
-        _ => return None,
-    })
 }
