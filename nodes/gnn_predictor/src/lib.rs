@@ -8,6 +8,7 @@ use std::collections::VecDeque;
 use manigraph_bridge::{MessageError, graph_from_message, nanos_to_time, time_to_nanos};
 use manigraph_core::SceneGraph;
 use manigraph_core::window::concat_window;
+use manigraph_model::cpu::CpuActionModel;
 use manigraph_model::manifest::TrainedModel;
 use manigraph_msgs::{ActionPrediction, Header, SceneGraph as SceneGraphMsg};
 use serde::{Deserialize, Serialize};
@@ -20,6 +21,18 @@ pub struct PredictorConfig {
     pub window: usize,
     /// Use only graphs flagged as keyframes (the thesis's windows are keyframe windows).
     pub keyframes_only: bool,
+    /// Inference engine: `plain_rust` (the trained weights in plain Rust, ~8x faster at
+    /// batch 1) or `tch` (libtorch); both give the same probabilities (tests).
+    pub engine: Engine,
+}
+
+/// Which implementation runs the network.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Engine {
+    #[default]
+    PlainRust,
+    Tch,
 }
 
 impl Default for PredictorConfig {
@@ -27,6 +40,7 @@ impl Default for PredictorConfig {
         Self {
             window: 0,
             keyframes_only: true,
+            engine: Engine::PlainRust,
         }
     }
 }
@@ -49,6 +63,8 @@ pub enum PredictorError {
 /// The running predictor of one stream of scene graphs.
 pub struct Predictor {
     model: TrainedModel,
+    /// Set for the plain-Rust engine.
+    cpu: Option<CpuActionModel>,
     window: usize,
     keyframes_only: bool,
     history: VecDeque<SceneGraph>,
@@ -64,8 +80,16 @@ impl Predictor {
                 model: model_window,
             });
         }
+        let cpu = match config.engine {
+            Engine::PlainRust => Some(
+                CpuActionModel::new(&model.net, &model.manifest.schema)
+                    .ok_or(PredictorError::NoActionHead)?,
+            ),
+            Engine::Tch => None,
+        };
         Ok(Self {
             model,
+            cpu,
             window: model_window.max(1),
             keyframes_only: config.keyframes_only,
             history: VecDeque::new(),
@@ -146,6 +170,9 @@ impl Predictor {
 
     /// Class probabilities of one window.
     pub fn probabilities(&self, window: &SceneGraph) -> Result<Vec<f32>, PredictorError> {
+        if let Some(cpu) = &self.cpu {
+            return Ok(cpu.predict_proba(window, &self.model.manifest.schema));
+        }
         let net = &self.model.net;
         let batch = net.batch(&[(window, None)], &self.model.manifest.schema);
         let probs = net

@@ -4,7 +4,7 @@
 use manigraph_bridge::{message_from_graph, nanos_to_time};
 use manigraph_core::settings::maniac_dir;
 use manigraph_datasets::maniac::{ManiacDataset, Split};
-use manigraph_gnn_predictor::{Predictor, PredictorConfig, PredictorError};
+use manigraph_gnn_predictor::{Engine, Predictor, PredictorConfig, PredictorError};
 use manigraph_model::data::WindowSet;
 use manigraph_model::evaluate::evaluate;
 use manigraph_model::manifest::TrainedModel;
@@ -39,34 +39,42 @@ fn online_predictions_equal_offline_evaluation() {
     let offline = evaluate(&model.net, &offline_set, &ds.schema, 64);
 
     // Online: every keyframe as a message, one demonstration after the other; a new
-    // recording id starts a new window by itself.
-    let mut predictor =
-        Predictor::new(&PredictorConfig::default(), committed_model()).expect("predictor");
-    let mut online = Vec::new();
-    for s in &sequences {
-        for (k, g) in s.graphs.iter().enumerate() {
-            let msg = message_from_graph(
-                g,
-                &ds.schema,
-                nanos_to_time(1_000_000 * (k as i64 + 1)),
-                true,
-            );
-            if let Some(p) = predictor.process(&msg).expect("valid message") {
-                online.push(p);
+    // recording id starts a new window by itself. Both inference engines.
+    for engine in [Engine::PlainRust, Engine::Tch] {
+        let config = PredictorConfig {
+            engine,
+            ..PredictorConfig::default()
+        };
+        let mut predictor = Predictor::new(&config, committed_model()).expect("predictor");
+        let mut online = Vec::new();
+        for s in &sequences {
+            for (k, g) in s.graphs.iter().enumerate() {
+                let msg = message_from_graph(
+                    g,
+                    &ds.schema,
+                    nanos_to_time(1_000_000 * (k as i64 + 1)),
+                    true,
+                );
+                if let Some(p) = predictor.process(&msg).expect("valid message") {
+                    online.push(p);
+                }
             }
         }
-    }
-    assert_eq!(online.len(), offline.predictions.len());
-    for (on, off) in online.iter().zip(&offline.predictions) {
-        assert_eq!(on.window_size as usize, window);
-        assert_eq!(on.labels[off.predicted], on.action);
-        let diff = on
-            .probabilities
-            .iter()
-            .zip(&off.probabilities)
-            .map(|(a, b)| (a - b).abs())
-            .fold(0.0f32, f32::max);
-        assert!(diff < 1e-5, "online and offline differ by {diff}");
+        assert_eq!(online.len(), offline.predictions.len());
+        for (on, off) in online.iter().zip(&offline.predictions) {
+            assert_eq!(on.window_size as usize, window);
+            assert_eq!(on.labels[off.predicted], on.action, "{engine:?}");
+            let diff = on
+                .probabilities
+                .iter()
+                .zip(&off.probabilities)
+                .map(|(a, b)| (a - b).abs())
+                .fold(0.0f32, f32::max);
+            assert!(
+                diff < 1e-5,
+                "{engine:?}: online and offline differ by {diff}"
+            );
+        }
     }
 }
 

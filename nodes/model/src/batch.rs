@@ -68,36 +68,7 @@ impl Batch {
     ) -> Self {
         let host = collate(graphs, schema);
         let r = host.edge_features;
-        let message_host = if ignored == 0 {
-            None
-        } else {
-            let mut m = GraphTensors {
-                edge_index: Vec::new(),
-                edge_attr: Vec::new(),
-                num_edges: 0,
-                ..host.clone()
-            };
-            let (mut sources, mut targets) = (Vec::new(), Vec::new());
-            for k in 0..host.num_edges {
-                let row: Vec<f32> = (0..r)
-                    .map(|t| {
-                        if ignored & (1 << t) != 0 {
-                            0.0
-                        } else {
-                            host.edge_attr[k * r + t]
-                        }
-                    })
-                    .collect();
-                if row.iter().any(|v| *v != 0.0) {
-                    sources.push(host.sources()[k]);
-                    targets.push(host.targets()[k]);
-                    m.edge_attr.extend(row);
-                }
-            }
-            m.num_edges = sources.len();
-            m.edge_index = sources.into_iter().chain(targets).collect();
-            Some(m)
-        };
+        let message_host = message_edges(&host, ignored);
         let messages = message_host.as_ref().unwrap_or(&host);
         let types = edge_types(messages);
         let n = host.num_nodes as i64;
@@ -250,4 +221,39 @@ impl Batch {
             .collect();
         Tensor::from_slice(&mask).view([self.num_graphs, n])
     }
+}
+
+/// The edges that carry messages when the relation types in the bit mask `ignored` are
+/// dropped (an edge left with no type carries none); `None` when nothing is ignored.
+pub(crate) fn message_edges(host: &GraphTensors, ignored: u32) -> Option<GraphTensors> {
+    if ignored == 0 {
+        return None;
+    }
+    let r = host.edge_features;
+    let mut m = GraphTensors {
+        edge_index: Vec::new(),
+        edge_attr: Vec::new(),
+        num_edges: 0,
+        ..host.clone()
+    };
+    let (mut sources, mut targets) = (Vec::new(), Vec::new());
+    for k in 0..host.num_edges {
+        let row: Vec<f32> = (0..r)
+            .map(|t| {
+                if ignored & (1 << t) != 0 {
+                    0.0
+                } else {
+                    host.edge_attr[k * r + t]
+                }
+            })
+            .collect();
+        if row.iter().any(|v| *v != 0.0) {
+            sources.push(host.sources()[k]);
+            targets.push(host.targets()[k]);
+            m.edge_attr.extend(row);
+        }
+    }
+    m.num_edges = sources.len();
+    m.edge_index = sources.into_iter().chain(targets).collect();
+    Some(m)
 }

@@ -10,8 +10,8 @@ use crate::batch::Batch;
 /// `Linear(R -> hidden) - ReLU - Linear(hidden -> C_in * C_out)`.
 #[derive(Debug)]
 pub struct EdgeNetwork {
-    first: nn::Linear,
-    second: nn::Linear,
+    pub(crate) first: nn::Linear,
+    pub(crate) second: nn::Linear,
     pub outputs: i64,
 }
 
@@ -45,7 +45,7 @@ pub struct NnConv {
     pub out_channels: i64,
     pub aggregation: Aggregation,
     /// Root weight and bias (PyG's `root_weight=True, bias=True`).
-    root: nn::Linear,
+    pub(crate) root: nn::Linear,
 }
 
 impl NnConv {

@@ -35,7 +35,7 @@ impl NetworkShape {
 }
 
 #[derive(Debug)]
-enum Head {
+pub(crate) enum Head {
     ThesisLstm {
         lstm: Recurrent,
         out: nn::Linear,
@@ -103,17 +103,17 @@ fn readout_width(config: &ModelConfig) -> i64 {
 pub struct SceneGraphNet {
     pub config: ModelConfig,
     pub shape: NetworkShape,
-    node_encoder: nn::Linear,
-    edge_net: EdgeNetwork,
-    second_edge_net: Option<EdgeNetwork>,
-    conv1: NnConv,
-    norm: nn::BatchNorm,
-    conv2: NnConv,
-    head: Option<Head>,
+    pub(crate) node_encoder: nn::Linear,
+    pub(crate) edge_net: EdgeNetwork,
+    pub(crate) second_edge_net: Option<EdgeNetwork>,
+    pub(crate) conv1: NnConv,
+    pub(crate) norm: nn::BatchNorm,
+    pub(crate) conv2: NnConv,
+    pub(crate) head: Option<Head>,
     vae: Option<Vae>,
     /// `[C]` 1 for object classes the network was trained on (a saved, non-trainable
     /// buffer; see `unknown_unseen_classes`).
-    known_classes: Option<Tensor>,
+    pub(crate) known_classes: Option<Tensor>,
 }
 
 impl SceneGraphNet {
@@ -424,6 +424,15 @@ impl SceneGraphNet {
         result
     }
 
+    /// Bit mask of the relation types that carry no messages (`message_free_relations`).
+    pub(crate) fn ignored_relations(&self, schema: &manigraph_core::Schema) -> u32 {
+        self.config
+            .message_free_relations
+            .iter()
+            .filter_map(|name| schema.relations.resolve(name).ok())
+            .fold(0u32, |mask, r| mask | (1 << r))
+    }
+
     /// Featurises windows for this network (its decoder slots and slot order).
     pub fn batch(
         &self,
@@ -433,12 +442,7 @@ impl SceneGraphNet {
         )],
         schema: &manigraph_core::Schema,
     ) -> Batch {
-        let ignored = self
-            .config
-            .message_free_relations
-            .iter()
-            .filter_map(|name| schema.relations.resolve(name).ok())
-            .fold(0u32, |mask, r| mask | (1 << r));
+        let ignored = self.ignored_relations(schema);
         let batch = Batch::with_ignored_relations(graphs, schema, self.shape.max_nodes, ignored);
         if self.config.canonical_slots {
             batch.with_canonical_slots()

@@ -12,10 +12,11 @@ pub enum Cell {
 
 #[derive(Debug)]
 pub struct Recurrent {
-    cell: Cell,
-    weights: Vec<Tensor>,
-    layers: i64,
-    hidden: i64,
+    pub(crate) cell: Cell,
+    /// Per layer: weight_ih, weight_hh, bias_ih, bias_hh.
+    pub(crate) weights: Vec<Tensor>,
+    pub(crate) layers: i64,
+    pub(crate) hidden: i64,
     dropout: f64,
 }
 

@@ -235,3 +235,99 @@ fn every_shipped_config_parses() {
         TrainConfig::from_yaml_file(&f).unwrap_or_else(|e| panic!("{e}"));
     }
 }
+
+/// Max |a - b| between the tch and the plain-Rust probabilities of each window.
+fn cpu_vs_tch(
+    net: &SceneGraphNet,
+    schema: &manigraph_core::Schema,
+    windows: &[&manigraph_core::SceneGraph],
+) -> f32 {
+    let cpu = manigraph_model::cpu::CpuActionModel::new(net, schema).expect("action head");
+    let mut worst = 0.0f32;
+    for w in windows {
+        let batch = net.batch(&[(*w, None)], schema);
+        let tch_probs: Vec<f32> =
+            Vec::try_from(net.predict_proba(&batch).expect("head").flatten(0, -1)).expect("floats");
+        let cpu_probs = cpu.predict_proba(w, schema);
+        assert_eq!(tch_probs.len(), cpu_probs.len());
+        for (a, b) in tch_probs.iter().zip(&cpu_probs) {
+            worst = worst.max((a - b).abs());
+        }
+    }
+    worst
+}
+
+#[test]
+fn plain_rust_inference_equals_the_tch_forward() {
+    manigraph_model::tch::manual_seed(11);
+    let ours_extras = ModelConfig {
+        head: ActionHead::TemporalGru,
+        readout: manigraph_model::config::Readout::MeanMax,
+        step_features: true,
+        message_free_relations: vec!["noconnection".into()],
+        unknown_unseen_classes: true,
+        share_edge_network: true,
+        ..Default::default()
+    };
+    let configs = [
+        ModelConfig::default(), // the thesis network: LSTM over chunks
+        ModelConfig {
+            head: ActionHead::TemporalGru,
+            share_edge_network: false,
+            ..Default::default()
+        },
+        ours_extras,
+    ];
+    for size in [1, 4] {
+        let (schema, data) = windows(size, 24);
+        let refs: Vec<_> = data.iter().map(|(g, l)| (g, Some(*l))).collect();
+        let graphs: Vec<_> = data.iter().map(|(g, _)| g).collect();
+        for model in &configs {
+            let vs = nn::VarStore::new(Device::Cpu);
+            let mut net = SceneGraphNet::new(
+                &vs.root(),
+                model,
+                NetworkShape {
+                    window: 4,
+                    ..shape(&schema, 0)
+                },
+                true,
+            )
+            .expect("network");
+            let mut known = vec![true; schema.objects.len()];
+            known[3] = false;
+            net.set_known_classes(&known);
+            // A few training passes give batch norm real running statistics.
+            let batch = net.batch(&refs, &schema);
+            for _ in 0..5 {
+                let _ = net.forward_t(&batch, true);
+            }
+            let worst = cpu_vs_tch(&net, &schema, &graphs);
+            assert!(
+                worst < 1e-5,
+                "{:?} W={size}: max difference {worst}",
+                model.head
+            );
+        }
+    }
+}
+
+#[test]
+fn plain_rust_inference_equals_tch_for_the_committed_model() {
+    let dir =
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../models/maniac-ours-action-w4");
+    let model = TrainedModel::load(&dir).expect("committed model");
+    let ds = ManiacDataset::load(&maniac_dir()).expect("MANIAC loads");
+    let seqs = ds.sequences(Split::Test);
+    let windows: Vec<_> = plan_windows(&seqs, 4, WindowMode::DemoBounded)
+        .iter()
+        .map(|w| materialise(&seqs, w, ds.schema.temporal_relation))
+        .collect();
+    let refs: Vec<_> = windows.iter().collect();
+    let worst = cpu_vs_tch(&model.net, &model.manifest.schema, &refs);
+    assert!(
+        worst < 1e-5,
+        "max difference {worst} over {} windows",
+        refs.len()
+    );
+}

@@ -391,6 +391,33 @@ pub fn run_bench(args: &BenchArgs) -> Result<()> {
         println!("{key}: {entry}");
         results.insert(key.into(), entry);
     }
+    // The online predictor's path: the same trained weights in plain Rust, one window at a
+    // time (featurisation included, as above).
+    if let Some(cpu) = manigraph_model::cpu::CpuActionModel::new(&outcome.model.net, &data.schema) {
+        let windows: Vec<_> = (0..data.test.len().min(64))
+            .map(|i| &data.test.graphs[i])
+            .collect();
+        let mut latencies = Vec::with_capacity(args.iterations);
+        for k in 0..args.iterations {
+            let t = Instant::now();
+            let probabilities = cpu.predict_proba(windows[k % windows.len().max(1)], &data.schema);
+            std::hint::black_box(probabilities);
+            latencies.push(t.elapsed().as_secs_f64() * 1e3);
+        }
+        latencies.sort_by(f64::total_cmp);
+        let t = Instant::now();
+        for w in &windows {
+            std::hint::black_box(cpu.predict_proba(w, &data.schema));
+        }
+        let per_window = t.elapsed().as_secs_f64() * 1e3 / windows.len().max(1) as f64;
+        let entry = json!({
+            "batch1_ms_p50": percentile(&latencies, 0.5),
+            "batch1_ms_p99": percentile(&latencies, 0.99),
+            "sequential64_ms_per_window": per_window,
+        });
+        println!("plain_rust: {entry}");
+        results.insert("plain_rust".into(), entry);
+    }
     if let Some(path) = &args.json {
         std::fs::write(path, serde_json::to_string_pretty(&results)?)
             .with_context(|| format!("writing {}", path.display()))?;

@@ -1,0 +1,647 @@
+//! The action branch of a trained [`SceneGraphNet`] as plain Rust (no libtorch call per
+//! window): the same arithmetic, in f32, for one window at a time. libtorch spends most of
+//! a batch-1 forward in per-operator overhead (~150 small ops); this path is what the online
+//! predictor runs. `tests/model.rs` checks it against the tch forward on real windows.
+//!
+//! Pre-processing (featurisation) is shared with training (`manigraph_core::features`);
+//! post-processing is the softmax.
+
+use std::collections::HashMap;
+use std::sync::Arc;
+
+use manigraph_core::features::{GraphTensors, collate};
+use manigraph_core::{SceneGraph, Schema};
+use ndarray::{Array1, Array2};
+use tch::Tensor;
+
+use crate::config::Readout;
+use crate::network::{Head, SceneGraphNet};
+use crate::recurrent::{Cell, Recurrent};
+
+fn host(t: &Tensor) -> Vec<f32> {
+    Vec::<f32>::try_from(t.detach().contiguous().flatten(0, -1)).unwrap_or_default()
+}
+
+/// `y = x W^T + b` with W stored transposed (`[in, out]`) so the inner loop runs along
+/// contiguous outputs.
+#[derive(Debug, Clone)]
+struct Dense {
+    inputs: usize,
+    outputs: usize,
+    weight_t: Vec<f32>,
+    bias: Vec<f32>,
+}
+
+impl Dense {
+    fn from_parts(weight: &Tensor, bias: Option<&Tensor>) -> Self {
+        let size = weight.size();
+        let (outputs, inputs) = (size[0] as usize, size[1] as usize);
+        let w = host(weight);
+        let mut weight_t = vec![0.0; inputs * outputs];
+        for o in 0..outputs {
+            for i in 0..inputs {
+                weight_t[i * outputs + o] = w[o * inputs + i];
+            }
+        }
+        Self {
+            inputs,
+            outputs,
+            weight_t,
+            bias: bias.map_or_else(|| vec![0.0; outputs], host),
+        }
+    }
+
+    fn from_linear(l: &tch::nn::Linear) -> Self {
+        Self::from_parts(&l.ws, l.bs.as_ref())
+    }
+
+    /// `out = b + x W^T` for one row.
+    fn apply(&self, x: &[f32], out: &mut [f32]) {
+        out.copy_from_slice(&self.bias);
+        for (i, &xi) in x.iter().enumerate() {
+            if xi != 0.0 {
+                axpy(
+                    xi,
+                    &self.weight_t[i * self.outputs..(i + 1) * self.outputs],
+                    out,
+                );
+            }
+        }
+    }
+}
+
+/// `y += a * x`.
+#[inline]
+fn axpy(a: f32, x: &[f32], y: &mut [f32]) {
+    for (yi, xi) in y.iter_mut().zip(x) {
+        *yi += a * xi;
+    }
+}
+
+fn relu(v: &mut [f32]) {
+    for x in v {
+        *x = x.max(0.0);
+    }
+}
+
+fn sigmoid(x: f32) -> f32 {
+    1.0 / (1.0 + (-x).exp())
+}
+
+/// Edge network + NNConv with mean aggregation.
+#[derive(Debug)]
+struct Conv {
+    edge_first: Dense,
+    edge_second: Dense,
+    /// Root weight transposed, `[cin, cout]`, and bias.
+    root_t: Array2<f32>,
+    root_bias: Array1<f32>,
+    cin: usize,
+    cout: usize,
+    /// The edge network's `[cin, cout]` matrix per edge-feature vector seen so far: the
+    /// weights are fixed at inference and categorical edge features take few values, so
+    /// each is computed once for the life of the model.
+    matrices: std::sync::Mutex<HashMap<Vec<u32>, Arc<Array2<f32>>>>,
+    stacked: std::sync::Mutex<HashMap<Vec<u32>, Arc<Array2<f32>>>>,
+}
+
+impl Conv {
+    fn new(c: &crate::layers::NnConv, e: &crate::layers::EdgeNetwork) -> Self {
+        let root = Dense::from_linear(&c.root);
+        let (cin, cout) = (c.in_channels as usize, c.out_channels as usize);
+        Self {
+            edge_first: Dense::from_linear(&e.first),
+            edge_second: Dense::from_linear(&e.second),
+            root_t: Array2::from_shape_vec((cin, cout), root.weight_t).unwrap_or_default(),
+            root_bias: Array1::from(root.bias),
+            cin,
+            cout,
+            matrices: std::sync::Mutex::new(HashMap::new()),
+            stacked: std::sync::Mutex::new(HashMap::new()),
+        }
+    }
+
+    fn matrix(&self, attr: &[f32]) -> Arc<Array2<f32>> {
+        let key: Vec<u32> = attr.iter().map(|v| v.to_bits()).collect();
+        if let Ok(cache) = self.matrices.lock()
+            && let Some(m) = cache.get(&key)
+        {
+            return Arc::clone(m);
+        }
+        let mut hidden = vec![0.0; self.edge_first.outputs];
+        self.edge_first.apply(attr, &mut hidden);
+        relu(&mut hidden);
+        let mut flat = vec![0.0; self.cin * self.cout];
+        self.edge_second.apply(&hidden, &mut flat);
+        // PyTorch's view([cin, cout]) of the edge network's output row.
+        let matrix =
+            Arc::new(Array2::from_shape_vec((self.cin, self.cout), flat).unwrap_or_default());
+        if let Ok(mut cache) = self.matrices.lock() {
+            cache.insert(key, Arc::clone(&matrix));
+        }
+        matrix
+    }
+
+    /// `[W_root | W_1 | ... | W_U]`, `[cin, (1 + U) cout]`, for the window's edge vectors
+    /// (cached per set of vectors: categorical edge features repeat from window to window).
+    fn stacked(&self, graph: &MessageGraph) -> Arc<Array2<f32>> {
+        let key: Vec<u32> = graph.unique_attr.iter().map(|v| v.to_bits()).collect();
+        if let Ok(cache) = self.stacked.lock()
+            && let Some(m) = cache.get(&key)
+        {
+            return Arc::clone(m);
+        }
+        let mut blocks = vec![self.root_t.view().to_owned()];
+        for u in 0..graph.num_types {
+            let attr = &graph.unique_attr[u * graph.edge_features..(u + 1) * graph.edge_features];
+            blocks.push(self.matrix(attr).as_ref().clone());
+        }
+        let views: Vec<_> = blocks.iter().map(|b| b.view()).collect();
+        let stacked = Arc::new(
+            ndarray::concatenate(ndarray::Axis(1), &views).unwrap_or_else(|_| self.root_t.clone()),
+        );
+        if let Ok(mut cache) = self.stacked.lock() {
+            cache.insert(key, Arc::clone(&stacked));
+        }
+        stacked
+    }
+
+    /// `x [N, cin]` -> `[N, cout]`: `root(x_i) + mean_{j -> i} x_j W(e_ji)`. One matrix
+    /// product gives every node's root term and its message under every edge type
+    /// (`x [W_root | W_1 | ... | W_U]`); each edge then adds its (source, type) block to its
+    /// target. Exact: the same products as one matrix per edge.
+    fn forward(&self, x: &Array2<f32>, graph: &MessageGraph) -> Array2<f32> {
+        let cout = self.cout;
+        let products = x.dot(self.stacked(graph).as_ref());
+        let stride = products.ncols();
+        let products = products.into_raw_vec_and_offset().0;
+        let n = x.nrows();
+        let mut out = Array2::<f32>::zeros((n, cout));
+        for (i, mut row) in out.rows_mut().into_iter().enumerate() {
+            for ((o, p), b) in row
+                .iter_mut()
+                .zip(&products[i * stride..])
+                .zip(&self.root_bias)
+            {
+                *o = p + b;
+            }
+        }
+        for group in &graph.groups {
+            let block = (1 + group.edge_type) * cout;
+            let inv = 1.0 / graph.in_degree[group.target];
+            let mut message = vec![0.0f32; cout];
+            for &s in &group.sources {
+                axpy(
+                    1.0,
+                    &products[s * stride + block..s * stride + block + cout],
+                    &mut message,
+                );
+            }
+            let mut target = out.row_mut(group.target);
+            for (o, m) in target.iter_mut().zip(&message) {
+                *o += inv * m;
+            }
+        }
+        out
+    }
+}
+
+#[derive(Debug, Clone)]
+struct BatchNormEval {
+    scale: Vec<f32>,
+    shift: Vec<f32>,
+}
+
+impl BatchNormEval {
+    fn apply(&self, v: &mut Array2<f32>) {
+        for mut row in v.rows_mut() {
+            for ((x, s), b) in row.iter_mut().zip(&self.scale).zip(&self.shift) {
+                *x = *x * s + b;
+            }
+        }
+    }
+}
+
+/// One recurrent layer (PyTorch gate order: LSTM i, f, g, o; GRU r, z, n).
+#[derive(Debug, Clone)]
+struct RecurrentLayer {
+    input: Dense,
+    hidden: Dense,
+}
+
+#[derive(Debug, Clone)]
+struct RecurrentStack {
+    cell: Cell,
+    size: usize,
+    layers: Vec<RecurrentLayer>,
+}
+
+impl RecurrentStack {
+    fn new(r: &Recurrent) -> Self {
+        let layers = r
+            .weights
+            .chunks(4)
+            .map(|w| RecurrentLayer {
+                input: Dense::from_parts(&w[0], Some(&w[2])),
+                hidden: Dense::from_parts(&w[1], Some(&w[3])),
+            })
+            .collect();
+        Self {
+            cell: r.cell,
+            size: r.hidden as usize,
+            layers,
+        }
+    }
+
+    /// Runs the sequence `steps [T, F]` from zero state; the last layer's final hidden state.
+    fn last_hidden(&self, steps: &[Vec<f32>]) -> Vec<f32> {
+        let h = self.size;
+        let mut sequence: Vec<Vec<f32>> = steps.to_vec();
+        for layer in &self.layers {
+            let gates = layer.input.outputs;
+            let (mut gi, mut gh) = (vec![0.0; gates], vec![0.0; gates]);
+            let mut state = vec![0.0; h];
+            let mut cell = vec![0.0; h];
+            let mut outputs = Vec::with_capacity(sequence.len());
+            for x in &sequence {
+                layer.input.apply(x, &mut gi);
+                layer.hidden.apply(&state, &mut gh);
+                match self.cell {
+                    Cell::Lstm => {
+                        for k in 0..h {
+                            let i = sigmoid(gi[k] + gh[k]);
+                            let f = sigmoid(gi[h + k] + gh[h + k]);
+                            let g = (gi[2 * h + k] + gh[2 * h + k]).tanh();
+                            let o = sigmoid(gi[3 * h + k] + gh[3 * h + k]);
+                            cell[k] = f * cell[k] + i * g;
+                            state[k] = o * cell[k].tanh();
+                        }
+                    }
+                    Cell::Gru => {
+                        for k in 0..h {
+                            let r = sigmoid(gi[k] + gh[k]);
+                            let z = sigmoid(gi[h + k] + gh[h + k]);
+                            let n = (gi[2 * h + k] + r * gh[2 * h + k]).tanh();
+                            state[k] = (1.0 - z) * n + z * state[k];
+                        }
+                    }
+                }
+                outputs.push(state.clone());
+            }
+            sequence = outputs;
+        }
+        sequence.pop().unwrap_or_else(|| vec![0.0; h])
+    }
+}
+
+#[derive(Debug, Clone)]
+enum CpuHead {
+    ThesisLstm {
+        lstm: RecurrentStack,
+        out: Dense,
+        chunk: usize,
+    },
+    TemporalGru {
+        gru: RecurrentStack,
+        hidden: Dense,
+        out: Dense,
+        readout: Readout,
+    },
+}
+
+/// One (target, edge type) group of message edges.
+#[derive(Debug, Clone)]
+struct Group {
+    target: usize,
+    edge_type: usize,
+    sources: Vec<usize>,
+}
+
+/// The message edges of one window, grouped for [`Conv::forward`].
+#[derive(Debug, Clone)]
+struct MessageGraph {
+    edge_features: usize,
+    num_types: usize,
+    unique_attr: Vec<f32>,
+    groups: Vec<Group>,
+    in_degree: Vec<f32>,
+}
+
+impl MessageGraph {
+    /// Groups the message edges by (target, edge vector). Edge vectors are matched by
+    /// linear search: a window has only a handful of distinct ones.
+    fn new(messages: &GraphTensors, num_nodes: usize) -> Self {
+        let r = messages.edge_features;
+        let mut unique_attr: Vec<f32> = Vec::new();
+        let mut in_degree = vec![0.0f32; num_nodes];
+        let mut groups: Vec<Group> = Vec::new();
+        // Per target: (edge type, group index) pairs seen so far.
+        let mut by_target: Vec<Vec<(usize, usize)>> = vec![Vec::new(); num_nodes];
+        for (k, (&s, &t)) in messages
+            .sources()
+            .iter()
+            .zip(messages.targets())
+            .enumerate()
+        {
+            let (s, t) = (s as usize, t as usize);
+            let row = &messages.edge_attr[k * r..(k + 1) * r];
+            let u = match unique_attr.chunks(r.max(1)).position(|known| known == row) {
+                Some(u) => u,
+                None => {
+                    unique_attr.extend_from_slice(row);
+                    unique_attr.len() / r.max(1) - 1
+                }
+            };
+            in_degree[t] += 1.0;
+            let g = match by_target[t].iter().find(|(edge_type, _)| *edge_type == u) {
+                Some(&(_, g)) => g,
+                None => {
+                    groups.push(Group {
+                        target: t,
+                        edge_type: u,
+                        sources: Vec::new(),
+                    });
+                    by_target[t].push((u, groups.len() - 1));
+                    groups.len() - 1
+                }
+            };
+            groups[g].sources.push(s);
+        }
+        for d in &mut in_degree {
+            *d = d.max(1.0);
+        }
+        Self {
+            edge_features: r,
+            num_types: unique_attr.len() / r.max(1),
+            unique_attr,
+            groups,
+            in_degree,
+        }
+    }
+}
+
+/// (bits of a node's encoder input, bits of an edge vector or `None` for the root term).
+type ProductKey = (Vec<u32>, Option<Vec<u32>>);
+
+/// The action branch of a trained network, in plain Rust, for one window at a time.
+#[derive(Debug)]
+pub struct CpuActionModel {
+    node_encoder: Dense,
+    known_classes: Option<Vec<f32>>,
+    step_features: usize,
+    conv1: Conv,
+    norm: BatchNormEval,
+    conv2: Conv,
+    head: CpuHead,
+    ignored_relations: u32,
+    /// `relu(encoder(input)) W` per (node input, edge vector or root): see `first_layer`.
+    first_layer_products: std::sync::Mutex<HashMap<ProductKey, Arc<Vec<f32>>>>,
+}
+
+impl CpuActionModel {
+    /// Copies the weights out of `net`; `None` when the network has no action head.
+    pub fn new(net: &SceneGraphNet, schema: &Schema) -> Option<Self> {
+        let head = match net.head.as_ref()? {
+            Head::ThesisLstm { lstm, out, chunk } => CpuHead::ThesisLstm {
+                lstm: RecurrentStack::new(lstm),
+                out: Dense::from_linear(out),
+                chunk: *chunk as usize,
+            },
+            Head::TemporalGru { gru, hidden, out } => CpuHead::TemporalGru {
+                gru: RecurrentStack::new(gru),
+                hidden: Dense::from_linear(hidden),
+                out: Dense::from_linear(out),
+                readout: net.config.readout,
+            },
+        };
+        let second = net.second_edge_net.as_ref().unwrap_or(&net.edge_net);
+        // Eval-mode batch norm folded into one scale and shift per channel.
+        let (mean, var) = (host(&net.norm.running_mean), host(&net.norm.running_var));
+        let weight = net
+            .norm
+            .ws
+            .as_ref()
+            .map_or_else(|| vec![1.0; mean.len()], host);
+        let bias = net
+            .norm
+            .bs
+            .as_ref()
+            .map_or_else(|| vec![0.0; mean.len()], host);
+        let eps = 1e-5f32;
+        let scale: Vec<f32> = weight
+            .iter()
+            .zip(&var)
+            .map(|(w, v)| w / (v + eps).sqrt())
+            .collect();
+        let shift = bias
+            .iter()
+            .zip(&mean)
+            .zip(&scale)
+            .map(|((b, m), s)| b - m * s)
+            .collect();
+        Some(Self {
+            node_encoder: Dense::from_linear(&net.node_encoder),
+            known_classes: net.known_classes.as_ref().map(host),
+            step_features: if net.config.step_features {
+                net.shape.window as usize
+            } else {
+                0
+            },
+            conv1: Conv::new(&net.conv1, &net.edge_net),
+            norm: BatchNormEval { scale, shift },
+            conv2: Conv::new(&net.conv2, second),
+            head,
+            ignored_relations: net.ignored_relations(schema),
+            first_layer_products: std::sync::Mutex::new(HashMap::new()),
+        })
+    }
+
+    /// `relu(encoder(input))` times the root weight (+ bias) or an edge vector's matrix.
+    fn first_layer_product(&self, input: &[f32], edge: Option<&[f32]>) -> Arc<Vec<f32>> {
+        let bits = |v: &[f32]| v.iter().map(|x| x.to_bits()).collect::<Vec<u32>>();
+        let key = (bits(input), edge.map(bits));
+        if let Ok(cache) = self.first_layer_products.lock()
+            && let Some(p) = cache.get(&key)
+        {
+            return Arc::clone(p);
+        }
+        let mut h0 = vec![0.0; self.node_encoder.outputs];
+        self.node_encoder.apply(input, &mut h0);
+        relu(&mut h0);
+        let h0 = ndarray::ArrayView1::from(&h0);
+        let product = match edge {
+            None => h0.dot(&self.conv1.root_t) + &self.conv1.root_bias,
+            Some(attr) => h0.dot(self.conv1.matrix(attr).as_ref()),
+        };
+        let product = Arc::new(product.to_vec());
+        if let Ok(mut cache) = self.first_layer_products.lock() {
+            cache.insert(key, Arc::clone(&product));
+        }
+        product
+    }
+
+    /// Node encoder + first convolution by look-up. A node's encoder input takes few
+    /// distinct values (a class, a step), and so do edge vectors; the convolution is linear
+    /// in its input rows, so `h0 W_root` and `h0 W(e)` are computed once per distinct
+    /// (input, edge vector) for the life of the model, and a window only adds them up.
+    fn first_layer(&self, inputs: &[Vec<f32>], graph: &MessageGraph) -> Array2<f32> {
+        let cout = self.conv1.cout;
+        // The window's distinct inputs (linear search: few of them).
+        let mut distinct: Vec<&[f32]> = Vec::new();
+        let node_input: Vec<usize> = inputs
+            .iter()
+            .map(
+                |input| match distinct.iter().position(|d| *d == input.as_slice()) {
+                    Some(d) => d,
+                    None => {
+                        distinct.push(input);
+                        distinct.len() - 1
+                    }
+                },
+            )
+            .collect();
+        let attr =
+            |u: usize| &graph.unique_attr[u * graph.edge_features..(u + 1) * graph.edge_features];
+        // products[d][0] is the root term, products[d][1 + u] the message under type u.
+        let products: Vec<Vec<Arc<Vec<f32>>>> = distinct
+            .iter()
+            .map(|input| {
+                std::iter::once(self.first_layer_product(input, None))
+                    .chain(
+                        (0..graph.num_types)
+                            .map(|u| self.first_layer_product(input, Some(attr(u)))),
+                    )
+                    .collect()
+            })
+            .collect();
+        let mut out = Array2::<f32>::zeros((inputs.len(), cout));
+        for (i, mut row) in out.rows_mut().into_iter().enumerate() {
+            for (o, p) in row.iter_mut().zip(products[node_input[i]][0].iter()) {
+                *o = *p;
+            }
+        }
+        let mut message = vec![0.0f32; cout];
+        for group in &graph.groups {
+            message.iter_mut().for_each(|v| *v = 0.0);
+            for &s in &group.sources {
+                axpy(
+                    1.0,
+                    &products[node_input[s]][1 + group.edge_type],
+                    &mut message,
+                );
+            }
+            let inv = 1.0 / graph.in_degree[group.target];
+            let mut row = out.row_mut(group.target);
+            for (o, m) in row.iter_mut().zip(&message) {
+                *o += inv * m;
+            }
+        }
+        out
+    }
+
+    /// Action probabilities of one window (softmax over the model's labels).
+    pub fn predict_proba(&self, window: &SceneGraph, schema: &Schema) -> Vec<f32> {
+        let host = collate(&[(window, None)], schema);
+        let messages = crate::batch::message_edges(&host, self.ignored_relations);
+        let graph = MessageGraph::new(messages.as_ref().unwrap_or(&host), host.num_nodes);
+        let n = host.num_nodes;
+        let c = host.node_features;
+        let steps = window.frames.len().max(1);
+
+        // Node encoder input: the (masked) class one-hot, plus the step one-hot if configured.
+        let width = self.node_encoder.inputs;
+        let inputs: Vec<Vec<f32>> = (0..n)
+            .map(|i| {
+                let mut input = vec![0.0; width];
+                for k in 0..c {
+                    let mask = self.known_classes.as_ref().map_or(1.0, |m| m[k]);
+                    input[k] = host.x[i * c + k] * mask;
+                }
+                if self.step_features > 0 {
+                    let step = (host.node_step[i].max(0) as usize).min(self.step_features - 1);
+                    input[c + step] = 1.0;
+                }
+                input
+            })
+            .collect();
+        let mut h1 = self.first_layer(&inputs, &graph);
+        h1.mapv_inplace(|v| v.max(0.0));
+        self.norm.apply(&mut h1);
+        let mut h2 = self.conv2.forward(&h1, &graph);
+        h2.mapv_inplace(|v| v.max(0.0));
+        let width = self.conv2.cout;
+        let h2 = h2
+            .as_standard_layout()
+            .into_owned()
+            .into_raw_vec_and_offset()
+            .0;
+        let mean_of = |rows: &mut dyn Iterator<Item = usize>| {
+            let mut sum = vec![0.0f32; width];
+            let mut count = 0.0f32;
+            for i in rows {
+                axpy(1.0, &h2[i * width..(i + 1) * width], &mut sum);
+                count += 1.0;
+            }
+            let inv = 1.0 / count.max(1.0);
+            sum.iter_mut().for_each(|v| *v *= inv);
+            sum
+        };
+        let max_of = |rows: &mut dyn Iterator<Item = usize>| {
+            let mut best = vec![0.0f32; width];
+            for i in rows {
+                for (b, v) in best.iter_mut().zip(&h2[i * width..(i + 1) * width]) {
+                    *b = b.max(*v);
+                }
+            }
+            best
+        };
+        let pooled = mean_of(&mut (0..n));
+        let logits = match &self.head {
+            CpuHead::ThesisLstm { lstm, out, chunk } => {
+                let sequence: Vec<Vec<f32>> = pooled.chunks(*chunk).map(<[f32]>::to_vec).collect();
+                let last = lstm.last_hidden(&sequence);
+                let mut logits = vec![0.0; out.outputs];
+                out.apply(&last, &mut logits);
+                logits
+            }
+            CpuHead::TemporalGru {
+                gru,
+                hidden,
+                out,
+                readout,
+            } => {
+                let node_step = &host.node_step;
+                let per_step: Vec<Vec<f32>> = (0..steps as i64)
+                    .map(|s| {
+                        let rows = || (0..n).filter(move |&i| node_step[i] == s);
+                        let mut v = mean_of(&mut rows());
+                        if *readout == Readout::MeanMax {
+                            v.extend(max_of(&mut rows()));
+                        }
+                        v
+                    })
+                    .collect();
+                let mut whole = pooled.clone();
+                if *readout == Readout::MeanMax {
+                    whole.extend(max_of(&mut (0..n)));
+                }
+                let mut joined = gru.last_hidden(&per_step);
+                joined.extend(whole);
+                let mut h = vec![0.0; hidden.outputs];
+                hidden.apply(&joined, &mut h);
+                relu(&mut h);
+                let mut logits = vec![0.0; out.outputs];
+                out.apply(&h, &mut logits);
+                logits
+            }
+        };
+        softmax(&logits)
+    }
+}
+
+fn softmax(logits: &[f32]) -> Vec<f32> {
+    let max = logits.iter().copied().fold(f32::NEG_INFINITY, f32::max);
+    let exp: Vec<f32> = logits.iter().map(|l| (l - max).exp()).collect();
+    let sum: f32 = exp.iter().sum();
+    exp.iter().map(|e| e / sum).collect()
+}
