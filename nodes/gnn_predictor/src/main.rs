@@ -40,6 +40,8 @@ struct NodeConfig {
     predictor: PredictorConfig,
     /// Print every prediction as one line on stdout.
     print_predictions: bool,
+    /// At exit, write the run's counters and receive-to-publish latencies here (JSON).
+    stats_file: Option<PathBuf>,
 }
 
 impl Default for NodeConfig {
@@ -49,6 +51,7 @@ impl Default for NodeConfig {
             model: PathBuf::from("models/maniac-ours-action-w4"),
             predictor: PredictorConfig::default(),
             print_predictions: true,
+            stats_file: None,
         }
     }
 }
@@ -153,6 +156,10 @@ fn run(cli: Cli) -> anyhow::Result<StopReason> {
         }
     });
     health.log();
+    if let Some(path) = &config.stats_file {
+        std::fs::write(path, health.run_json())
+            .with_context(|| format!("writing the stats file {}", path.display()))?;
+    }
     Ok(stop)
 }
 

@@ -12,8 +12,9 @@ pub struct Health {
     pub published: u64,
     pub dropped: u64,
     pub errors: u64,
-    /// Processing latencies since the last log.
+    /// Processing latencies since the last log, and over the whole run.
     latencies_us: Vec<u64>,
+    run_latencies_us: Vec<u64>,
 }
 
 /// Latency percentiles of one period.
@@ -36,27 +37,41 @@ impl Health {
             dropped: 0,
             errors: 0,
             latencies_us: Vec::new(),
+            run_latencies_us: Vec::new(),
         }
     }
 
     pub fn record_latency(&mut self, latency: Duration) {
-        self.latencies_us
-            .push(u64::try_from(latency.as_micros()).unwrap_or(u64::MAX));
+        let us = u64::try_from(latency.as_micros()).unwrap_or(u64::MAX);
+        self.latencies_us.push(us);
+        self.run_latencies_us.push(us);
     }
 
+    /// Latencies since the last log.
     pub fn latency_summary(&self) -> Option<LatencySummary> {
-        let mut sorted = self.latencies_us.clone();
-        if sorted.is_empty() {
-            return None;
-        }
-        sorted.sort_unstable();
-        let at = |q: f64| sorted[((sorted.len() - 1) as f64 * q).round() as usize];
-        Some(LatencySummary {
-            count: sorted.len(),
-            p50_us: at(0.5),
-            p99_us: at(0.99),
-            max_us: at(1.0),
-        })
+        summarise(&self.latencies_us)
+    }
+
+    /// Latencies over the whole run.
+    pub fn run_latency_summary(&self) -> Option<LatencySummary> {
+        summarise(&self.run_latencies_us)
+    }
+
+    /// The run's counters and latencies as JSON (a node's `stats_file`).
+    pub fn run_json(&self) -> String {
+        let latency = self.run_latency_summary().map_or_else(
+            || "null".to_owned(),
+            |l| {
+                format!(
+                    "{{\"count\": {}, \"p50_us\": {}, \"p99_us\": {}, \"max_us\": {}}}",
+                    l.count, l.p50_us, l.p99_us, l.max_us
+                )
+            },
+        );
+        format!(
+            "{{\"node\": \"{}\", \"received\": {}, \"published\": {}, \"dropped\": {}, \"errors\": {}, \"latency\": {latency}}}\n",
+            self.node, self.received, self.published, self.dropped, self.errors
+        )
     }
 
     /// Logs the counters when the period has passed (call it from the node's loop).
@@ -92,6 +107,21 @@ impl Health {
     }
 }
 
+fn summarise(latencies_us: &[u64]) -> Option<LatencySummary> {
+    let mut sorted = latencies_us.to_vec();
+    if sorted.is_empty() {
+        return None;
+    }
+    sorted.sort_unstable();
+    let at = |q: f64| sorted[((sorted.len() - 1) as f64 * q).round() as usize];
+    Some(LatencySummary {
+        count: sorted.len(),
+        p50_us: at(0.5),
+        p99_us: at(0.99),
+        max_us: at(1.0),
+    })
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -110,5 +140,7 @@ mod tests {
         assert_eq!(summary.max_us, 100);
         health.log();
         assert_eq!(health.latency_summary(), None);
+        assert_eq!(health.run_latency_summary().map(|l| l.count), Some(100));
+        assert!(health.run_json().contains("\"p50_us\": 51"));
     }
 }

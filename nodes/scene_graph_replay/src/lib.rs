@@ -70,7 +70,9 @@ impl Default for ReplaySource {
 #[serde(deny_unknown_fields, default)]
 pub struct ReplayConfig {
     pub source: ReplaySource,
-    /// Graphs per second; 0 publishes as fast as the reliable subscribers take them.
+    /// Graphs per second; 0 publishes without pacing (stamped with the clock). Reliable
+    /// keep-last delivery can drop a burst longer than the topic's depth (100) that a
+    /// subscriber has not taken yet: use a rate for a lossless replay.
     pub rate_hz: f64,
     /// Use the recorded frame numbers for timing (at `recorded_fps`) instead of `rate_hz`.
     pub recorded_timing: bool,
@@ -195,15 +197,19 @@ impl Replay {
         })
     }
 
-    /// The message of item `index`, stamped `start_ns + offset` of pass `pass`.
-    pub fn message(&self, index: usize, pass: u32, start_ns: i64) -> SceneGraphMsg {
+    /// The scheduled stamp of item `index` in pass `pass` of a replay started at `start_ns`.
+    pub fn stamp_ns(&self, index: usize, pass: u32, start_ns: i64) -> i64 {
+        let offset = self.items[index].offset + self.pass_duration * pass;
+        start_ns.saturating_add(i64::try_from(offset.as_nanos()).unwrap_or(i64::MAX))
+    }
+
+    /// The message of item `index` in pass `pass`, stamped `stamp_ns`.
+    pub fn message(&self, index: usize, pass: u32, stamp_ns: i64) -> SceneGraphMsg {
         let item = &self.items[index];
-        let offset = item.offset + self.pass_duration * pass;
-        let stamp = start_ns + i64::try_from(offset.as_nanos()).unwrap_or(i64::MAX);
         let mut msg = message_from_graph(
             &item.graph,
             &self.schema,
-            nanos_to_time(stamp),
+            nanos_to_time(stamp_ns),
             item.keyframe,
         );
         if pass > 0 {
@@ -322,10 +328,10 @@ mod tests {
         assert_eq!(replay.items.len(), 355);
         assert!(replay.items.iter().all(|i| i.keyframe));
         assert_eq!(replay.items[3].offset, Duration::from_millis(30));
-        let first = replay.message(0, 0, 1_000_000_000);
+        let first = replay.message(0, 0, replay.stamp_ns(0, 0, 1_000_000_000));
         assert_eq!(first.header.stamp.sec, 1);
         assert_eq!(first.recording_id, replay.items[0].graph.sequence);
-        let again = replay.message(0, 1, 1_000_000_000);
+        let again = replay.message(0, 1, replay.stamp_ns(0, 1, 1_000_000_000));
         assert!(again.recording_id.ends_with("#pass1"));
         assert!(manigraph_bridge::time_to_nanos(&again.header.stamp) > 1_000_000_000);
     }

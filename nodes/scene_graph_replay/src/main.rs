@@ -20,7 +20,7 @@ struct Cli {
     /// YAML config (`ros:` and `replay:` sections); defaults without it.
     #[arg(long)]
     config: Option<PathBuf>,
-    /// Override `replay.rate_hz` (0: as fast as subscribers take them).
+    /// Override `replay.rate_hz` (0: no pacing).
     #[arg(long)]
     rate_hz: Option<f64>,
 }
@@ -79,10 +79,8 @@ fn run(cli: Cli) -> anyhow::Result<StopReason> {
             smol::Timer::after(Duration::from_millis(20)).await;
         }
         let start = Instant::now();
-        let start_ns = SystemTime::now()
-            .duration_since(UNIX_EPOCH)
-            .map(|d| i64::try_from(d.as_nanos()).unwrap_or(i64::MAX))
-            .unwrap_or(0);
+        let start_ns = wall_clock_ns();
+        let mut last_stamp_ns = i64::MIN;
         let mut pass = 0u32;
         loop {
             for index in 0..replay.items.len() {
@@ -90,7 +88,15 @@ fn run(cli: Cli) -> anyhow::Result<StopReason> {
                 if let Some(reason) = sleep_until(due, &shutdown).await {
                     return reason;
                 }
-                let message = replay.message(index, pass, start_ns);
+                // As fast as possible: stamp with the clock, strictly increasing, so the
+                // predictor never sees two graphs of one recording at the same time.
+                let stamp_ns = if settings.rate_hz > 0.0 || settings.recorded_timing {
+                    replay.stamp_ns(index, pass, start_ns)
+                } else {
+                    wall_clock_ns().max(last_stamp_ns + 1)
+                };
+                last_stamp_ns = stamp_ns;
+                let message = replay.message(index, pass, stamp_ns);
                 match publisher.async_publish(message).await {
                     Ok(()) => health.published += 1,
                     Err(e) => {
@@ -113,6 +119,13 @@ fn run(cli: Cli) -> anyhow::Result<StopReason> {
     });
     health.log();
     Ok(stop)
+}
+
+fn wall_clock_ns() -> i64 {
+    SystemTime::now()
+        .duration_since(UNIX_EPOCH)
+        .map(|d| i64::try_from(d.as_nanos()).unwrap_or(i64::MAX))
+        .unwrap_or(0)
 }
 
 /// Sleeps until `due`, or returns early with the stop reason of a signal.
