@@ -155,6 +155,17 @@ fn rclpy_publisher_drives_the_predictor() {
     // The first two test demonstrations as messages, written for the Python publisher.
     let messages = dir.path().join("messages.jsonl");
     let expected = scene_graph_messages(&messages, 2);
+    // Two bad graphs in the stream (an unknown class, a stamp older than the last graph):
+    // the predictor drops each with a logged error and goes on as if they were not there.
+    let text = std::fs::read_to_string(&messages).expect("read");
+    let mut lines: Vec<String> = text.lines().map(str::to_owned).collect();
+    let mut unknown: Value = serde_json::from_str(&lines[5]).expect("json");
+    unknown["objects"][0]["class_name"] = "spaceship".into();
+    let mut stale: Value = serde_json::from_str(&lines[8]).expect("json");
+    stale["header"]["stamp"]["sec"] = 0.into();
+    lines.insert(9, stale.to_string());
+    lines.insert(6, unknown.to_string());
+    std::fs::write(&messages, lines.join("\n") + "\n").expect("write");
     let predictor_config = config(
         dir.path(),
         "predictor.yaml",
@@ -165,7 +176,7 @@ fn rclpy_publisher_drives_the_predictor() {
             .args(["--config", &predictor_config])
             .current_dir(workspace_root())
             .stdout(Stdio::piped())
-            .stderr(Stdio::null()),
+            .stderr(Stdio::piped()),
     );
     let publisher = ros_python("tests/python/publish_scene_graphs.py")
         .arg(&messages)
@@ -179,13 +190,21 @@ fn rclpy_publisher_drives_the_predictor() {
     );
     std::thread::sleep(Duration::from_millis(500));
     let stdout = predictor.0.stdout.take().expect("stdout");
-    predictor.interrupt();
+    let mut stderr = predictor.0.stderr.take().expect("stderr");
+    assert!(
+        predictor.interrupt().success(),
+        "the predictor exits cleanly"
+    );
     let printed: Vec<String> = BufReader::new(stdout)
         .lines()
         .map_while(Result::ok)
         .filter(|l| l.starts_with("prediction "))
         .collect();
     assert_eq!(printed.len(), expected, "{printed:?}");
+    let mut log = String::new();
+    std::io::Read::read_to_string(&mut stderr, &mut log).expect("log");
+    assert!(log.contains("objects[0].class_name"), "{log}");
+    assert!(log.contains("not newer than the last one"), "{log}");
     let labels = manigraph_core::Schema::maniac()
         .expect("schema")
         .actions
