@@ -1,0 +1,8 @@
+//! Perception logic without DDS (plain structs, unit-tested): box geometry and projection,
+//! spatial relations (3D SAT for object pairs, 2D SAT + depth for the hand), keyframe
+//! detection and the scene-graph builder.
+
+pub mod builder;
+pub mod geometry;
+pub mod keyframes;
+pub mod relations;
