@@ -5,4 +5,6 @@
 pub mod builder;
 pub mod geometry;
 pub mod keyframes;
+pub mod markers;
 pub mod relations;
+pub mod sync;

@@ -1,0 +1,204 @@
+//! `scene_graph_builder`: object poses (+ hand detections, synchronised by capture stamp)
+//! -> `/scene_graph` and `/scene_graph_markers`. `main` only sets up; `run` loops over typed
+//! events. Bad detections are left out of the graph with a logged reason.
+
+use std::path::PathBuf;
+use std::pin::pin;
+use std::process::ExitCode;
+use std::time::Instant;
+
+use anyhow::Context as _;
+use clap::Parser;
+use manigraph_msgs::{CameraInfo, HandDetection, ObjectPoseArray, Time};
+use manigraph_perception::builder::{BuilderConfig, SceneGraphBuilder};
+use manigraph_perception::markers::scene_graph_markers;
+use manigraph_perception::sync::{ApproximateSync, SyncConfig};
+use manigraph_runtime::registry::{
+    CAMERA_INFO, HAND_DETECTION, OBJECT_POSES, SCENE_GRAPH, SCENE_GRAPH_MARKERS,
+};
+use manigraph_runtime::{Health, RosNode, RosSettings, Shutdown, StopReason, load_config};
+use serde::Deserialize;
+use smol::stream::StreamExt;
+
+const NODE_NAME: &str = "scene_graph_builder";
+
+#[derive(Parser)]
+#[command(about = "Build scene graphs from object poses and hand detections")]
+struct Cli {
+    /// YAML config (`ros:`, `builder:`, `sync:`, `use_hand:`).
+    #[arg(long)]
+    config: Option<PathBuf>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+struct NodeConfig {
+    ros: RosSettings,
+    builder: BuilderConfig,
+    /// Pairing of object poses with hand detections by capture stamp.
+    sync: SyncConfig,
+    /// Wait for a hand detection for every pose frame (false: graphs of objects only).
+    use_hand: bool,
+}
+
+impl Default for NodeConfig {
+    fn default() -> Self {
+        Self {
+            ros: RosSettings::default(),
+            builder: BuilderConfig::default(),
+            sync: SyncConfig::default(),
+            use_hand: true,
+        }
+    }
+}
+
+enum Input {
+    Poses(ObjectPoseArray),
+    Hand(HandDetection),
+    Camera(Box<CameraInfo>),
+}
+
+enum Event {
+    Input(Input),
+    ReadError(&'static str, String),
+    Stop(StopReason),
+}
+
+/// A frame waiting for its partner in the synchroniser.
+enum Part {
+    Poses(ObjectPoseArray),
+    Hand(HandDetection),
+}
+
+fn nanos(t: &Time) -> i64 {
+    i64::from(t.sec) * 1_000_000_000 + i64::from(t.nanosec)
+}
+
+fn main() -> ExitCode {
+    manigraph_runtime::init_logging();
+    match run(Cli::parse()) {
+        Ok(reason) => {
+            tracing::info!(node = NODE_NAME, ?reason, "stopped");
+            ExitCode::SUCCESS
+        }
+        Err(e) => {
+            tracing::error!(node = NODE_NAME, "{e:#}");
+            ExitCode::FAILURE
+        }
+    }
+}
+
+fn run(cli: Cli) -> anyhow::Result<StopReason> {
+    let config: NodeConfig = load_config(cli.config.as_deref())?;
+    let schema = manigraph_core::Schema::maniac().context("the MANIAC vocabulary")?;
+    let mut builder = SceneGraphBuilder::new(config.builder.clone(), schema)?;
+    let mut sync: ApproximateSync<Part> = ApproximateSync::new(2, config.sync);
+    let shutdown = Shutdown::install().context("installing signal handlers")?;
+    let mut node = RosNode::new(NODE_NAME, &config.ros)?;
+    let graphs = node.publisher(SCENE_GRAPH)?;
+    let markers = node.publisher(SCENE_GRAPH_MARKERS)?;
+    let poses_in = node.subscription(OBJECT_POSES)?;
+    let hands_in = node.subscription(HAND_DETECTION)?;
+    let camera_in = node.subscription(CAMERA_INFO)?;
+    let mut health = Health::new(NODE_NAME, config.ros.health_period());
+
+    let stop = smol::block_on(async {
+        let mut poses = pin!(poses_in.async_stream());
+        let mut hands = pin!(hands_in.async_stream());
+        let mut cameras = pin!(camera_in.async_stream());
+        loop {
+            let next_poses = async {
+                match poses.next().await {
+                    Some(Ok((m, _))) => Event::Input(Input::Poses(m)),
+                    Some(Err(e)) => Event::ReadError(OBJECT_POSES.name, format!("{e:?}")),
+                    None => Event::Stop(StopReason::InputsClosed),
+                }
+            };
+            let next_hand = async {
+                match hands.next().await {
+                    Some(Ok((m, _))) => Event::Input(Input::Hand(m)),
+                    Some(Err(e)) => Event::ReadError(HAND_DETECTION.name, format!("{e:?}")),
+                    None => Event::Stop(StopReason::InputsClosed),
+                }
+            };
+            let next_camera = async {
+                match cameras.next().await {
+                    Some(Ok((m, _))) => Event::Input(Input::Camera(Box::new(m))),
+                    Some(Err(e)) => Event::ReadError(CAMERA_INFO.name, format!("{e:?}")),
+                    None => Event::Stop(StopReason::InputsClosed),
+                }
+            };
+            let stop = async { Event::Stop(shutdown.wait().await) };
+            let event = smol::future::or(
+                stop,
+                smol::future::or(next_poses, smol::future::or(next_hand, next_camera)),
+            )
+            .await;
+            let received = Instant::now();
+            let frames: Vec<(ObjectPoseArray, Option<HandDetection>)> = match event {
+                Event::Stop(reason) => return reason,
+                Event::ReadError(topic, e) => {
+                    health.dropped += 1;
+                    tracing::error!("undecodable message on {topic}: {e}");
+                    Vec::new()
+                }
+                Event::Input(Input::Camera(info)) => {
+                    builder.set_camera_info(&info);
+                    Vec::new()
+                }
+                Event::Input(Input::Poses(p)) if !config.use_hand => {
+                    health.received += 1;
+                    vec![(p, None)]
+                }
+                Event::Input(Input::Poses(p)) => {
+                    health.received += 1;
+                    let stamp = nanos(&p.header.stamp);
+                    pair(sync.push(0, stamp, Part::Poses(p)))
+                }
+                Event::Input(Input::Hand(h)) if config.use_hand => {
+                    health.received += 1;
+                    let stamp = nanos(&h.header.stamp);
+                    pair(sync.push(1, stamp, Part::Hand(h)))
+                }
+                Event::Input(Input::Hand(_)) => Vec::new(),
+            };
+            for (poses, hand) in frames {
+                let built = builder.process(&poses, hand.as_ref());
+                for warning in &built.warnings {
+                    tracing::warn!("{warning}");
+                }
+                let marker_array = scene_graph_markers(&built.graph);
+                match graphs.async_publish(built.graph).await {
+                    Ok(()) => health.published += 1,
+                    Err(e) => {
+                        health.errors += 1;
+                        tracing::warn!("publishing a scene graph failed: {e:?}");
+                    }
+                }
+                let _ = markers.async_publish(marker_array).await;
+                health.record_latency(received.elapsed());
+            }
+            health.dropped = health.dropped.max(sync.dropped.iter().sum());
+            health.maybe_log();
+        }
+    });
+    health.log();
+    Ok(stop)
+}
+
+/// The (poses, hand) frames of the synchroniser's complete sets.
+fn pair(sets: Vec<Vec<(i64, Part)>>) -> Vec<(ObjectPoseArray, Option<HandDetection>)> {
+    sets.into_iter()
+        .filter_map(|set| {
+            let mut poses = None;
+            let mut hand = None;
+            for (_, part) in set {
+                match part {
+                    Part::Poses(p) => poses = Some(p),
+                    Part::Hand(h) => hand = Some(h),
+                }
+            }
+            poses.map(|p| (p, hand))
+        })
+        .collect()
+}
