@@ -4,6 +4,7 @@
 
 pub mod builder;
 pub mod geometry;
+pub mod hand;
 pub mod keyframes;
 pub mod markers;
 pub mod relations;
