@@ -3,6 +3,7 @@
 //! detection and the scene-graph builder.
 
 pub mod builder;
+pub mod dope;
 pub mod geometry;
 pub mod hand;
 pub mod keyframes;
