@@ -39,6 +39,18 @@ fi
 mkdir -p "$REPO_ROOT/.deps"
 ln -sfn "$libtorch_dir/torch" "$REPO_ROOT/.deps/libtorch"
 
+# ONNX Runtime for `ort` (load-dynamic): the shared library of the PyPI wheel, no CDN.
+ORT_VERSION=1.31.1
+ort_dir="$MANIGRAPH_CACHE/onnxruntime-$ORT_VERSION"
+if [ ! -f "$ort_dir/onnxruntime/capi/libonnxruntime.so.$ORT_VERSION" ]; then
+  log "installing ONNX Runtime $ORT_VERSION (PyPI wheel) into $ort_dir"
+  rm -rf "$ort_dir.partial"
+  python3 -m pip install --quiet --disable-pip-version-check --no-deps \
+    --target "$ort_dir.partial" "onnxruntime==$ORT_VERSION"
+  mv "$ort_dir.partial" "$ort_dir"
+fi
+ln -sfn "$ort_dir/onnxruntime/capi" "$REPO_ROOT/.deps/onnxruntime"
+
 # A font for the PNG plots (confusion matrices, training curves).
 if [ ! -f /usr/share/fonts/truetype/dejavu/DejaVuSans.ttf ]; then
   log "installing fonts-dejavu-core"

@@ -8,5 +8,6 @@ pub mod geometry;
 pub mod hand;
 pub mod keyframes;
 pub mod markers;
+pub mod onnx;
 pub mod relations;
 pub mod sync;
