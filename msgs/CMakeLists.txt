@@ -6,6 +6,7 @@ find_package(rosidl_default_generators REQUIRED)
 find_package(builtin_interfaces REQUIRED)
 find_package(std_msgs REQUIRED)
 find_package(geometry_msgs REQUIRED)
+find_package(sensor_msgs REQUIRED)
 
 rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/SceneObject.msg"
@@ -15,7 +16,8 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/HandDetection.msg"
   "msg/ObjectPose.msg"
   "msg/ObjectPoseArray.msg"
-  DEPENDENCIES builtin_interfaces std_msgs geometry_msgs
+  "msg/SynchronizedFrame.msg"
+  DEPENDENCIES builtin_interfaces std_msgs geometry_msgs sensor_msgs
 )
 
 ament_export_dependencies(rosidl_default_runtime)

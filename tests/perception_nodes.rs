@@ -134,3 +134,96 @@ fn builder_node_turns_detections_into_scene_graphs() {
         assert_eq!(g.source_stamps.len(), 2);
     }
 }
+
+#[test]
+fn sync_listener_pairs_streams_by_capture_stamp() {
+    if !in_private_network("sync_listener_pairs_streams_by_capture_stamp") {
+        return;
+    }
+    use manigraph_msgs::{CameraInfo, Image, SynchronizedFrame};
+    use manigraph_runtime::registry::{CAMERA_INFO, COLOR_IMAGE, DEPTH_IMAGE, SYNCHRONIZED_FRAME};
+    let dir = tempfile::tempdir().expect("tempdir");
+    let config = dir.path().join("sync.yaml");
+    std::fs::write(
+        &config,
+        "ros: {health_period_s: 0}\nsync: {queue_size: 10, slop_s: 0.01}\n",
+    )
+    .expect("config");
+    let _sync = ChildGuard::spawn(
+        Command::new(workspace_bin("sync_listener"))
+            .arg("--config")
+            .arg(&config)
+            .current_dir(workspace_root())
+            .stderr(Stdio::null()),
+    );
+    let mut node = RosNode::new("sync_test_source", &RosSettings::default()).expect("node");
+    let color = node.publisher(COLOR_IMAGE).expect("publisher");
+    let depth = node.publisher(DEPTH_IMAGE).expect("publisher");
+    let poses = node.publisher(OBJECT_POSES).expect("publisher");
+    let hands = node.publisher(HAND_DETECTION).expect("publisher");
+    let camera = node.publisher(CAMERA_INFO).expect("publisher");
+    let frames = node.subscription(SYNCHRONIZED_FRAME).expect("subscription");
+    assert!(node.wait_for_subscribers(&color, 1, Duration::from_secs(20)));
+    assert!(node.wait_for_subscribers(&depth, 1, Duration::from_secs(20)));
+    assert!(node.wait_for_subscribers(&poses, 1, Duration::from_secs(20)));
+    assert!(node.wait_for_subscribers(&hands, 1, Duration::from_secs(20)));
+    assert!(node.wait_for_subscribers(&camera, 1, Duration::from_secs(20)));
+    std::thread::sleep(Duration::from_millis(800));
+    let at = |k: i64, offset_ms: i64| {
+        let mut h = header(k);
+        let ns = i64::from(h.stamp.nanosec) + offset_ms * 1_000_000;
+        h.stamp.sec += (ns / 1_000_000_000) as i32;
+        h.stamp.nanosec = (ns % 1_000_000_000) as u32;
+        h
+    };
+    let mut info = CameraInfo::default();
+    info.p[0] = 600.0;
+    smol::block_on(camera.async_publish(info)).expect("camera info");
+    std::thread::sleep(Duration::from_millis(100));
+    for k in 0..6i64 {
+        let image = |header: Header, encoding: &str, bytes: u32| Image {
+            header,
+            height: 4,
+            width: 4,
+            encoding: encoding.into(),
+            step: 4 * bytes,
+            data: vec![k as u8; (16 * bytes) as usize],
+            ..Image::default()
+        };
+        smol::block_on(color.async_publish(image(at(k, 0), "rgb8", 3))).expect("color");
+        smol::block_on(depth.async_publish(image(at(k, 1), "16UC1", 2))).expect("depth");
+        smol::block_on(poses.async_publish(ObjectPoseArray {
+            header: at(k, 3),
+            objects: vec![cube("Cup", "cup", 0.0)],
+        }))
+        .expect("poses");
+        smol::block_on(hands.async_publish(HandDetection {
+            header: at(k, 5),
+            ..HandDetection::default()
+        }))
+        .expect("hand");
+        std::thread::sleep(Duration::from_millis(33));
+    }
+    let mut received: Vec<SynchronizedFrame> = Vec::new();
+    let deadline = std::time::Instant::now() + Duration::from_secs(5);
+    while received.len() < 5 && std::time::Instant::now() < deadline {
+        match frames.take() {
+            Ok(Some((frame, _))) => received.push(frame),
+            _ => std::thread::sleep(Duration::from_millis(10)),
+        }
+    }
+    assert_eq!(
+        received.len(),
+        5,
+        "the last set waits for a possibly closer partner"
+    );
+    for (k, frame) in received.iter().enumerate() {
+        assert_eq!(frame.header, at(k as i64, 0), "frame {k}: colour stamp");
+        assert_eq!(frame.color.data[0], k as u8);
+        assert_eq!(frame.depth.data.len(), 32);
+        assert_eq!(frame.depth.header, at(k as i64, 1));
+        assert_eq!(frame.object_poses.header, at(k as i64, 3));
+        assert_eq!(frame.hand.header, at(k as i64, 5));
+        assert_eq!(frame.camera_info.p[0], 600.0);
+    }
+}

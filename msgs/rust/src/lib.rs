@@ -269,6 +269,18 @@ ros_message! {
     MarkerArray in "visualization_msgs" from "../std_msg/MarkerArray.msg" { markers: Vec<Marker> }
 }
 
+ros_message! {
+    /// One camera frame with the detections made from it, paired by capture stamp.
+    SynchronizedFrame in "manigraph_msgs" from "../../msg/SynchronizedFrame.msg" {
+        header: Header,
+        color: Image,
+        depth: Image,
+        camera_info: CameraInfo,
+        object_poses: ObjectPoseArray,
+        hand: HandDetection,
+    }
+}
+
 /// Metadata of one mirrored message.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct MessageInfo {
@@ -314,6 +326,7 @@ pub const REGISTRY: &[MessageInfo] = &[
     info::<MeshFile>(),
     info::<Marker>(),
     info::<MarkerArray>(),
+    info::<SynchronizedFrame>(),
 ];
 
 /// The mirrored message with this full type name (`pkg/msg/Name` or `pkg/Name`).

@@ -7,7 +7,7 @@ use std::marker::PhantomData;
 
 use crate::{
     ActionPrediction, CameraInfo, HandDetection, Image, MarkerArray, ObjectPoseArray, RosMessage,
-    SceneGraph,
+    SceneGraph, SynchronizedFrame,
 };
 
 /// QoS presets. Sensor data may be dropped (a newer frame follows); graphs and predictions
@@ -117,6 +117,8 @@ pub const CAMERA_INFO: TopicSpec<CameraInfo> =
     TopicSpec::new("/camera/color/camera_info", QosPreset::SensorData);
 pub const OBJECT_MARKERS: TopicSpec<MarkerArray> =
     TopicSpec::new("/object_markers", QosPreset::SensorData);
+pub const SYNCHRONIZED_FRAME: TopicSpec<SynchronizedFrame> =
+    TopicSpec::new("/synchronized_frame", QosPreset::SensorData);
 pub const SCENE_GRAPH_MARKERS: TopicSpec<MarkerArray> =
     TopicSpec::new("/scene_graph_markers", QosPreset::SensorData);
 
@@ -132,6 +134,7 @@ pub fn topics() -> Vec<TopicInfo> {
         CAMERA_INFO.info(),
         OBJECT_MARKERS.info(),
         SCENE_GRAPH_MARKERS.info(),
+        SYNCHRONIZED_FRAME.info(),
     ]
 }
 
@@ -161,6 +164,7 @@ pub fn visit_topic<V: TopicVisitor>(name: &str, visitor: V) -> Option<V::Output>
         n if n == CAMERA_INFO.name => visitor.visit(CAMERA_INFO),
         n if n == OBJECT_MARKERS.name => visitor.visit(OBJECT_MARKERS),
         n if n == SCENE_GRAPH_MARKERS.name => visitor.visit(SCENE_GRAPH_MARKERS),
+        n if n == SYNCHRONIZED_FRAME.name => visitor.visit(SYNCHRONIZED_FRAME),
         _ => return None,
     })
 }

@@ -91,7 +91,7 @@ fn every_msg_file_of_the_package_has_a_mirror() {
         .map(|p| p.file_stem().expect("stem").to_string_lossy().into_owned())
         .collect();
     names.sort();
-    assert_eq!(names.len(), 7);
+    assert_eq!(names.len(), 8);
     let cmake = std::fs::read_to_string(dir.join("../CMakeLists.txt")).expect("CMakeLists.txt");
     for name in names {
         let m = REGISTRY
