@@ -15,6 +15,31 @@ use serde_json::Value;
 
 const MODEL: &str = "models/maniac-ours-action-w4";
 
+/// `gnn_predictor` with the committed model; `stdout` piped to read its printed predictions.
+fn start_predictor(stdout: Stdio) -> ChildGuard {
+    ChildGuard::spawn(
+        Command::new(workspace_bin("gnn_predictor"))
+            .args(["--model", MODEL])
+            .current_dir(workspace_root())
+            .stdout(stdout)
+            .stderr(Stdio::null()),
+    )
+}
+
+/// Stops the predictor (SIGINT) and returns the predictions it printed.
+fn stop_and_collect_predictions(mut predictor: ChildGuard) -> Vec<String> {
+    let stdout = predictor.0.stdout.take().expect("stdout piped");
+    assert!(
+        predictor.interrupt().success(),
+        "the predictor exits cleanly"
+    );
+    BufReader::new(stdout)
+        .lines()
+        .map_while(Result::ok)
+        .filter(|l| l.starts_with("prediction "))
+        .collect()
+}
+
 /// Writes a node config file and returns its path.
 fn config(dir: &std::path::Path, name: &str, text: &str) -> String {
     let path = dir.join(name);
@@ -233,13 +258,7 @@ fn a_late_joining_subscriber_gets_the_latest_prediction() {
         return;
     }
     let dir = tempfile::tempdir().expect("tempdir");
-    let mut predictor = ChildGuard::spawn(
-        Command::new(workspace_bin("gnn_predictor"))
-            .args(["--model", MODEL])
-            .current_dir(workspace_root())
-            .stdout(Stdio::piped())
-            .stderr(Stdio::null()),
-    );
+    let predictor = start_predictor(Stdio::piped());
     let replay = replay_config(
         dir.path(),
         "  rate_hz: 100\n  max_graphs: 30\n  wait_for_subscribers: 1\n",
@@ -256,13 +275,7 @@ fn a_late_joining_subscriber_gets_the_latest_prediction() {
         .args(["--json", "--timeout", "4"])
         .output()
         .expect("listener");
-    let stdout = predictor.0.stdout.take().expect("stdout");
-    predictor.interrupt();
-    let printed: Vec<String> = BufReader::new(stdout)
-        .lines()
-        .map_while(Result::ok)
-        .filter(|l| l.starts_with("prediction "))
-        .collect();
+    let printed = stop_and_collect_predictions(predictor);
     let last_printed = printed.last().expect("the predictor predicted");
     let received: Vec<Value> = String::from_utf8_lossy(&listener.stdout)
         .lines()
@@ -288,16 +301,7 @@ fn a_killed_predictor_resumes_within_two_seconds_after_restart() {
         return;
     }
     let dir = tempfile::tempdir().expect("tempdir");
-    let start_predictor = || {
-        ChildGuard::spawn(
-            Command::new(workspace_bin("gnn_predictor"))
-                .args(["--model", MODEL])
-                .current_dir(workspace_root())
-                .stdout(Stdio::null())
-                .stderr(Stdio::null()),
-        )
-    };
-    let mut predictor = start_predictor();
+    let mut predictor = start_predictor(Stdio::null());
     // The replay and the listener run throughout; neither is restarted.
     let replay = replay_config(
         dir.path(),
@@ -344,7 +348,7 @@ fn a_killed_predictor_resumes_within_two_seconds_after_restart() {
         last_stamp = last_stamp.max(stamp_of(&v));
     }
     let restarted = Instant::now();
-    let _predictor = start_predictor();
+    let _predictor = start_predictor(Stdio::null());
     let resumed = loop {
         let (at, v) = arrivals
             .recv_timeout(Duration::from_secs(10))
@@ -404,13 +408,7 @@ fn rosbags_reads_our_bag_and_our_player_replays_a_rosbags_bag() {
             .current_dir(workspace_root())
             .stderr(Stdio::null()),
     );
-    let predictor = ChildGuard::spawn(
-        Command::new(workspace_bin("gnn_predictor"))
-            .args(["--model", MODEL])
-            .current_dir(workspace_root())
-            .stdout(Stdio::null())
-            .stderr(Stdio::null()),
-    );
+    let predictor = start_predictor(Stdio::null());
     // Both subscribers (predictor and recorder) must have matched before the first graph.
     let replay = replay_config(
         dir.path(),
@@ -472,13 +470,7 @@ fn rosbags_reads_our_bag_and_our_player_replays_a_rosbags_bag() {
         "rosbags: {}",
         String::from_utf8_lossy(&write.stderr)
     );
-    let mut predictor = ChildGuard::spawn(
-        Command::new(workspace_bin("gnn_predictor"))
-            .args(["--model", MODEL])
-            .current_dir(workspace_root())
-            .stdout(Stdio::piped())
-            .stderr(Stdio::null()),
-    );
+    let predictor = start_predictor(Stdio::piped());
     let status = Command::new(workspace_bin("bag_player"))
         .arg(&foreign)
         .args(["--rate", "2", "--wait-for-subscribers", "1"])
@@ -487,12 +479,5 @@ fn rosbags_reads_our_bag_and_our_player_replays_a_rosbags_bag() {
         .status()
         .expect("bag_player");
     assert!(status.success());
-    let stdout = predictor.0.stdout.take().expect("stdout");
-    predictor.interrupt();
-    let printed = BufReader::new(stdout)
-        .lines()
-        .map_while(Result::ok)
-        .filter(|l| l.starts_with("prediction "))
-        .count();
-    assert_eq!(printed, windows);
+    assert_eq!(stop_and_collect_predictions(predictor).len(), windows);
 }

@@ -53,6 +53,21 @@ ros_message! {
     Time in "builtin_interfaces" from "../std_msg/Time.msg" { sec: i32, nanosec: u32 }
 }
 
+impl Time {
+    /// Nanoseconds since the epoch.
+    pub fn to_nanos(&self) -> i64 {
+        i64::from(self.sec) * 1_000_000_000 + i64::from(self.nanosec)
+    }
+
+    /// The time `nanos` nanoseconds after the epoch.
+    pub fn from_nanos(nanos: i64) -> Self {
+        Self {
+            sec: nanos.div_euclid(1_000_000_000) as i32,
+            nanosec: nanos.rem_euclid(1_000_000_000) as u32,
+        }
+    }
+}
+
 ros_message! {
     /// std_msgs/Header
     Header in "std_msgs" from "../std_msg/Header.msg" { stamp: Time, frame_id: String }

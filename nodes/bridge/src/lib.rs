@@ -24,15 +24,12 @@ fn error(what: impl Into<String>, message: impl Into<String>) -> MessageError {
 
 /// Nanoseconds since the epoch of a ROS time.
 pub fn time_to_nanos(t: &Time) -> i64 {
-    i64::from(t.sec) * 1_000_000_000 + i64::from(t.nanosec)
+    t.to_nanos()
 }
 
 /// The ROS time of nanoseconds since the epoch.
 pub fn nanos_to_time(nanos: i64) -> Time {
-    Time {
-        sec: nanos.div_euclid(1_000_000_000) as i32,
-        nanosec: nanos.rem_euclid(1_000_000_000) as u32,
-    }
+    Time::from_nanos(nanos)
 }
 
 fn finite(values: &[f64], what: &str) -> Result<(), MessageError> {

@@ -14,9 +14,10 @@ use manigraph_gnn_predictor::{Predictor, PredictorConfig};
 use manigraph_model::manifest::TrainedModel;
 use manigraph_msgs::{ActionPrediction, SceneGraph};
 use manigraph_runtime::registry::{ACTION_PREDICTION, SCENE_GRAPH};
-use manigraph_runtime::{Health, RosNode, RosSettings, Shutdown, StopReason, load_config};
+use manigraph_runtime::{
+    Health, Input, RosNode, RosSettings, Shutdown, StopReason, load_config, next_input,
+};
 use serde::Deserialize;
-use smol::stream::StreamExt;
 
 const NODE_NAME: &str = "gnn_predictor";
 
@@ -58,25 +59,14 @@ impl Default for NodeConfig {
 
 /// What the loop reacts to.
 enum Event {
-    Graph(SceneGraph),
-    ReadError(String),
-    InputClosed,
+    Input(Input<SceneGraph>),
     Stop(StopReason),
     Tick,
 }
 
 fn main() -> ExitCode {
     manigraph_runtime::init_logging();
-    match run(Cli::parse()) {
-        Ok(reason) => {
-            tracing::info!(node = NODE_NAME, ?reason, "stopped");
-            ExitCode::SUCCESS
-        }
-        Err(e) => {
-            tracing::error!(node = NODE_NAME, "{e:#}");
-            ExitCode::FAILURE
-        }
-    }
+    manigraph_runtime::exit_code(NODE_NAME, run(Cli::parse()))
 }
 
 fn run(cli: Cli) -> anyhow::Result<StopReason> {
@@ -107,20 +97,15 @@ fn run(cli: Cli) -> anyhow::Result<StopReason> {
     let stop = smol::block_on(async {
         let mut graphs = pin!(subscription.async_stream());
         loop {
-            let next_graph = async {
-                match graphs.next().await {
-                    Some(Ok((graph, _info))) => Event::Graph(graph),
-                    Some(Err(e)) => Event::ReadError(format!("{e:?}")),
-                    None => Event::InputClosed,
-                }
-            };
+            let next_graph =
+                async { Event::Input(next_input(&mut graphs, SCENE_GRAPH.name, |g| g).await) };
             let stop = async { Event::Stop(shutdown.wait().await) };
             let timer = async {
                 smol::Timer::after(tick).await;
                 Event::Tick
             };
             match smol::future::or(stop, smol::future::or(next_graph, timer)).await {
-                Event::Graph(graph) => {
+                Event::Input(Input::Message(graph)) => {
                     let received = Instant::now();
                     health.received += 1;
                     match predictor.process(&graph) {
@@ -144,11 +129,11 @@ fn run(cli: Cli) -> anyhow::Result<StopReason> {
                         }
                     }
                 }
-                Event::ReadError(e) => {
+                Event::Input(Input::Undecodable { topic, reason }) => {
                     health.dropped += 1;
-                    tracing::error!("undecodable message on {}: {e}", SCENE_GRAPH.name);
+                    tracing::error!("undecodable message on {topic}: {reason}");
                 }
-                Event::InputClosed => return StopReason::InputsClosed,
+                Event::Input(Input::Closed) => return StopReason::InputsClosed,
                 Event::Stop(reason) => return reason,
                 Event::Tick => {}
             }

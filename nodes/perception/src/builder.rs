@@ -315,10 +315,7 @@ mod tests {
     }
 
     fn time(nanos: i64) -> Time {
-        Time {
-            sec: nanos.div_euclid(1_000_000_000) as i32,
-            nanosec: nanos.rem_euclid(1_000_000_000) as u32,
-        }
+        Time::from_nanos(nanos)
     }
 
     fn object(class: &str, id: &str, center: [f64; 3], side: f64) -> ObjectPose {

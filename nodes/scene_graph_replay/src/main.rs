@@ -34,16 +34,7 @@ struct NodeConfig {
 
 fn main() -> ExitCode {
     manigraph_runtime::init_logging();
-    match run(Cli::parse()) {
-        Ok(reason) => {
-            tracing::info!(node = NODE_NAME, ?reason, "stopped");
-            ExitCode::SUCCESS
-        }
-        Err(e) => {
-            tracing::error!(node = NODE_NAME, "{e:#}");
-            ExitCode::FAILURE
-        }
-    }
+    manigraph_runtime::exit_code(NODE_NAME, run(Cli::parse()))
 }
 
 fn run(cli: Cli) -> anyhow::Result<StopReason> {

@@ -9,16 +9,17 @@ use std::time::Instant;
 
 use anyhow::Context as _;
 use clap::Parser;
-use manigraph_msgs::{CameraInfo, HandDetection, ObjectPoseArray, Time};
+use manigraph_msgs::{CameraInfo, HandDetection, ObjectPoseArray};
 use manigraph_perception::builder::{BuilderConfig, SceneGraphBuilder};
 use manigraph_perception::markers::scene_graph_markers;
 use manigraph_perception::sync::{ApproximateSync, SyncConfig};
 use manigraph_runtime::registry::{
     CAMERA_INFO, HAND_DETECTION, OBJECT_POSES, SCENE_GRAPH, SCENE_GRAPH_MARKERS,
 };
-use manigraph_runtime::{Health, RosNode, RosSettings, Shutdown, StopReason, load_config};
+use manigraph_runtime::{
+    Health, Input, RosNode, RosSettings, Shutdown, StopReason, load_config, next_input,
+};
 use serde::Deserialize;
-use smol::stream::StreamExt;
 
 const NODE_NAME: &str = "scene_graph_builder";
 
@@ -52,15 +53,15 @@ impl Default for NodeConfig {
     }
 }
 
-enum Input {
+/// What the loop reacts to.
+enum Incoming {
     Poses(ObjectPoseArray),
     Hand(HandDetection),
     Camera(Box<CameraInfo>),
 }
 
-enum Event {
-    Input(Input),
-    ReadError(&'static str, String),
+enum Step {
+    Input(Input<Incoming>),
     Stop(StopReason),
 }
 
@@ -70,22 +71,9 @@ enum Part {
     Hand(HandDetection),
 }
 
-fn nanos(t: &Time) -> i64 {
-    i64::from(t.sec) * 1_000_000_000 + i64::from(t.nanosec)
-}
-
 fn main() -> ExitCode {
     manigraph_runtime::init_logging();
-    match run(Cli::parse()) {
-        Ok(reason) => {
-            tracing::info!(node = NODE_NAME, ?reason, "stopped");
-            ExitCode::SUCCESS
-        }
-        Err(e) => {
-            tracing::error!(node = NODE_NAME, "{e:#}");
-            ExitCode::FAILURE
-        }
-    }
+    manigraph_runtime::exit_code(NODE_NAME, run(Cli::parse()))
 }
 
 fn run(cli: Cli) -> anyhow::Result<StopReason> {
@@ -107,60 +95,46 @@ fn run(cli: Cli) -> anyhow::Result<StopReason> {
         let mut hands = pin!(hands_in.async_stream());
         let mut cameras = pin!(camera_in.async_stream());
         loop {
-            let next_poses = async {
-                match poses.next().await {
-                    Some(Ok((m, _))) => Event::Input(Input::Poses(m)),
-                    Some(Err(e)) => Event::ReadError(OBJECT_POSES.name, format!("{e:?}")),
-                    None => Event::Stop(StopReason::InputsClosed),
-                }
-            };
-            let next_hand = async {
-                match hands.next().await {
-                    Some(Ok((m, _))) => Event::Input(Input::Hand(m)),
-                    Some(Err(e)) => Event::ReadError(HAND_DETECTION.name, format!("{e:?}")),
-                    None => Event::Stop(StopReason::InputsClosed),
-                }
-            };
-            let next_camera = async {
-                match cameras.next().await {
-                    Some(Ok((m, _))) => Event::Input(Input::Camera(Box::new(m))),
-                    Some(Err(e)) => Event::ReadError(CAMERA_INFO.name, format!("{e:?}")),
-                    None => Event::Stop(StopReason::InputsClosed),
-                }
-            };
-            let stop = async { Event::Stop(shutdown.wait().await) };
-            let event = smol::future::or(
-                stop,
-                smol::future::or(next_poses, smol::future::or(next_hand, next_camera)),
-            )
-            .await;
+            let inputs = smol::future::or(
+                next_input(&mut poses, OBJECT_POSES.name, Incoming::Poses),
+                smol::future::or(
+                    next_input(&mut hands, HAND_DETECTION.name, Incoming::Hand),
+                    next_input(&mut cameras, CAMERA_INFO.name, |m| {
+                        Incoming::Camera(Box::new(m))
+                    }),
+                ),
+            );
+            let step = smol::future::or(async { Step::Stop(shutdown.wait().await) }, async {
+                Step::Input(inputs.await)
+            });
             let received = Instant::now();
-            let frames: Vec<(ObjectPoseArray, Option<HandDetection>)> = match event {
-                Event::Stop(reason) => return reason,
-                Event::ReadError(topic, e) => {
+            let frames: Vec<(ObjectPoseArray, Option<HandDetection>)> = match step.await {
+                Step::Stop(reason) => return reason,
+                Step::Input(Input::Closed) => return StopReason::InputsClosed,
+                Step::Input(Input::Undecodable { topic, reason }) => {
                     health.dropped += 1;
-                    tracing::error!("undecodable message on {topic}: {e}");
+                    tracing::error!("undecodable message on {topic}: {reason}");
                     Vec::new()
                 }
-                Event::Input(Input::Camera(info)) => {
+                Step::Input(Input::Message(Incoming::Camera(info))) => {
                     builder.set_camera_info(&info);
                     Vec::new()
                 }
-                Event::Input(Input::Poses(p)) if !config.use_hand => {
+                Step::Input(Input::Message(Incoming::Poses(p))) if !config.use_hand => {
                     health.received += 1;
                     vec![(p, None)]
                 }
-                Event::Input(Input::Poses(p)) => {
+                Step::Input(Input::Message(Incoming::Poses(p))) => {
                     health.received += 1;
-                    let stamp = nanos(&p.header.stamp);
+                    let stamp = p.header.stamp.to_nanos();
                     pair(sync.push(0, stamp, Part::Poses(p)))
                 }
-                Event::Input(Input::Hand(h)) if config.use_hand => {
+                Step::Input(Input::Message(Incoming::Hand(h))) if config.use_hand => {
                     health.received += 1;
-                    let stamp = nanos(&h.header.stamp);
+                    let stamp = h.header.stamp.to_nanos();
                     pair(sync.push(1, stamp, Part::Hand(h)))
                 }
-                Event::Input(Input::Hand(_)) => Vec::new(),
+                Step::Input(Input::Message(Incoming::Hand(_))) => Vec::new(),
             };
             for (poses, hand) in frames {
                 let built = builder.process(&poses, hand.as_ref());

@@ -10,14 +10,15 @@ use std::time::Instant;
 
 use anyhow::Context as _;
 use clap::Parser;
-use manigraph_msgs::{CameraInfo, HandDetection, Image, ObjectPoseArray, SynchronizedFrame, Time};
+use manigraph_msgs::{CameraInfo, HandDetection, Image, ObjectPoseArray, SynchronizedFrame};
 use manigraph_perception::sync::{ApproximateSync, SyncConfig};
 use manigraph_runtime::registry::{
     CAMERA_INFO, COLOR_IMAGE, DEPTH_IMAGE, HAND_DETECTION, OBJECT_POSES, SYNCHRONIZED_FRAME,
 };
-use manigraph_runtime::{Health, RosNode, RosSettings, Shutdown, StopReason, load_config};
+use manigraph_runtime::{
+    Health, Input, RosNode, RosSettings, Shutdown, StopReason, load_config, next_input,
+};
 use serde::Deserialize;
-use smol::stream::StreamExt;
 
 const NODE_NAME: &str = "sync_listener";
 
@@ -44,10 +45,14 @@ enum Part {
     Hand(HandDetection),
 }
 
-enum Event {
+/// What the loop reacts to.
+enum Incoming {
     Part(usize, i64, Part),
     Camera(Box<CameraInfo>),
-    ReadError(&'static str, String),
+}
+
+enum Step {
+    Input(Input<Incoming>),
     Stop(StopReason),
 }
 
@@ -58,22 +63,9 @@ const STREAMS: [&str; 4] = [
     HAND_DETECTION.name,
 ];
 
-fn nanos(t: &Time) -> i64 {
-    i64::from(t.sec) * 1_000_000_000 + i64::from(t.nanosec)
-}
-
 fn main() -> ExitCode {
     manigraph_runtime::init_logging();
-    match run(Cli::parse()) {
-        Ok(reason) => {
-            tracing::info!(node = NODE_NAME, ?reason, "stopped");
-            ExitCode::SUCCESS
-        }
-        Err(e) => {
-            tracing::error!(node = NODE_NAME, "{e:#}");
-            ExitCode::FAILURE
-        }
-    }
+    manigraph_runtime::exit_code(NODE_NAME, run(Cli::parse()))
 }
 
 fn run(cli: Cli) -> anyhow::Result<StopReason> {
@@ -98,59 +90,46 @@ fn run(cli: Cli) -> anyhow::Result<StopReason> {
         let mut hands = pin!(hand_in.async_stream());
         let mut cameras = pin!(camera_in.async_stream());
         loop {
-            let next_color = async {
-                match color.next().await {
-                    Some(Ok((m, _))) => Event::Part(0, nanos(&m.header.stamp), Part::Color(m)),
-                    Some(Err(e)) => Event::ReadError(STREAMS[0], format!("{e:?}")),
-                    None => Event::Stop(StopReason::InputsClosed),
-                }
-            };
-            let next_depth = async {
-                match depth.next().await {
-                    Some(Ok((m, _))) => Event::Part(1, nanos(&m.header.stamp), Part::Depth(m)),
-                    Some(Err(e)) => Event::ReadError(STREAMS[1], format!("{e:?}")),
-                    None => Event::Stop(StopReason::InputsClosed),
-                }
-            };
-            let next_poses = async {
-                match poses.next().await {
-                    Some(Ok((m, _))) => Event::Part(2, nanos(&m.header.stamp), Part::Poses(m)),
-                    Some(Err(e)) => Event::ReadError(STREAMS[2], format!("{e:?}")),
-                    None => Event::Stop(StopReason::InputsClosed),
-                }
-            };
-            let next_hand = async {
-                match hands.next().await {
-                    Some(Ok((m, _))) => Event::Part(3, nanos(&m.header.stamp), Part::Hand(m)),
-                    Some(Err(e)) => Event::ReadError(STREAMS[3], format!("{e:?}")),
-                    None => Event::Stop(StopReason::InputsClosed),
-                }
-            };
-            let next_camera = async {
-                match cameras.next().await {
-                    Some(Ok((m, _))) => Event::Camera(Box::new(m)),
-                    Some(Err(e)) => Event::ReadError(CAMERA_INFO.name, format!("{e:?}")),
-                    None => Event::Stop(StopReason::InputsClosed),
-                }
-            };
-            let stop = async { Event::Stop(shutdown.wait().await) };
             let inputs = smol::future::or(
-                smol::future::or(next_color, next_depth),
-                smol::future::or(next_poses, smol::future::or(next_hand, next_camera)),
+                smol::future::or(
+                    next_input(&mut color, STREAMS[0], |m: Image| {
+                        Incoming::Part(0, m.header.stamp.to_nanos(), Part::Color(m))
+                    }),
+                    next_input(&mut depth, STREAMS[1], |m: Image| {
+                        Incoming::Part(1, m.header.stamp.to_nanos(), Part::Depth(m))
+                    }),
+                ),
+                smol::future::or(
+                    next_input(&mut poses, STREAMS[2], |m: ObjectPoseArray| {
+                        Incoming::Part(2, m.header.stamp.to_nanos(), Part::Poses(m))
+                    }),
+                    smol::future::or(
+                        next_input(&mut hands, STREAMS[3], |m: HandDetection| {
+                            Incoming::Part(3, m.header.stamp.to_nanos(), Part::Hand(m))
+                        }),
+                        next_input(&mut cameras, CAMERA_INFO.name, |m| {
+                            Incoming::Camera(Box::new(m))
+                        }),
+                    ),
+                ),
             );
+            let step = smol::future::or(async { Step::Stop(shutdown.wait().await) }, async {
+                Step::Input(inputs.await)
+            });
             let received = Instant::now();
-            let sets = match smol::future::or(stop, inputs).await {
-                Event::Stop(reason) => return reason,
-                Event::Camera(info) => {
+            let sets = match step.await {
+                Step::Stop(reason) => return reason,
+                Step::Input(Input::Closed) => return StopReason::InputsClosed,
+                Step::Input(Input::Undecodable { topic, reason }) => {
+                    health.errors += 1;
+                    tracing::error!("undecodable message on {topic}: {reason}");
+                    Vec::new()
+                }
+                Step::Input(Input::Message(Incoming::Camera(info))) => {
                     camera_info = *info;
                     Vec::new()
                 }
-                Event::ReadError(topic, e) => {
-                    health.errors += 1;
-                    tracing::error!("undecodable message on {topic}: {e}");
-                    Vec::new()
-                }
-                Event::Part(stream, stamp, part) => {
+                Step::Input(Input::Message(Incoming::Part(stream, stamp, part))) => {
                     health.received += 1;
                     sync.push(stream, stamp, part)
                 }
