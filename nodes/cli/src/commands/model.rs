@@ -92,6 +92,9 @@ pub struct BenchArgs {
     /// Write the results as JSON here too.
     #[arg(long)]
     pub json: Option<PathBuf>,
+    /// Leave out the (slow) per-edge path.
+    #[arg(long)]
+    pub skip_per_edge: bool,
 }
 
 fn apply_overrides(config: &mut TrainConfig, args: &TrainArgs) {
@@ -339,7 +342,12 @@ pub fn run_bench(args: &BenchArgs) -> Result<()> {
     c.patience = usize::MAX;
     c.model.edge_type_speedup = true;
     let outcome = train(&c, &data, "bench", false)?;
-    for speedup in [true, false] {
+    let paths: &[bool] = if args.skip_per_edge {
+        &[true]
+    } else {
+        &[true, false]
+    };
+    for &speedup in paths {
         // The per-edge path builds one C_in x C_out matrix per edge: time a few steps.
         let steps = if speedup {
             usize::MAX
