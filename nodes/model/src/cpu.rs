@@ -190,7 +190,7 @@ impl Conv {
             let block = (1 + group.edge_type) * cout;
             let inv = 1.0 / graph.in_degree[group.target];
             let mut message = vec![0.0f32; cout];
-            for &s in &group.sources {
+            for &s in graph.sources_of(group) {
                 axpy(
                     1.0,
                     &products[s * stride + block..s * stride + block + cout],
@@ -309,79 +309,115 @@ enum CpuHead {
     },
 }
 
-/// One (target, edge type) group of message edges.
+/// One (target, edge type) group of message edges; its sources are
+/// `MessageGraph::sources[start..end]`.
 #[derive(Debug, Clone)]
 struct Group {
     target: usize,
     edge_type: usize,
-    sources: Vec<usize>,
+    start: usize,
+    end: usize,
 }
 
-/// The message edges of one window, grouped for [`Conv::forward`].
+/// The message edges of one window, grouped by (target, edge vector) in compressed form.
 #[derive(Debug, Clone)]
 struct MessageGraph {
     edge_features: usize,
     num_types: usize,
     unique_attr: Vec<f32>,
     groups: Vec<Group>,
+    sources: Vec<usize>,
     in_degree: Vec<f32>,
 }
 
 impl MessageGraph {
-    /// Groups the message edges by (target, edge vector). Edge vectors are matched by
-    /// linear search: a window has only a handful of distinct ones.
+    /// Edge vectors are matched by linear search: a window has only a handful of them.
     fn new(messages: &GraphTensors, num_nodes: usize) -> Self {
-        let r = messages.edge_features;
+        let r = messages.edge_features.max(1);
         let mut unique_attr: Vec<f32> = Vec::new();
+        let edge_type: Vec<usize> = (0..messages.num_edges)
+            .map(|k| {
+                let row = &messages.edge_attr[k * r..(k + 1) * r];
+                match unique_attr.chunks(r).position(|known| known == row) {
+                    Some(u) => u,
+                    None => {
+                        unique_attr.extend_from_slice(row);
+                        unique_attr.len() / r - 1
+                    }
+                }
+            })
+            .collect();
+        let num_types = unique_attr.len() / r;
+        // Count the edges of each (target, type), then lay their sources out contiguously.
+        let mut counts = vec![0usize; num_nodes * num_types];
         let mut in_degree = vec![0.0f32; num_nodes];
-        let mut groups: Vec<Group> = Vec::new();
-        // Per target: (edge type, group index) pairs seen so far.
-        let mut by_target: Vec<Vec<(usize, usize)>> = vec![Vec::new(); num_nodes];
-        for (k, (&s, &t)) in messages
+        for (&t, &u) in messages.targets().iter().zip(&edge_type) {
+            counts[t as usize * num_types + u] += 1;
+            in_degree[t as usize] += 1.0;
+        }
+        let mut groups = Vec::new();
+        let mut slot = vec![usize::MAX; counts.len()];
+        let mut start = 0;
+        for (key, &count) in counts.iter().enumerate() {
+            if count > 0 {
+                slot[key] = groups.len();
+                groups.push(Group {
+                    target: key / num_types,
+                    edge_type: key % num_types,
+                    start,
+                    end: start,
+                });
+                start += count;
+            }
+        }
+        let mut sources = vec![0usize; start];
+        for ((&s, &t), &u) in messages
             .sources()
             .iter()
             .zip(messages.targets())
-            .enumerate()
+            .zip(&edge_type)
         {
-            let (s, t) = (s as usize, t as usize);
-            let row = &messages.edge_attr[k * r..(k + 1) * r];
-            let u = match unique_attr.chunks(r.max(1)).position(|known| known == row) {
-                Some(u) => u,
-                None => {
-                    unique_attr.extend_from_slice(row);
-                    unique_attr.len() / r.max(1) - 1
-                }
-            };
-            in_degree[t] += 1.0;
-            let g = match by_target[t].iter().find(|(edge_type, _)| *edge_type == u) {
-                Some(&(_, g)) => g,
-                None => {
-                    groups.push(Group {
-                        target: t,
-                        edge_type: u,
-                        sources: Vec::new(),
-                    });
-                    by_target[t].push((u, groups.len() - 1));
-                    groups.len() - 1
-                }
-            };
-            groups[g].sources.push(s);
+            let group = &mut groups[slot[t as usize * num_types + u]];
+            sources[group.end] = s as usize;
+            group.end += 1;
         }
         for d in &mut in_degree {
             *d = d.max(1.0);
         }
         Self {
             edge_features: r,
-            num_types: unique_attr.len() / r.max(1),
+            num_types,
             unique_attr,
             groups,
+            sources,
             in_degree,
         }
     }
+
+    fn sources_of(&self, group: &Group) -> &[usize] {
+        &self.sources[group.start..group.end]
+    }
 }
 
-/// (bits of a node's encoder input, bits of an edge vector or `None` for the root term).
-type ProductKey = (Vec<u32>, Option<Vec<u32>>);
+/// First-layer products `relu(encoder(input)) W` by (input id, edge-vector id), the ids
+/// interned once per distinct vector; edge id `ROOT` is the root term (+ bias).
+#[derive(Debug, Default)]
+struct FirstLayerCache {
+    input_ids: HashMap<Vec<u32>, u32>,
+    edge_ids: HashMap<Vec<u32>, u32>,
+    products: HashMap<(u32, u32), Arc<Vec<f32>>>,
+}
+
+const ROOT: u32 = u32::MAX;
+
+fn bits(v: &[f32]) -> Vec<u32> {
+    v.iter().map(|x| x.to_bits()).collect()
+}
+
+fn intern(ids: &mut HashMap<Vec<u32>, u32>, v: &[f32]) -> u32 {
+    let next = ids.len() as u32;
+    *ids.entry(bits(v)).or_insert(next)
+}
 
 /// The action branch of a trained network, in plain Rust, for one window at a time.
 #[derive(Debug)]
@@ -395,7 +431,7 @@ pub struct CpuActionModel {
     head: CpuHead,
     ignored_relations: u32,
     /// `relu(encoder(input)) W` per (node input, edge vector or root): see `first_layer`.
-    first_layer_products: std::sync::Mutex<HashMap<ProductKey, Arc<Vec<f32>>>>,
+    first_layer_cache: std::sync::Mutex<FirstLayerCache>,
 }
 
 impl CpuActionModel {
@@ -452,32 +488,20 @@ impl CpuActionModel {
             conv2: Conv::new(&net.conv2, second),
             head,
             ignored_relations: net.ignored_relations(schema),
-            first_layer_products: std::sync::Mutex::new(HashMap::new()),
+            first_layer_cache: std::sync::Mutex::new(FirstLayerCache::default()),
         })
     }
 
     /// `relu(encoder(input))` times the root weight (+ bias) or an edge vector's matrix.
-    fn first_layer_product(&self, input: &[f32], edge: Option<&[f32]>) -> Arc<Vec<f32>> {
-        let bits = |v: &[f32]| v.iter().map(|x| x.to_bits()).collect::<Vec<u32>>();
-        let key = (bits(input), edge.map(bits));
-        if let Ok(cache) = self.first_layer_products.lock()
-            && let Some(p) = cache.get(&key)
-        {
-            return Arc::clone(p);
-        }
+    fn first_layer_product(&self, input: &[f32], edge: Option<&[f32]>) -> Vec<f32> {
         let mut h0 = vec![0.0; self.node_encoder.outputs];
         self.node_encoder.apply(input, &mut h0);
         relu(&mut h0);
         let h0 = ndarray::ArrayView1::from(&h0);
-        let product = match edge {
-            None => h0.dot(&self.conv1.root_t) + &self.conv1.root_bias,
-            Some(attr) => h0.dot(self.conv1.matrix(attr).as_ref()),
-        };
-        let product = Arc::new(product.to_vec());
-        if let Ok(mut cache) = self.first_layer_products.lock() {
-            cache.insert(key, Arc::clone(&product));
+        match edge {
+            None => (h0.dot(&self.conv1.root_t) + &self.conv1.root_bias).to_vec(),
+            Some(attr) => h0.dot(self.conv1.matrix(attr).as_ref()).to_vec(),
         }
-        product
     }
 
     /// Node encoder + first convolution by look-up. A node's encoder input takes few
@@ -503,17 +527,32 @@ impl CpuActionModel {
         let attr =
             |u: usize| &graph.unique_attr[u * graph.edge_features..(u + 1) * graph.edge_features];
         // products[d][0] is the root term, products[d][1 + u] the message under type u.
-        let products: Vec<Vec<Arc<Vec<f32>>>> = distinct
-            .iter()
-            .map(|input| {
-                std::iter::once(self.first_layer_product(input, None))
-                    .chain(
-                        (0..graph.num_types)
-                            .map(|u| self.first_layer_product(input, Some(attr(u)))),
-                    )
-                    .collect()
-            })
+        let mut guard = self.first_layer_cache.lock();
+        let mut local = FirstLayerCache::default();
+        let cache = match guard.as_deref_mut() {
+            Ok(cache) => cache,
+            // A poisoned cache only loses its entries: work on a fresh one.
+            Err(_) => &mut local,
+        };
+        let edge_ids: Vec<u32> = (0..graph.num_types)
+            .map(|u| intern(&mut cache.edge_ids, attr(u)))
             .collect();
+        let mut products: Vec<Vec<Arc<Vec<f32>>>> = Vec::with_capacity(distinct.len());
+        for input in &distinct {
+            let input_id = intern(&mut cache.input_ids, input);
+            let mut row = Vec::with_capacity(1 + graph.num_types);
+            for (edge, edge_id) in std::iter::once((None, ROOT))
+                .chain((0..graph.num_types).map(|u| (Some(attr(u)), edge_ids[u])))
+            {
+                let product = cache
+                    .products
+                    .entry((input_id, edge_id))
+                    .or_insert_with(|| Arc::new(self.first_layer_product(input, edge)));
+                row.push(Arc::clone(product));
+            }
+            products.push(row);
+        }
+        drop(guard);
         let mut out = Array2::<f32>::zeros((inputs.len(), cout));
         for (i, mut row) in out.rows_mut().into_iter().enumerate() {
             for (o, p) in row.iter_mut().zip(products[node_input[i]][0].iter()) {
@@ -523,7 +562,7 @@ impl CpuActionModel {
         let mut message = vec![0.0f32; cout];
         for group in &graph.groups {
             message.iter_mut().for_each(|v| *v = 0.0);
-            for &s in &group.sources {
+            for &s in graph.sources_of(group) {
                 axpy(
                     1.0,
                     &products[node_input[s]][1 + group.edge_type],
