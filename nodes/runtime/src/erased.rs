@@ -21,13 +21,11 @@ pub trait CdrPublisher {
     fn subscription_count(&self, node: &RosNode) -> usize;
 }
 
-/// A subscription that yields CDR bytes, or `serde_json` for display.
+/// A subscription that yields CDR bytes.
 pub trait CdrSubscription {
     fn topic(&self) -> TopicInfo;
     /// The next message as CDR bytes.
     fn next_cdr(&self) -> BoxFuture<'_, Result<Vec<u8>, String>>;
-    /// The next message as JSON.
-    fn next_json(&self) -> BoxFuture<'_, Result<String, String>>;
 }
 
 struct TypedPublisher<M: RosMessage> {
@@ -79,13 +77,6 @@ impl<M: RosMessage + 'static> CdrSubscription for TypedSubscription<M> {
         Box::pin(async move {
             let message = self.next().await?;
             encode(&message, M::TYPE_NAME).map_err(|e| e.to_string())
-        })
-    }
-
-    fn next_json(&self) -> BoxFuture<'_, Result<String, String>> {
-        Box::pin(async move {
-            let message = self.next().await?;
-            serde_json::to_string(&message).map_err(|e| e.to_string())
         })
     }
 }

@@ -100,7 +100,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
     std::fs::write(
         &config,
         format!(
-            "ros: {{health_period_s: 0}}\nmodel: {}\nprint_predictions: false\nstats_file: {}\npredictor:\n  engine: {}\n",
+            "ros: {{health_period_s: 0, localhost_only: true}}\nmodel: {}\nprint_predictions: false\nstats_file: {}\npredictor:\n  engine: {}\n",
             cli.model.display(),
             stats.display(),
             cli.engine
@@ -117,7 +117,11 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             .with_context(|| format!("starting {}", predictor_bin.display()))?,
     );
 
-    let settings = RosSettings::default();
+    // Loopback only, whatever the environment says (run it inside scripts/netns.sh too).
+    let settings = RosSettings {
+        localhost_only: Some(true),
+        ..RosSettings::default()
+    };
     let mut node = RosNode::new("predictor_bench", &settings)?;
     let publisher = node.publisher(SCENE_GRAPH)?;
     let subscription = node.subscription(ACTION_PREDICTION)?;
