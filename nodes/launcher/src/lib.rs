@@ -516,7 +516,8 @@ grace_period_s: 2
 nodes:
   - name: talker
     executable: /bin/sh
-    args: [-c, 'echo "$GREETING from talker"; echo oops >&2; exit 0']
+    # Exits only after the sleeper has had time to install its TERM trap.
+    args: [-c, 'echo "$GREETING from talker"; echo oops >&2; sleep 0.5; exit 0']
   - name: sleeper
     executable: /bin/sh
     args: [-c, 'trap "echo got TERM; exit 0" TERM; while true; do sleep 0.05; done']
