@@ -57,6 +57,9 @@ if [ ! -f /usr/share/fonts/truetype/dejavu/DejaVuSans.ttf ]; then
   apt-get update -qq && apt-get install -y -qq fonts-dejavu-core >/dev/null
 fi
 
+# librealsense for realsense-rust (camera_driver), from the pyrealsense2 wheel.
+bash "$REPO_ROOT/scripts/setup_realsense.sh"
+
 # ROS 2 peers (rclpy, rosbags) and our msgs/ built with rosidl, for the interop tests.
 bash "$REPO_ROOT/scripts/setup_ros.sh"
 

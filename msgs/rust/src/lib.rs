@@ -191,6 +191,8 @@ ros_message! {
         encoding: String,
         is_bigendian: u8,
         step: u32,
+        // As one byte block, not element by element (same CDR bytes, ~100x faster).
+        #[serde(with = "serde_bytes")]
         data: Vec<u8>,
     }
 }
@@ -228,6 +230,7 @@ ros_message! {
     CompressedImage in "sensor_msgs" from "../std_msg/CompressedImage.msg" {
         header: Header,
         format: String,
+        #[serde(with = "serde_bytes")]
         data: Vec<u8>,
     }
 }
@@ -239,7 +242,11 @@ ros_message! {
 
 ros_message! {
     /// visualization_msgs/MeshFile
-    MeshFile in "visualization_msgs" from "../std_msg/MeshFile.msg" { filename: String, data: Vec<u8> }
+    MeshFile in "visualization_msgs" from "../std_msg/MeshFile.msg" {
+        filename: String,
+        #[serde(with = "serde_bytes")]
+        data: Vec<u8>,
+    }
 }
 
 ros_message! {

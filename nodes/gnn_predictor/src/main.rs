@@ -140,7 +140,7 @@ fn run(cli: Cli) -> anyhow::Result<StopReason> {
             health.maybe_log();
         }
     });
-    health.log();
+    health.finish();
     if let Some(path) = &config.stats_file {
         std::fs::write(path, health.run_json())
             .with_context(|| format!("writing the stats file {}", path.display()))?;

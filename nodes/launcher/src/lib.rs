@@ -73,6 +73,10 @@ pub struct LaunchFile {
     /// Seconds between SIGTERM and SIGKILL when stopping.
     #[serde(default = "default_grace")]
     pub grace_period_s: f64,
+    /// Launch arguments and their defaults, used as `$(var NAME)` in node args and
+    /// environments and set on the command line as `NAME:=VALUE` (as `ros2 launch`).
+    #[serde(default)]
+    pub arguments: IndexMap<String, String>,
     pub nodes: Vec<NodeSpec>,
 }
 
@@ -136,6 +140,64 @@ impl LaunchFile {
             return Err(invalid("grace_period_s must be >= 0".into()));
         }
         Ok(file)
+    }
+
+    /// Sets arguments (`NAME:=VALUE`; only declared names) and substitutes every
+    /// `$(var NAME)` in node args and environments.
+    pub fn apply_arguments(
+        &mut self,
+        overrides: &[String],
+        path: &Path,
+    ) -> Result<(), LaunchError> {
+        let invalid = |message: String| LaunchError::Invalid {
+            path: path.to_owned(),
+            message,
+        };
+        for item in overrides {
+            let Some((name, value)) = item.split_once(":=") else {
+                return Err(invalid(format!("argument {item:?} is not NAME:=VALUE")));
+            };
+            let Some(slot) = self.arguments.get_mut(name) else {
+                let known: Vec<&String> = self.arguments.keys().collect();
+                return Err(invalid(format!(
+                    "unknown argument {name:?} (declared: {known:?})"
+                )));
+            };
+            *slot = value.to_owned();
+        }
+        let arguments = self.arguments.clone();
+        let substitute = |text: &str, place: &str| -> Result<String, LaunchError> {
+            let mut out = String::new();
+            let mut rest = text;
+            while let Some(start) = rest.find("$(var ") {
+                out.push_str(&rest[..start]);
+                let after = &rest[start + 6..];
+                let Some(end) = after.find(')') else {
+                    return Err(invalid(format!("{place}: unclosed $(var ...) in {text:?}")));
+                };
+                let name = after[..end].trim();
+                let value = arguments
+                    .get(name)
+                    .ok_or_else(|| invalid(format!("{place}: undeclared argument {name:?}")))?;
+                out.push_str(value);
+                rest = &after[end + 1..];
+            }
+            out.push_str(rest);
+            Ok(out)
+        };
+        for node in &mut self.nodes {
+            let place = format!("node {}", node.name);
+            for arg in &mut node.args {
+                *arg = substitute(arg, &place)?;
+            }
+            for value in node.environment.values_mut() {
+                *value = substitute(value, &place)?;
+            }
+        }
+        for value in self.environment.values_mut() {
+            *value = substitute(value, "environment")?;
+        }
+        Ok(())
     }
 }
 
@@ -450,6 +512,39 @@ fn forward(
             }
         }
     });
+}
+
+#[cfg(test)]
+mod argument_tests {
+    use super::*;
+
+    const FILE: &str = "arguments:\n  bag: default.bag\n  rate: '1'\nnodes:\n  - name: camera\n    executable: camera_driver\n    args: [--bag, $(var bag), --rate=$(var rate)x]\n";
+
+    #[test]
+    fn arguments_have_defaults_and_command_line_values() {
+        let path = Path::new("test.yaml");
+        let mut file = LaunchFile::parse(FILE, path).expect("valid");
+        file.apply_arguments(&["bag:=/tmp/a.bag".into()], path)
+            .expect("known");
+        assert_eq!(file.nodes[0].args, ["--bag", "/tmp/a.bag", "--rate=1x"]);
+        let mut file = LaunchFile::parse(FILE, path).expect("valid");
+        let unknown = file
+            .apply_arguments(&["bagg:=x".into()], path)
+            .expect_err("unknown");
+        assert!(unknown.to_string().contains("unknown argument \"bagg\""));
+        let bad = file
+            .apply_arguments(&["bag=x".into()], path)
+            .expect_err("syntax");
+        assert!(bad.to_string().contains("not NAME:=VALUE"));
+        let undeclared = FILE.replace("$(var rate)", "$(var speed)");
+        let mut file = LaunchFile::parse(&undeclared, path).expect("valid");
+        let missing = file.apply_arguments(&[], path).expect_err("undeclared");
+        assert!(
+            missing
+                .to_string()
+                .contains("undeclared argument \"speed\"")
+        );
+    }
 }
 
 #[cfg(test)]

@@ -16,6 +16,8 @@ use manigraph_launcher::{LaunchFile, Supervisor};
 struct Cli {
     /// Launch file (launch_scripts/*.yaml).
     launch_file: PathBuf,
+    /// Launch arguments, `NAME:=VALUE` (declared under `arguments:` in the file).
+    arguments: Vec<String>,
 }
 
 fn main() -> ExitCode {
@@ -30,7 +32,8 @@ fn main() -> ExitCode {
 }
 
 fn run(cli: Cli) -> anyhow::Result<bool> {
-    let file = LaunchFile::load(&cli.launch_file)?;
+    let mut file = LaunchFile::load(&cli.launch_file)?;
+    file.apply_arguments(&cli.arguments, &cli.launch_file)?;
     let stop = Arc::new(AtomicBool::new(false));
     for signal in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
         signal_hook::flag::register(signal, Arc::clone(&stop))

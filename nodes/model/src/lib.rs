@@ -22,5 +22,7 @@ pub mod network;
 pub mod plot;
 pub mod recurrent;
 pub mod train;
+pub mod vision;
+pub mod vision_train;
 
 pub use tch;

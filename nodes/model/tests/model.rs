@@ -80,7 +80,9 @@ fn a_few_training_steps_reduce_the_loss() {
         };
         let mut opt = nn::Adam::default().build(&vs, 0.005).expect("optimizer");
         let mut losses = Vec::new();
-        for _ in 0..40 {
+        // 80 steps: torch's generator is shared by the tests running in parallel, so the
+        // initialisation differs from run to run; 40 steps were sometimes not enough.
+        for _ in 0..80 {
             let out = net.forward_t(&batch, true);
             let (loss, parts) = total_loss(&out, &batch, &config, None);
             opt.zero_grad();
@@ -232,7 +234,16 @@ fn every_shipped_config_parses() {
     }
     assert!(files.len() >= 5, "{files:?}");
     for f in files {
-        TrainConfig::from_yaml_file(&f).unwrap_or_else(|e| panic!("{e}"));
+        // configs/vision/ holds perception-network runs, the rest graph-network runs.
+        if f.parent()
+            .and_then(|p| p.file_name())
+            .is_some_and(|n| n == "vision")
+        {
+            manigraph_model::vision_train::DopeTrainConfig::from_yaml_file(&f)
+                .unwrap_or_else(|e| panic!("{e}"));
+        } else {
+            TrainConfig::from_yaml_file(&f).unwrap_or_else(|e| panic!("{e}"));
+        }
     }
 }
 

@@ -18,7 +18,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::geometry::{Intrinsics, OrientedBox};
 use crate::keyframes::{KeyframeDetector, RelationKey};
-use crate::relations::{BoxContact, HandObservation, box_contact, hand_touches};
+use crate::relations::{BoxContact, HandObservation, box_contact, hand_near_box, hand_touches};
 
 /// Builder settings (YAML `builder:` section; unknown keys rejected).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -29,6 +29,11 @@ pub struct BuilderConfig {
     /// A hand over an object touches it when its depth is this close to the object's
     /// depth range (metres).
     pub hand_depth_threshold_m: f64,
+    /// How hand-object touching is decided (see [`HandTest`]).
+    pub hand_test: HandTest,
+    /// `point_to_box`: the hand position within this distance of the object's box touches
+    /// (half a hand's thickness plus the touching margin, for the hand's centre).
+    pub hand_contact_distance_m: f64,
     /// Frames a relation change must hold before it makes a keyframe.
     pub hold_frames: usize,
     /// Detector class -> vocabulary class (e.g. `sugar_box: Box`); classes already in the
@@ -51,6 +56,8 @@ impl Default for BuilderConfig {
         Self {
             touching_margin_m: 0.02,
             hand_depth_threshold_m: 0.05,
+            hand_test: HandTest::Thesis,
+            hand_contact_distance_m: 0.035,
             hold_frames: 5,
             class_map: IndexMap::new(),
             hand_class: "Hand".into(),
@@ -60,6 +67,17 @@ impl Default for BuilderConfig {
             camera: None,
         }
     }
+}
+
+/// Hand-object touching tests.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum HandTest {
+    /// The thesis: the hand's 2D box overlaps the projected front or rear face, and its depth
+    /// is within `hand_depth_threshold_m` of the object's depth range.
+    Thesis,
+    /// The hand's 3D position within `hand_contact_distance_m` of the object's box.
+    PointToBox,
 }
 
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
@@ -94,7 +112,12 @@ struct Node {
 
 enum Node3d {
     Object(OrientedBox),
-    Hand(HandObservation),
+    Hand(HandShape),
+}
+
+struct HandShape {
+    observation: HandObservation,
+    position: [f64; 3],
 }
 
 pub struct SceneGraphBuilder {
@@ -218,9 +241,12 @@ impl SceneGraphBuilder {
                     },
                     size: Vector3::default(),
                     confidence: h.score,
-                    shape: Node3d::Hand(HandObservation {
-                        image_box: [x0, y0, x1, y1],
-                        depth: h.position.z,
+                    shape: Node3d::Hand(HandShape {
+                        observation: HandObservation {
+                            image_box: [x0, y0, x1, y1],
+                            depth: h.position.z,
+                        },
+                        position: [h.position.x, h.position.y, h.position.z],
                     }),
                 });
             } else {
@@ -237,11 +263,17 @@ impl SceneGraphBuilder {
                         box_contact(a, b, self.config.touching_margin_m) != BoxContact::Apart
                     }
                     (Node3d::Hand(h), Node3d::Object(o)) | (Node3d::Object(o), Node3d::Hand(h)) => {
-                        match &self.camera {
-                            Some(camera) => {
-                                hand_touches(h, o, camera, self.config.hand_depth_threshold_m)
+                        match (self.config.hand_test, &self.camera) {
+                            (HandTest::PointToBox, _) => {
+                                hand_near_box(h.position, o, self.config.hand_contact_distance_m)
                             }
-                            None => {
+                            (HandTest::Thesis, Some(camera)) => hand_touches(
+                                &h.observation,
+                                o,
+                                camera,
+                                self.config.hand_depth_threshold_m,
+                            ),
+                            (HandTest::Thesis, None) => {
                                 hand_without_camera = true;
                                 false
                             }

@@ -372,6 +372,53 @@ pub fn solve_pose(
     })
 }
 
+/// Belief maps and affinity fields rendered from known projections, in DOPE's layout: a
+/// Gaussian (sigma 0.8 cells) at each projected corner and centroid, and around each corner
+/// (2 cells) the unit vector to its centroid scaled by 0.1 (DOPE's training targets; the
+/// post-processing tests and the DOPE-contract test networks use them).
+pub fn render_maps(
+    objects: &[OrientedBox],
+    camera: &Intrinsics,
+    h: usize,
+    w: usize,
+    config: &DopeConfig,
+) -> (Vec<f32>, Vec<f32>) {
+    let (mut beliefs, mut affinities) = (vec![0.0f32; 9 * h * w], vec![0.0f32; 16 * h * w]);
+    for object in objects {
+        let px: Vec<[f64; 2]> = object
+            .cuboid_points()
+            .iter()
+            .filter_map(|p| camera.project(*p))
+            .collect();
+        // Pixel -> map cell, the inverse of the post-processing's convention.
+        let cell = |p: [f64; 2]| {
+            [
+                p[0] / config.stride - config.peak_offset,
+                p[1] / config.stride - config.peak_offset,
+            ]
+        };
+        let centroid = cell(px[8]);
+        for (k, p) in px.iter().enumerate() {
+            let [cx, cy] = cell(*p);
+            for r in 0..h {
+                for c in 0..w {
+                    let d2 = (c as f64 - cx).powi(2) + (r as f64 - cy).powi(2);
+                    let value = (-d2 / (2.0 * 0.8f64.powi(2))).exp() as f32;
+                    let i = k * h * w + r * w + c;
+                    beliefs[i] = beliefs[i].max(value);
+                    if k < 8 && d2 < 4.0 {
+                        let (dx, dy) = (centroid[0] - c as f64, centroid[1] - r as f64);
+                        let n = (dx * dx + dy * dy).sqrt().max(1e-9);
+                        affinities[2 * k * h * w + r * w + c] = (dx / n) as f32 * 0.1;
+                        affinities[(2 * k + 1) * h * w + r * w + c] = (dy / n) as f32 * 0.1;
+                    }
+                }
+            }
+        }
+    }
+    (beliefs, affinities)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -385,50 +432,6 @@ mod tests {
             axis[2] / n * h.sin(),
             h.cos(),
         ]
-    }
-
-    /// Belief maps and affinity fields rendered from known projections, DOPE's layout.
-    fn render(
-        objects: &[OrientedBox],
-        camera: &Intrinsics,
-        h: usize,
-        w: usize,
-        config: &DopeConfig,
-    ) -> (Vec<f32>, Vec<f32>) {
-        let (mut beliefs, mut affinities) = (vec![0.0f32; 9 * h * w], vec![0.0f32; 16 * h * w]);
-        for object in objects {
-            let px: Vec<[f64; 2]> = object
-                .cuboid_points()
-                .iter()
-                .map(|p| camera.project(*p).expect("in front"))
-                .collect();
-            // Pixel -> map cell, the inverse of the post-processing's convention.
-            let cell = |p: [f64; 2]| {
-                [
-                    p[0] / config.stride - config.peak_offset,
-                    p[1] / config.stride - config.peak_offset,
-                ]
-            };
-            let centroid = cell(px[8]);
-            for (k, p) in px.iter().enumerate() {
-                let [cx, cy] = cell(*p);
-                for r in 0..h {
-                    for c in 0..w {
-                        let d2 = (c as f64 - cx).powi(2) + (r as f64 - cy).powi(2);
-                        let value = (-d2 / (2.0 * 0.8f64.powi(2))).exp() as f32;
-                        let i = k * h * w + r * w + c;
-                        beliefs[i] = beliefs[i].max(value);
-                        if k < 8 && d2 < 4.0 {
-                            let (dx, dy) = (centroid[0] - c as f64, centroid[1] - r as f64);
-                            let n = (dx * dx + dy * dy).sqrt().max(1e-9);
-                            affinities[2 * k * h * w + r * w + c] = (dx / n) as f32 * 0.1;
-                            affinities[(2 * k + 1) * h * w + r * w + c] = (dy / n) as f32 * 0.1;
-                        }
-                    }
-                }
-            }
-        }
-        (beliefs, affinities)
     }
 
     fn rotation_error_degrees(pose: &CuboidPose, truth: [f64; 4]) -> f64 {
@@ -464,7 +467,7 @@ mod tests {
             size: [0.089183, 0.073115, 0.029983],
         };
         let (h, w) = (60, 80);
-        let (beliefs, affinities) = render(&[sugar, gelatin], &camera, h, w, &config);
+        let (beliefs, affinities) = render_maps(&[sugar, gelatin], &camera, h, w, &config);
         let detections = detect_cuboids(
             &Maps {
                 data: &beliefs,

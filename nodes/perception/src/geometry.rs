@@ -39,7 +39,8 @@ pub struct OrientedBox {
     pub size: [f64; 3],
 }
 
-fn rotate(q: [f64; 4], v: [f64; 3]) -> [f64; 3] {
+/// `v` rotated by the unit quaternion `q = [x, y, z, w]`.
+pub(crate) fn rotate(q: [f64; 4], v: [f64; 3]) -> [f64; 3] {
     let [x, y, z, w] = q;
     // v' = v + 2 w (u x v) + 2 u x (u x v), u = (x, y, z)
     let u = [x, y, z];

@@ -162,24 +162,26 @@ pub fn hand_position(
     Some(camera.back_project((x0 + x1) / 2.0, (y0 + y1) / 2.0, z))
 }
 
+/// OpenPose-layout heatmaps (22 channels, the last one background left at 0) with a
+/// Gaussian (sigma one cell) at each keypoint's known pixel position: test tensors and
+/// training targets.
+pub fn render_heatmaps(points: &[(f64, f64)], h: usize, w: usize, stride: f64) -> Vec<f32> {
+    let mut data = vec![0.0f32; 22 * h * w];
+    for (k, &(x, y)) in points.iter().enumerate() {
+        for r in 0..h {
+            for c in 0..w {
+                let (cx, cy) = ((c as f64 + 0.5) * stride, (r as f64 + 0.5) * stride);
+                let d2 = ((cx - x).powi(2) + (cy - y).powi(2)) / (stride * stride);
+                data[k * h * w + r * w + c] = (-d2 / 2.0).exp() as f32;
+            }
+        }
+    }
+    data
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    /// Heatmaps with a Gaussian at each keypoint's known pixel position.
-    fn render(points: &[(f64, f64)], h: usize, w: usize, stride: f64) -> Vec<f32> {
-        let mut data = vec![0.0f32; 22 * h * w];
-        for (k, &(x, y)) in points.iter().enumerate() {
-            for r in 0..h {
-                for c in 0..w {
-                    let (cx, cy) = ((c as f64 + 0.5) * stride, (r as f64 + 0.5) * stride);
-                    let d2 = ((cx - x).powi(2) + (cy - y).powi(2)) / (stride * stride);
-                    data[k * h * w + r * w + c] = (-d2 / 2.0).exp() as f32;
-                }
-            }
-        }
-        data
-    }
 
     #[test]
     fn keypoints_box_and_position_from_known_projections() {
@@ -199,7 +201,7 @@ mod tests {
             })
             .collect();
         let (h, w, stride) = (46, 46, 8.0);
-        let data = render(&points, h, w, stride);
+        let data = render_heatmaps(&points, h, w, stride);
         let maps = Heatmaps {
             data: &data,
             channels: 22,

@@ -4,8 +4,10 @@
 
 pub mod builder;
 pub mod dope;
+pub mod dope_estimator;
 pub mod geometry;
 pub mod hand;
+pub mod hand_backends;
 pub mod keyframes;
 pub mod markers;
 pub mod onnx;

@@ -142,6 +142,32 @@ pub fn hand_touches(
     gap < depth_threshold
 }
 
+/// Distance (metres) from a camera-frame point to the nearest point of a box (0 inside).
+pub fn point_box_distance(point: [f64; 3], b: &OrientedBox) -> f64 {
+    let [x, y, z, w] = b.rotation;
+    // Rotate the offset into the box frame with the conjugate quaternion.
+    let conjugate = [-x, -y, -z, w];
+    let offset = [
+        point[0] - b.center[0],
+        point[1] - b.center[1],
+        point[2] - b.center[2],
+    ];
+    let local = crate::geometry::rotate(conjugate, offset);
+    local
+        .iter()
+        .zip(&b.size)
+        .map(|(l, s)| (l.abs() - s / 2.0).max(0.0).powi(2))
+        .sum::<f64>()
+        .sqrt()
+}
+
+/// Hand-object touching from the hand's 3D position (back-projected from depth): within
+/// `distance` of the object's box. Unlike the thesis's depth-range test it does not fire for a
+/// hand hovering over a long object seen obliquely.
+pub fn hand_near_box(hand_position: [f64; 3], object: &OrientedBox, distance: f64) -> bool {
+    point_box_distance(hand_position, object) <= distance
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -170,6 +196,23 @@ mod tests {
             rotation,
             size: [side; 3],
         }
+    }
+
+    #[test]
+    fn point_to_box_distance_in_the_box_frame() {
+        // A 10 x 2 x 2 cm box turned 90 degrees about z: its long axis is the camera y axis.
+        let b = OrientedBox {
+            center: [0.0, 0.0, 1.0],
+            rotation: about_z(90.0),
+            size: [0.10, 0.02, 0.02],
+        };
+        let near = |p: [f64; 3], d: f64| (point_box_distance(p, &b) - d).abs() < 1e-9;
+        assert!(near([0.0, 0.04, 1.0], 0.0), "inside along the long axis");
+        assert!(near([0.0, 0.08, 1.0], 0.03), "beyond the end");
+        assert!(near([0.04, 0.0, 1.0], 0.03), "beside the thin side");
+        assert!(near([0.04, 0.09, 1.0], 0.05), "off a corner edge: 3-4-5");
+        assert!(hand_near_box([0.0, 0.0, 1.04], &b, 0.035));
+        assert!(!hand_near_box([0.0, 0.0, 1.06], &b, 0.035));
     }
 
     #[test]

@@ -15,7 +15,13 @@ pub struct Health {
     /// Processing latencies since the last log, and over the whole run.
     latencies_us: Vec<u64>,
     run_latencies_us: Vec<u64>,
+    /// When the first and the last processed input finished (for the processing rate).
+    first_done: Option<Instant>,
+    last_done: Option<Instant>,
 }
+
+/// Where nodes write their end-of-run statistics (`<dir>/<node>.json`) when set.
+pub const STATS_DIR_ENV: &str = "MANIGRAPH_STATS_DIR";
 
 /// Latency percentiles of one period.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -38,6 +44,8 @@ impl Health {
             errors: 0,
             latencies_us: Vec::new(),
             run_latencies_us: Vec::new(),
+            first_done: None,
+            last_done: None,
         }
     }
 
@@ -45,6 +53,32 @@ impl Health {
         let us = u64::try_from(latency.as_micros()).unwrap_or(u64::MAX);
         self.latencies_us.push(us);
         self.run_latencies_us.push(us);
+        let now = Instant::now();
+        self.first_done.get_or_insert(now);
+        self.last_done = Some(now);
+    }
+
+    /// Inputs processed per second between the first and the last one.
+    pub fn rate_hz(&self) -> Option<f64> {
+        let (first, last) = (self.first_done?, self.last_done?);
+        let seconds = last.duration_since(first).as_secs_f64();
+        let intervals = self.run_latencies_us.len().saturating_sub(1);
+        (seconds > 0.0 && intervals > 0).then(|| intervals as f64 / seconds)
+    }
+
+    /// Logs the final counters and, when `MANIGRAPH_STATS_DIR` is set, writes the run's
+    /// statistics to `<dir>/<node>.json` (for benchmarks over a whole launch).
+    pub fn finish(&mut self) {
+        self.log();
+        let Some(dir) = std::env::var_os(STATS_DIR_ENV) else {
+            return;
+        };
+        let path = std::path::Path::new(&dir).join(format!("{}.json", self.node));
+        if let Err(e) =
+            std::fs::create_dir_all(&dir).and_then(|()| std::fs::write(&path, self.run_json()))
+        {
+            tracing::warn!("writing statistics to {}: {e}", path.display());
+        }
     }
 
     /// Latencies since the last log.
@@ -68,8 +102,11 @@ impl Health {
                 )
             },
         );
+        let rate = self
+            .rate_hz()
+            .map_or_else(|| "null".to_owned(), |r| format!("{r:.3}"));
         format!(
-            "{{\"node\": \"{}\", \"received\": {}, \"published\": {}, \"dropped\": {}, \"errors\": {}, \"latency\": {latency}}}\n",
+            "{{\"node\": \"{}\", \"received\": {}, \"published\": {}, \"dropped\": {}, \"errors\": {}, \"rate_hz\": {rate}, \"latency\": {latency}}}\n",
             self.node, self.received, self.published, self.dropped, self.errors
         )
     }

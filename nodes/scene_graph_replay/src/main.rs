@@ -108,7 +108,7 @@ fn run(cli: Cli) -> anyhow::Result<StopReason> {
             .await
             .unwrap_or(StopReason::InputsClosed)
     });
-    health.log();
+    health.finish();
     Ok(stop)
 }
 

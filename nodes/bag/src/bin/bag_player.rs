@@ -206,7 +206,7 @@ fn run(cli: Cli) -> anyhow::Result<StopReason> {
         })
         .await
     });
-    health.log();
+    health.finish();
     Ok(stop)
 }
 

@@ -180,6 +180,6 @@ fn run(cli: Cli) -> anyhow::Result<StopReason> {
         messages = metadata.rosbag2_bagfile_information.message_count,
         "bag written"
     );
-    health.log();
+    health.finish();
     Ok(stop)
 }

@@ -4,6 +4,8 @@ use clap::{Parser, Subcommand};
 
 pub mod dataset;
 pub mod model;
+pub mod synth;
+pub mod vision;
 
 /// Offline tools of manigraph: scene-graph datasets (and, later, training and evaluation).
 #[derive(Debug, Parser)]
@@ -27,6 +29,13 @@ pub enum Command {
     /// Time a training epoch and single-window / batched inference, with and without the
     /// edge-type speed-up.
     Bench(model::BenchArgs),
+    /// Render scripted demonstrations of the MANIAC actions: RealSense `.bag` + ground truth.
+    Synth(synth::SynthArgs),
+    /// Train and evaluate the perception networks on synthetic images.
+    Vision {
+        #[command(subcommand)]
+        command: vision::VisionCommand,
+    },
 }
 
 pub fn run(cli: Cli) -> anyhow::Result<()> {
@@ -35,5 +44,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Train(args) => model::run_train(&args),
         Command::Evaluate(args) => model::run_evaluate(&args),
         Command::Bench(args) => model::run_bench(&args),
+        Command::Synth(args) => synth::run_synth(&args),
+        Command::Vision { command } => vision::run(command),
     }
 }

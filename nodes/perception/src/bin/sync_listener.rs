@@ -116,8 +116,10 @@ fn run(cli: Cli) -> anyhow::Result<StopReason> {
             let step = smol::future::or(async { Step::Stop(shutdown.wait().await) }, async {
                 Step::Input(inputs.await)
             });
+            // Latency counts from the arrival of the input, not from the start of the wait.
+            let step = step.await;
             let received = Instant::now();
-            let sets = match step.await {
+            let sets = match step {
                 Step::Stop(reason) => return reason,
                 Step::Input(Input::Closed) => return StopReason::InputsClosed,
                 Step::Input(Input::Undecodable { topic, reason }) => {
@@ -173,6 +175,6 @@ fn run(cli: Cli) -> anyhow::Result<StopReason> {
     for (stream, dropped) in STREAMS.iter().zip(&sync.dropped) {
         tracing::info!(stream, dropped, "unmatched messages");
     }
-    health.log();
+    health.finish();
     Ok(stop)
 }

@@ -1,0 +1,40 @@
+description: "RealSense bag -> camera_driver -> dope_pose + hand_box (ONNX networks) -> sync_listener -> scene_graph_builder -> gnn_predictor -> /action_prediction"
+# Run from the repository root, inside the private network namespace:
+#   bash launch_scripts/pipeline.sh [bag:=FILE recording:=ID dope_config:=FILE hand_config:=FILE]
+environment:
+  ROS_AUTOMATIC_DISCOVERY_RANGE: LOCALHOST
+grace_period_s: 5
+arguments:
+  bag: runs/synth/synth_put_on_top_0.bag
+  recording: synth_put_on_top_0
+  dope_config: launch_scripts/config/dope_pose.yaml
+  hand_config: launch_scripts/config/hand_box_mediapipe.yaml
+  builder_config: launch_scripts/config/builder_synthetic.yaml
+  report: runs/pipeline_report.json
+nodes:
+  # Times image -> graph -> prediction (no ground truth here).
+  - name: pipeline_probe
+    executable: pipeline_probe
+    args: [--report, $(var report)]
+    on_exit: shutdown_on_failure
+  - name: gnn_predictor
+    executable: gnn_predictor
+    args: [--config, launch_scripts/config/gnn_predictor.yaml]
+  - name: scene_graph_builder
+    executable: scene_graph_builder
+    args: [--config, $(var builder_config), --recording-id, $(var recording)]
+  - name: sync_listener
+    executable: sync_listener
+    args: [--config, launch_scripts/config/sync_listener.yaml]
+  - name: dope_pose
+    executable: dope_pose
+    args: [--config, $(var dope_config)]
+  - name: hand_box
+    executable: hand_box
+    args: [--config, $(var hand_config)]
+  - name: camera_driver
+    executable: camera_driver
+    args: [--config, launch_scripts/config/camera_bag.yaml, --bag, $(var bag)]
+    # Networks load and every subscriber matches before the first frame.
+    start_delay_s: 2.5
+    on_exit: shutdown

@@ -1,0 +1,247 @@
+//! `manigraph vision`: train a DOPE-contract network for one catalogue object on
+//! domain-randomised synthetic images, and evaluate its ONNX export through `ort` (the
+//! `dope_pose` estimator) on held-out seeds.
+
+use std::path::PathBuf;
+
+use anyhow::{Context as _, bail};
+use clap::{Args, Subcommand};
+use indicatif::ProgressBar;
+use manigraph_model::vision_train::{DopeManifest, DopeTrainConfig, train_dope};
+use manigraph_msgs::{Header, Image};
+use manigraph_perception::dope_estimator::{DopeEstimator, DopeEstimatorConfig, DopeModelSpec};
+use manigraph_perception::geometry::OrientedBox;
+use manigraph_perception::onnx::{OnnxRuntime, runtime_library};
+use manigraph_synth::training::yaw_half_range;
+use manigraph_synth::training_sample;
+use nalgebra::{Quaternion, UnitQuaternion, Vector3};
+
+#[derive(Debug, Subcommand)]
+pub enum VisionCommand {
+    /// Train a DOPE-contract network (YAML config; writes weights, model.onnx, manifest).
+    TrainDope(TrainDopeArgs),
+    /// Detection rate, corner reprojection, translation and rotation errors on held-out seeds.
+    EvaluateDope(EvaluateDopeArgs),
+}
+
+#[derive(Debug, Args)]
+pub struct TrainDopeArgs {
+    #[arg(long)]
+    pub config: Option<PathBuf>,
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Overrides `train_samples` (quick runs).
+    #[arg(long)]
+    pub train_samples: Option<u64>,
+    /// Overrides `epochs`.
+    #[arg(long)]
+    pub epochs: Option<usize>,
+}
+
+#[derive(Debug, Args)]
+pub struct EvaluateDopeArgs {
+    /// Model folder (manifest.json + model.onnx).
+    #[arg(long)]
+    pub model: PathBuf,
+    /// Held-out images (seeds `seed..seed+count`, never used in training).
+    #[arg(long, default_value_t = 200)]
+    pub count: u64,
+    #[arg(long, default_value_t = 5_000_000)]
+    pub seed: u64,
+    #[arg(long)]
+    pub json: Option<PathBuf>,
+}
+
+pub fn run(command: VisionCommand) -> anyhow::Result<()> {
+    match command {
+        VisionCommand::TrainDope(args) => train(&args),
+        VisionCommand::EvaluateDope(args) => evaluate(&args),
+    }
+}
+
+fn train(args: &TrainDopeArgs) -> anyhow::Result<()> {
+    let mut config = match &args.config {
+        Some(path) => DopeTrainConfig::from_yaml_file(path)?,
+        None => DopeTrainConfig::default(),
+    };
+    if let Some(n) = args.train_samples {
+        config.train_samples = n;
+    }
+    if let Some(e) = args.epochs {
+        config.epochs = e;
+    }
+    let (manifest, history) = train_dope(&config, &args.out)?;
+    println!(
+        "trained {} ({} parameters): best epoch {} of {}, validation loss {:.5}; wrote {}",
+        manifest.object,
+        manifest.parameters,
+        manifest.best_epoch,
+        history.len(),
+        manifest.validation_loss,
+        args.out.display()
+    );
+    Ok(())
+}
+
+fn unit(q: [f64; 4]) -> UnitQuaternion<f64> {
+    UnitQuaternion::from_quaternion(Quaternion::new(q[3], q[0], q[1], q[2]))
+}
+
+/// The truth box's symmetric equivalents (turns about its own vertical axis).
+fn equivalents(truth: &OrientedBox) -> Vec<OrientedBox> {
+    let half = yaw_half_range(truth.size);
+    let steps = (std::f64::consts::PI / half).round() as usize;
+    (0..steps)
+        .map(|k| {
+            let turn = UnitQuaternion::from_axis_angle(&Vector3::z_axis(), 2.0 * half * k as f64);
+            let q = unit(truth.rotation) * turn;
+            OrientedBox {
+                rotation: [q.i, q.j, q.k, q.w],
+                ..*truth
+            }
+        })
+        .collect()
+}
+
+fn median(values: &mut [f64]) -> f64 {
+    if values.is_empty() {
+        return f64::NAN;
+    }
+    values.sort_by(f64::total_cmp);
+    values[values.len() / 2]
+}
+
+fn evaluate(args: &EvaluateDopeArgs) -> anyhow::Result<()> {
+    let manifest_path = args.model.join("manifest.json");
+    let manifest: DopeManifest = serde_json::from_str(
+        &std::fs::read_to_string(&manifest_path)
+            .with_context(|| format!("reading {}", manifest_path.display()))?,
+    )
+    .with_context(|| format!("{}: not a DOPE model manifest", manifest_path.display()))?;
+    if args.seed < manifest.training.validation_seed + manifest.training.validation_samples
+        && args.seed + args.count > manifest.training.train_seed
+    {
+        bail!(
+            "--seed {} overlaps the training or validation seeds",
+            args.seed
+        );
+    }
+    let runtime = OnnxRuntime::load(&runtime_library())?;
+    let mut estimator = DopeEstimator::new(
+        DopeEstimatorConfig {
+            models: vec![DopeModelSpec {
+                class_name: manifest.object.clone(),
+                network: args.model.join(&manifest.onnx_file),
+                dimensions_cm: Some(manifest.dimensions_cm),
+            }],
+            input_height: manifest.input_height,
+            ..DopeEstimatorConfig::default()
+        },
+        &runtime,
+    )?;
+    let (mut visible, mut detected, mut false_alarms) = (0usize, 0usize, 0usize);
+    let (mut reprojection, mut translation, mut rotation, mut times) =
+        (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+    let progress = ProgressBar::new(args.count);
+    for seed in args.seed..args.seed + args.count {
+        progress.inc(1);
+        let Some(sample) = training_sample(
+            &manifest.object,
+            seed,
+            manifest.input_width,
+            manifest.input_height,
+        ) else {
+            bail!("unknown object {:?}", manifest.object);
+        };
+        let image = Image {
+            header: Header::default(),
+            height: sample.frame.height,
+            width: sample.frame.width,
+            encoding: "rgb8".into(),
+            is_bigendian: 0,
+            step: sample.frame.width * 3,
+            data: sample.frame.color.clone(),
+        };
+        let camera = sample.camera.intrinsics();
+        let started = std::time::Instant::now();
+        let poses = estimator.process(&image, &camera)?;
+        times.push(started.elapsed().as_secs_f64() * 1000.0);
+        if sample.visible_pixels < 20 {
+            false_alarms += usize::from(!poses.objects.is_empty());
+            continue;
+        }
+        visible += 1;
+        let truth = sample.object;
+        let best = poses.objects.iter().min_by(|a, b| {
+            let d = |o: &manigraph_msgs::ObjectPose| {
+                let p = &o.pose.position;
+                (p.x - truth.center[0])
+                    .hypot(p.y - truth.center[1])
+                    .hypot(p.z - truth.center[2])
+            };
+            d(a).total_cmp(&d(b))
+        });
+        let Some(best) = best else { continue };
+        let p = &best.pose.position;
+        let error_m = (p.x - truth.center[0])
+            .hypot(p.y - truth.center[1])
+            .hypot(p.z - truth.center[2]);
+        if error_m > 0.05 {
+            continue;
+        }
+        detected += 1;
+        translation.push(error_m * 100.0);
+        let q = &best.pose.orientation;
+        let estimate = OrientedBox {
+            center: [p.x, p.y, p.z],
+            rotation: [q.x, q.y, q.z, q.w],
+            size: truth.size,
+        };
+        let (mut best_angle, mut best_pixels) = (f64::INFINITY, f64::INFINITY);
+        for equivalent in equivalents(&truth) {
+            let angle = unit(estimate.rotation)
+                .angle_to(&unit(equivalent.rotation))
+                .to_degrees();
+            let pixels: f64 = estimate
+                .cuboid_points()
+                .iter()
+                .zip(equivalent.cuboid_points().iter())
+                .filter_map(|(a, b)| Some((camera.project(*a)?, camera.project(*b)?)))
+                .map(|(a, b)| (a[0] - b[0]).hypot(a[1] - b[1]))
+                .sum::<f64>()
+                / 9.0;
+            best_angle = best_angle.min(angle);
+            best_pixels = best_pixels.min(pixels);
+        }
+        rotation.push(best_angle);
+        reprojection.push(best_pixels);
+    }
+    progress.finish_and_clear();
+    let mean = |v: &[f64]| {
+        if v.is_empty() {
+            f64::NAN
+        } else {
+            v.iter().sum::<f64>() / v.len() as f64
+        }
+    };
+    let report = serde_json::json!({
+        "model": args.model.display().to_string(),
+        "object": manifest.object,
+        "seeds": [args.seed, args.seed + args.count],
+        "images": args.count,
+        "visible": visible,
+        "detection_rate": detected as f64 / visible.max(1) as f64,
+        "false_alarms_on_hidden": false_alarms,
+        "reprojection_px": {"mean": mean(&reprojection), "median": median(&mut reprojection.clone())},
+        "translation_cm": {"mean": mean(&translation), "median": median(&mut translation.clone())},
+        "rotation_deg": {"mean": mean(&rotation), "median": median(&mut rotation.clone())},
+        "inference_ms_per_image": {"median": median(&mut times.clone()), "mean": mean(&times)},
+        "note": "detected = a pose within 5 cm of the truth; errors over detected images; rotations modulo the cuboid's symmetry about its vertical axis",
+    });
+    let text = serde_json::to_string_pretty(&report)?;
+    println!("{text}");
+    if let Some(path) = &args.json {
+        std::fs::write(path, &text).with_context(|| format!("writing {}", path.display()))?;
+    }
+    Ok(())
+}

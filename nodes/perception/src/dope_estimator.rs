@@ -1,0 +1,341 @@
+//! The DOPE pose estimator as plain logic (copper-style pre-process / model / post-process):
+//! an rgb8 image in, object poses out. One DOPE-contract ONNX network per object class
+//! (DOPE trains one per object): input `1 x 3 x H x W` RGB normalised with ImageNet's mean
+//! and std after resizing to `input_height`; outputs 9 belief maps and 16 affinity fields at
+//! stride 8 (told apart by their channel count). Poses come from the maps by DOPE's
+//! post-processing and SQPnP (see `dope`); dimensions from the config (YCB by default).
+
+use std::path::{Path, PathBuf};
+
+use manigraph_msgs::{
+    CameraInfo, ColorRGBA, Header, Image, Marker, MarkerArray, ObjectPose, ObjectPoseArray, Point,
+    Pose, Quaternion, Vector3,
+};
+use serde::{Deserialize, Serialize};
+
+use crate::dope::{DopeConfig, Maps, detect_cuboids, solve_pose};
+use crate::geometry::Intrinsics;
+use crate::onnx::{OnnxError, OnnxNetwork, OnnxRuntime};
+
+/// YCB object dimensions (cm, x / y / z) from DOPE's configuration.
+pub const YCB_DIMENSIONS_CM: [(&str, [f64; 3]); 6] = [
+    ("cracker_box", [16.4036, 21.3437, 7.1800]),
+    ("sugar_box", [9.2677, 17.6253, 4.5134]),
+    ("tomato_soup_can", [6.7659, 10.1855, 6.7714]),
+    ("mustard_bottle", [9.6024, 19.1301, 5.8249]),
+    ("potted_meat_can", [10.1647, 8.3543, 5.7601]),
+    ("gelatin_box", [8.9183, 7.3115, 2.9983]),
+];
+
+const IMAGENET_MEAN: [f32; 3] = [0.485, 0.456, 0.406];
+const IMAGENET_STD: [f32; 3] = [0.229, 0.224, 0.225];
+
+/// One object class and its network.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct DopeModelSpec {
+    pub class_name: String,
+    /// ONNX file (a user converts the released DOPE weights, or one we trained).
+    pub network: PathBuf,
+    /// Cuboid dimensions in cm (DOPE's unit); unset: the YCB table.
+    #[serde(default)]
+    pub dimensions_cm: Option<[f64; 3]>,
+}
+
+/// `dope:` section of the node config (unknown keys rejected).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct DopeEstimatorConfig {
+    pub models: Vec<DopeModelSpec>,
+    /// Images are resized to this height first (DOPE's ROS node: 400).
+    pub input_height: u32,
+    pub postprocess: DopeConfig,
+}
+
+impl Default for DopeEstimatorConfig {
+    fn default() -> Self {
+        Self {
+            models: Vec::new(),
+            input_height: 400,
+            postprocess: DopeConfig::default(),
+        }
+    }
+}
+
+#[derive(Debug, thiserror::Error)]
+pub enum DopeEstimatorError {
+    #[error("no models configured (dope.models)")]
+    NoModels,
+    #[error("{class}: no dimensions given and not a YCB object ({known:?})")]
+    NoDimensions {
+        class: String,
+        known: Vec<&'static str>,
+    },
+    #[error("{class}: {source}")]
+    Network { class: String, source: OnnxError },
+    #[error("{class}: the network gave no {what} output (outputs: {outputs:?})")]
+    MissingOutput {
+        class: String,
+        what: &'static str,
+        outputs: Vec<String>,
+    },
+    #[error("image: {0}")]
+    Image(String),
+    #[error("{class}: {message}")]
+    Maps { class: String, message: String },
+}
+
+struct LoadedModel {
+    class_name: String,
+    size_m: [f64; 3],
+    network: OnnxNetwork,
+}
+
+pub struct DopeEstimator {
+    config: DopeEstimatorConfig,
+    models: Vec<LoadedModel>,
+}
+
+/// The pre-processed network input and the resize factor.
+#[derive(Debug, Clone, PartialEq)]
+pub struct NetworkInput {
+    pub shape: [usize; 4],
+    pub values: Vec<f32>,
+    /// Resized pixels per original pixel.
+    pub scale: f64,
+}
+
+/// Resizes (bilinear) to `height` and normalises an rgb8/bgr8 image into NCHW.
+pub fn preprocess(image: &Image, height: u32) -> Result<NetworkInput, DopeEstimatorError> {
+    let (w, h) = (image.width as usize, image.height as usize);
+    let swap = match image.encoding.as_str() {
+        "rgb8" => false,
+        "bgr8" => true,
+        other => {
+            return Err(DopeEstimatorError::Image(format!(
+                "encoding {other:?}: rgb8 or bgr8 expected"
+            )));
+        }
+    };
+    let step = image.step as usize;
+    if w == 0 || h == 0 || step < w * 3 || image.data.len() < step * h {
+        return Err(DopeEstimatorError::Image(format!(
+            "{}x{} with step {} and {} bytes",
+            image.width,
+            image.height,
+            image.step,
+            image.data.len()
+        )));
+    }
+    let scale = f64::from(height.max(8)) / h as f64;
+    let (out_h, out_w) = (
+        height.max(8) as usize,
+        ((w as f64 * scale).round() as usize).max(8),
+    );
+    let plane = out_h * out_w;
+    let mut values = vec![0.0f32; 3 * plane];
+    for y in 0..out_h {
+        let sy = ((y as f64 + 0.5) / scale - 0.5).clamp(0.0, (h - 1) as f64);
+        let (y0, fy) = (sy.floor() as usize, sy - sy.floor());
+        let y1 = (y0 + 1).min(h - 1);
+        for x in 0..out_w {
+            let sx = ((x as f64 + 0.5) / scale - 0.5).clamp(0.0, (w - 1) as f64);
+            let (x0, fx) = (sx.floor() as usize, sx - sx.floor());
+            let x1 = (x0 + 1).min(w - 1);
+            for c in 0..3 {
+                let channel = if swap { 2 - c } else { c };
+                let at = |yy: usize, xx: usize| f64::from(image.data[yy * step + xx * 3 + channel]);
+                let top = at(y0, x0) * (1.0 - fx) + at(y0, x1) * fx;
+                let bottom = at(y1, x0) * (1.0 - fx) + at(y1, x1) * fx;
+                let v = (top * (1.0 - fy) + bottom * fy) as f32 / 255.0;
+                values[c * plane + y * out_w + x] = (v - IMAGENET_MEAN[c]) / IMAGENET_STD[c];
+            }
+        }
+    }
+    Ok(NetworkInput {
+        shape: [1, 3, out_h, out_w],
+        values,
+        scale,
+    })
+}
+
+/// Intrinsics from a CameraInfo's projection matrix (rectified images).
+pub fn intrinsics_of(info: &CameraInfo) -> Option<Intrinsics> {
+    (info.p[0] > 0.0 && info.p[5] > 0.0).then(|| Intrinsics {
+        fx: info.p[0],
+        fy: info.p[5],
+        cx: info.p[2],
+        cy: info.p[6],
+    })
+}
+
+impl DopeEstimator {
+    pub fn new(
+        config: DopeEstimatorConfig,
+        runtime: &OnnxRuntime,
+    ) -> Result<Self, DopeEstimatorError> {
+        if config.models.is_empty() {
+            return Err(DopeEstimatorError::NoModels);
+        }
+        let mut models = Vec::new();
+        for spec in &config.models {
+            let size_cm = match spec.dimensions_cm {
+                Some(d) => d,
+                None => YCB_DIMENSIONS_CM
+                    .iter()
+                    .find(|(name, _)| *name == spec.class_name)
+                    .map(|(_, d)| *d)
+                    .ok_or_else(|| DopeEstimatorError::NoDimensions {
+                        class: spec.class_name.clone(),
+                        known: YCB_DIMENSIONS_CM.iter().map(|(n, _)| *n).collect(),
+                    })?,
+            };
+            let network = runtime
+                .network(Path::new(&spec.network))
+                .map_err(|source| DopeEstimatorError::Network {
+                    class: spec.class_name.clone(),
+                    source,
+                })?;
+            models.push(LoadedModel {
+                class_name: spec.class_name.clone(),
+                // cm -> m: the solved translation is then in metres directly.
+                size_m: size_cm.map(|d| d / 100.0),
+                network,
+            });
+        }
+        Ok(Self { config, models })
+    }
+
+    /// Every configured object found in `image` (camera from `camera`).
+    pub fn process(
+        &mut self,
+        image: &Image,
+        camera: &Intrinsics,
+    ) -> Result<ObjectPoseArray, DopeEstimatorError> {
+        let input = preprocess(image, self.config.input_height)?;
+        let mut objects = Vec::new();
+        for model in &mut self.models {
+            let class = model.class_name.clone();
+            let outputs = model
+                .network
+                .run(&input.shape, &input.values)
+                .map_err(|source| DopeEstimatorError::Network {
+                    class: class.clone(),
+                    source,
+                })?;
+            let find = |channels: usize, what: &'static str| {
+                outputs
+                    .iter()
+                    .find(|o| o.shape.len() == 4 && o.shape[1] == channels)
+                    .ok_or_else(|| DopeEstimatorError::MissingOutput {
+                        class: class.clone(),
+                        what,
+                        outputs: outputs
+                            .iter()
+                            .map(|o| format!("{} {:?}", o.name, o.shape))
+                            .collect(),
+                    })
+            };
+            let beliefs = find(9, "9-channel belief map")?;
+            let affinities = find(16, "16-channel affinity field")?;
+            let detections = detect_cuboids(
+                &maps_of(beliefs),
+                &maps_of(affinities),
+                &self.config.postprocess,
+            )
+            .map_err(|e| DopeEstimatorError::Maps {
+                class: class.clone(),
+                message: e.to_string(),
+            })?;
+            for (k, mut detection) in detections.into_iter().enumerate() {
+                // Undo the resize: network pixels -> image pixels.
+                for point in detection.points.iter_mut().flatten() {
+                    *point = [point[0] / input.scale, point[1] / input.scale];
+                }
+                let Some(pose) = solve_pose(&detection, model.size_m, camera) else {
+                    continue;
+                };
+                let q = pose.quaternion();
+                let [x, y, z] = pose.translation;
+                objects.push(ObjectPose {
+                    class_name: class.clone(),
+                    instance_id: format!("{class}_{k}"),
+                    pose: Pose {
+                        position: Point { x, y, z },
+                        orientation: Quaternion {
+                            x: q[0],
+                            y: q[1],
+                            z: q[2],
+                            w: q[3],
+                        },
+                    },
+                    dimensions: Vector3 {
+                        x: model.size_m[0],
+                        y: model.size_m[1],
+                        z: model.size_m[2],
+                    },
+                    projected_cuboid: detection
+                        .points
+                        .iter()
+                        .map(|p| {
+                            let [u, v] = p.unwrap_or([f64::NAN; 2]);
+                            Point { x: u, y: v, z: 0.0 }
+                        })
+                        .collect(),
+                    score: detection.score,
+                });
+            }
+        }
+        Ok(ObjectPoseArray {
+            header: image.header.clone(),
+            objects,
+        })
+    }
+}
+
+fn maps_of(output: &crate::onnx::Output) -> Maps<'_> {
+    Maps {
+        data: &output.values,
+        channels: output.shape[1],
+        height: output.shape[2],
+        width: output.shape[3],
+    }
+}
+
+/// A translucent cube per detected object (as DOPE's ROS node publishes).
+pub fn object_markers(poses: &ObjectPoseArray) -> MarkerArray {
+    let mut markers = vec![Marker {
+        header: poses.header.clone(),
+        ns: "object_poses".into(),
+        action: Marker::DELETEALL,
+        ..Marker::default()
+    }];
+    for (i, object) in poses.objects.iter().enumerate() {
+        markers.push(Marker {
+            header: poses.header.clone(),
+            ns: "object_poses".into(),
+            id: i as i32 + 1,
+            r#type: Marker::CUBE,
+            action: Marker::ADD,
+            pose: object.pose.clone(),
+            scale: object.dimensions.clone(),
+            color: ColorRGBA {
+                r: 0.1,
+                g: 0.8,
+                b: 0.3,
+                a: 0.5,
+            },
+            text: object.class_name.clone(),
+            ..Marker::default()
+        });
+    }
+    MarkerArray { markers }
+}
+
+/// Header of an empty result (for frames without usable input).
+pub fn empty_result(header: Header) -> ObjectPoseArray {
+    ObjectPoseArray {
+        header,
+        objects: Vec::new(),
+    }
+}

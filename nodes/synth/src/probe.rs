@@ -1,0 +1,211 @@
+//! What a pipeline run produced, seen from outside: scene graphs scored against the
+//! ground truth, keyframes, predictions (one is due per window of W keyframes), and the
+//! latency from a colour image's arrival to the arrival of the graph and the prediction
+//! with its capture stamp.
+
+use std::collections::BTreeMap;
+use std::time::Instant;
+
+use manigraph_msgs::{ActionPrediction, SceneGraph};
+use serde::Serialize;
+
+use crate::compare::{Agreement, graph_matches};
+use crate::truth::DemoTruth;
+
+/// Percentiles of a set of latencies (microseconds).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Percentiles {
+    pub count: usize,
+    pub p50_us: u64,
+    pub p99_us: u64,
+    pub max_us: u64,
+}
+
+fn percentiles(mut values: Vec<u64>) -> Option<Percentiles> {
+    if values.is_empty() {
+        return None;
+    }
+    values.sort_unstable();
+    let at = |q: f64| values[((values.len() - 1) as f64 * q).round() as usize];
+    Some(Percentiles {
+        count: values.len(),
+        p50_us: at(0.5),
+        p99_us: at(0.99),
+        max_us: at(1.0),
+    })
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct PredictionSeen {
+    pub stamp_ns: i64,
+    pub action: String,
+    pub confidence: f32,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct ProbeReport {
+    pub recording_id: String,
+    pub action: String,
+    pub truth_frames: usize,
+    pub images: usize,
+    pub graphs: usize,
+    /// Graphs whose touching relations equal the truth of their frame.
+    pub relations: Agreement,
+    /// Graphs with no truth frame at their stamp.
+    pub graphs_without_truth: usize,
+    pub keyframes: usize,
+    pub window: usize,
+    pub expected_predictions: usize,
+    pub predictions: Vec<PredictionSeen>,
+    pub image_to_graph: Option<Percentiles>,
+    pub image_to_prediction: Option<Percentiles>,
+    /// Graphs per second between the first and the last graph.
+    pub graph_rate_hz: Option<f64>,
+}
+
+pub struct PipelineProbe {
+    truth: Option<DemoTruth>,
+    window: usize,
+    image_arrivals: BTreeMap<i64, Instant>,
+    images: usize,
+    graphs: usize,
+    relations: Agreement,
+    graphs_without_truth: usize,
+    keyframes: usize,
+    predictions: Vec<PredictionSeen>,
+    to_graph_us: Vec<u64>,
+    to_prediction_us: Vec<u64>,
+    first_graph: Option<Instant>,
+    last_graph: Option<Instant>,
+}
+
+fn since(start: Option<&Instant>, at: Instant) -> Option<u64> {
+    start.map(|s| u64::try_from(at.saturating_duration_since(*s).as_micros()).unwrap_or(u64::MAX))
+}
+
+impl PipelineProbe {
+    pub fn new(truth: Option<DemoTruth>, window: usize) -> Self {
+        Self {
+            truth,
+            window: window.max(1),
+            image_arrivals: BTreeMap::new(),
+            images: 0,
+            graphs: 0,
+            relations: Agreement::default(),
+            graphs_without_truth: 0,
+            keyframes: 0,
+            predictions: Vec::new(),
+            to_graph_us: Vec::new(),
+            to_prediction_us: Vec::new(),
+            first_graph: None,
+            last_graph: None,
+        }
+    }
+
+    pub fn on_image(&mut self, stamp_ns: i64, at: Instant) {
+        self.images += 1;
+        self.image_arrivals.entry(stamp_ns).or_insert(at);
+    }
+
+    pub fn on_graph(&mut self, graph: &SceneGraph, at: Instant) {
+        self.graphs += 1;
+        self.first_graph.get_or_insert(at);
+        self.last_graph = Some(at);
+        let stamp = graph.header.stamp.to_nanos();
+        if let Some(us) = since(self.image_arrivals.get(&stamp), at) {
+            self.to_graph_us.push(us);
+        }
+        if graph.keyframe {
+            self.keyframes += 1;
+        }
+        if let Some(truth) = &self.truth {
+            match truth.frame_at(stamp) {
+                Some(frame) => self.relations.add(graph_matches(graph, frame)),
+                None => self.graphs_without_truth += 1,
+            }
+        }
+    }
+
+    pub fn on_prediction(&mut self, prediction: &ActionPrediction, at: Instant) {
+        let stamp = prediction.header.stamp.to_nanos();
+        if let Some(us) = since(self.image_arrivals.get(&stamp), at) {
+            self.to_prediction_us.push(us);
+        }
+        self.predictions.push(PredictionSeen {
+            stamp_ns: stamp,
+            action: prediction.action.clone(),
+            confidence: prediction.confidence,
+        });
+    }
+
+    pub fn report(&self) -> ProbeReport {
+        let graph_rate_hz = match (self.first_graph, self.last_graph) {
+            (Some(first), Some(last)) if self.graphs > 1 => {
+                let seconds = last.duration_since(first).as_secs_f64();
+                (seconds > 0.0).then(|| (self.graphs - 1) as f64 / seconds)
+            }
+            _ => None,
+        };
+        ProbeReport {
+            recording_id: self
+                .truth
+                .as_ref()
+                .map(|t| t.recording_id.clone())
+                .unwrap_or_default(),
+            action: self
+                .truth
+                .as_ref()
+                .map(|t| t.action.clone())
+                .unwrap_or_default(),
+            truth_frames: self.truth.as_ref().map_or(0, |t| t.frames.len()),
+            images: self.images,
+            graphs: self.graphs,
+            relations: self.relations,
+            graphs_without_truth: self.graphs_without_truth,
+            keyframes: self.keyframes,
+            window: self.window,
+            expected_predictions: (self.keyframes + 1).saturating_sub(self.window),
+            predictions: self.predictions.clone(),
+            image_to_graph: percentiles(self.to_graph_us.clone()),
+            image_to_prediction: percentiles(self.to_prediction_us.clone()),
+            graph_rate_hz,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use manigraph_msgs::{Header, Time};
+
+    #[test]
+    fn predictions_are_due_once_per_window_of_keyframes() {
+        let mut probe = PipelineProbe::new(None, 4);
+        let start = Instant::now();
+        for (i, keyframe) in [true, false, true, true, false, true, true]
+            .into_iter()
+            .enumerate()
+        {
+            let stamp = Time::from_nanos(i as i64 * 1000);
+            probe.on_image(stamp.to_nanos(), start);
+            let graph = SceneGraph {
+                header: Header {
+                    stamp,
+                    ..Header::default()
+                },
+                keyframe,
+                ..SceneGraph::default()
+            };
+            probe.on_graph(&graph, start + std::time::Duration::from_micros(10));
+        }
+        let report = probe.report();
+        assert_eq!((report.graphs, report.keyframes), (7, 5));
+        assert_eq!(report.expected_predictions, 2);
+        let latency = report.image_to_graph.expect("latencies");
+        assert_eq!((latency.count, latency.p50_us), (7, 10));
+        assert_eq!(
+            percentiles(vec![5, 1, 3]).map(|p| (p.p50_us, p.max_us)),
+            Some((3, 5))
+        );
+    }
+}

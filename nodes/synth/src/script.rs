@@ -1,0 +1,541 @@
+//! Scripted demonstrations of the eight MANIAC actions. A hand proxy (a palm-down cuboid)
+//! moves between key poses; a grasped object follows the hand rigidly until released.
+//! Positions, sizes, yaws and timings vary with the seed (same seed, same demonstration).
+
+use nalgebra::Vector3;
+
+use crate::scene::{Camera, Entity, Placement, SceneState, object_model};
+
+/// The MANIAC action labels, in the order of the MANIAC vocabulary.
+pub const ACTIONS: [&str; 8] = [
+    "chopping",
+    "cutting",
+    "hiding",
+    "pushing",
+    "put on top",
+    "stirring",
+    "take down",
+    "uncover",
+];
+
+/// The hand proxy's extents: 8 cm across, 10 cm long, 3 cm thick.
+pub const HAND_SIZE: [f64; 3] = [0.08, 0.10, 0.03];
+const HAND_COLOR: [u8; 3] = [224, 172, 140];
+/// Gap left between surfaces in contact (well inside a 2 cm touching margin).
+const CONTACT_GAP: f64 = 0.003;
+/// Clearance of a hand or object carried over others (well outside the margin).
+const CLEARANCE: f64 = 0.08;
+
+/// A scripted demonstration: entities (the hand last), their key poses, the label.
+#[derive(Debug, Clone)]
+pub struct Demonstration {
+    pub action: String,
+    pub seed: u64,
+    pub recording_id: String,
+    pub fps: f64,
+    pub camera: Camera,
+    pub entities: Vec<Entity>,
+    tracks: Vec<Track>,
+    frames: usize,
+}
+
+impl Demonstration {
+    pub fn frame_count(&self) -> usize {
+        self.frames
+    }
+
+    /// The hand is always the last entity.
+    pub fn hand_index(&self) -> usize {
+        self.entities.len() - 1
+    }
+
+    /// Every entity's placement at frame `index`.
+    pub fn state(&self, index: usize) -> SceneState {
+        let t = index as f64 / self.fps;
+        SceneState {
+            placements: self.tracks.iter().map(|track| track.at(t)).collect(),
+        }
+    }
+}
+
+/// Piecewise-linear key poses over time (held before the first and after the last key).
+#[derive(Debug, Clone, Default)]
+struct Track {
+    keys: Vec<(f64, Placement)>,
+}
+
+impl Track {
+    fn push(&mut self, t: f64, placement: Placement) {
+        self.keys.push((t, placement));
+    }
+
+    fn at(&self, t: f64) -> Placement {
+        let Some(first) = self.keys.first() else {
+            return Placement {
+                position: [0.0; 3],
+                yaw: 0.0,
+            };
+        };
+        if t <= first.0 {
+            return first.1;
+        }
+        for pair in self.keys.windows(2) {
+            let ((t0, a), (t1, b)) = (pair[0], pair[1]);
+            if t <= t1 {
+                let s = if t1 > t0 { (t - t0) / (t1 - t0) } else { 1.0 };
+                // Smooth start and stop of each motion, as a hand moves.
+                let s = s * s * (3.0 - 2.0 * s);
+                let lerp = |x: f64, y: f64| x + (y - x) * s;
+                return Placement {
+                    position: [
+                        lerp(a.position[0], b.position[0]),
+                        lerp(a.position[1], b.position[1]),
+                        lerp(a.position[2], b.position[2]),
+                    ],
+                    yaw: lerp(a.yaw, b.yaw),
+                };
+            }
+        }
+        self.keys.last().map_or(first.1, |k| k.1)
+    }
+}
+
+/// A small deterministic generator (SplitMix64): no dependency, the same stream everywhere.
+#[derive(Debug, Clone)]
+pub struct SeededRandom(u64);
+
+impl SeededRandom {
+    pub fn new(seed: u64) -> Self {
+        Self(seed ^ 0x5DEE_CE66_D1CE_4E5B)
+    }
+
+    pub fn next_u64(&mut self) -> u64 {
+        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        z ^ (z >> 31)
+    }
+
+    /// Uniform in [0, 1).
+    pub fn unit(&mut self) -> f64 {
+        (self.next_u64() >> 11) as f64 / (1u64 << 53) as f64
+    }
+
+    /// Uniform in [-half_width, half_width].
+    pub fn jitter(&mut self, half_width: f64) -> f64 {
+        (self.unit() * 2.0 - 1.0) * half_width
+    }
+
+    /// Standard normal (Box-Muller).
+    pub fn normal(&mut self) -> f64 {
+        let u1 = self.unit().max(1e-12);
+        let u2 = self.unit();
+        (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos()
+    }
+}
+
+/// Sequences hand motions; keeps every track keyed at the times things change.
+struct Choreographer {
+    t: f64,
+    tempo: f64,
+    entities: Vec<Entity>,
+    tracks: Vec<Track>,
+    current: Vec<Placement>,
+    held: Option<(usize, Vector3<f64>)>,
+}
+
+impl Choreographer {
+    fn new(objects: Vec<(Entity, Placement)>, hand_rest: [f64; 3], tempo: f64) -> Self {
+        let mut entities = Vec::new();
+        let mut current = Vec::new();
+        for (entity, placement) in objects {
+            entities.push(entity);
+            current.push(placement);
+        }
+        entities.push(Entity {
+            instance_id: "hand_0".into(),
+            class_name: "hand".into(),
+            size: HAND_SIZE,
+            color: HAND_COLOR,
+        });
+        current.push(Placement {
+            position: hand_rest,
+            yaw: 0.0,
+        });
+        let tracks = current
+            .iter()
+            .map(|&p| {
+                let mut track = Track::default();
+                track.push(0.0, p);
+                track
+            })
+            .collect();
+        Self {
+            t: 0.0,
+            tempo,
+            entities,
+            tracks,
+            current,
+            held: None,
+        }
+    }
+
+    fn hand(&self) -> usize {
+        self.entities.len() - 1
+    }
+
+    fn top(&self, object: usize) -> f64 {
+        self.current[object].position[2] + self.entities[object].size[2] / 2.0
+    }
+
+    /// Keys every track at the current time (so nothing moves before it should).
+    fn pin(&mut self) {
+        for (track, placement) in self.tracks.iter_mut().zip(&self.current) {
+            track.push(self.t, *placement);
+        }
+    }
+
+    fn wait(&mut self, seconds: f64) {
+        self.t += seconds * self.tempo;
+        self.pin();
+    }
+
+    /// Moves the hand (and what it holds) to `position` in `seconds`.
+    fn hand_to(&mut self, seconds: f64, position: [f64; 3], yaw: Option<f64>) {
+        self.pin();
+        self.t += seconds * self.tempo;
+        let hand = self.hand();
+        let yaw = yaw.unwrap_or(self.current[hand].yaw);
+        self.current[hand] = Placement { position, yaw };
+        if let Some((object, offset)) = self.held {
+            let p = Vector3::from(position) - offset;
+            self.current[object].position = [p.x, p.y, p.z];
+        }
+        self.pin();
+    }
+
+    /// The hand centre resting on top of `object`.
+    fn on_top_of(&self, object: usize) -> [f64; 3] {
+        let p = self.current[object].position;
+        [
+            p[0],
+            p[1],
+            self.top(object) + HAND_SIZE[2] / 2.0 + CONTACT_GAP,
+        ]
+    }
+
+    fn grasp(&mut self, object: usize) {
+        let hand = Vector3::from(self.current[self.hand()].position);
+        let at = Vector3::from(self.current[object].position);
+        self.held = Some((object, hand - at));
+        self.wait(0.2);
+    }
+
+    fn release(&mut self) {
+        self.held = None;
+        self.wait(0.2);
+    }
+
+    /// Picks `object` up from the top and lifts it `height` above where it was.
+    fn pick(&mut self, object: usize, height: f64) {
+        let above = self.on_top_of(object);
+        self.hand_to(1.0, [above[0], above[1], above[2] + CLEARANCE], None);
+        self.hand_to(0.5, above, None);
+        self.grasp(object);
+        self.hand_to(0.6, [above[0], above[1], above[2] + height], None);
+    }
+
+    /// Moves the held object so its bottom is at `bottom_z` over (x, y), then releases it.
+    fn place_at(&mut self, x: f64, y: f64, bottom_z: f64) {
+        let Some((object, offset)) = self.held else {
+            return;
+        };
+        let centre_z = bottom_z + self.entities[object].size[2] / 2.0;
+        let hand = Vector3::new(x, y, centre_z) + offset;
+        let hand_z_now = self.current[self.hand()].position[2];
+        self.hand_to(
+            1.0,
+            [hand.x, hand.y, hand_z_now.max(hand.z + CLEARANCE)],
+            None,
+        );
+        self.hand_to(0.6, [hand.x, hand.y, hand.z], None);
+        self.release();
+    }
+
+    fn retreat(&mut self, rest: [f64; 3]) {
+        let p = self.current[self.hand()].position;
+        self.hand_to(0.5, [p[0], p[1], p[2] + CLEARANCE], None);
+        self.hand_to(0.9, rest, Some(0.0));
+        self.wait(0.5);
+    }
+
+    fn finish(self, action: &str, seed: u64, fps: f64, camera: Camera) -> Demonstration {
+        let frames = (self.t * fps).ceil() as usize + 1;
+        Demonstration {
+            action: action.into(),
+            seed,
+            recording_id: format!("synth_{}_{seed}", action.replace(' ', "_")),
+            fps,
+            camera,
+            entities: self.entities,
+            tracks: self.tracks,
+            frames,
+        }
+    }
+}
+
+/// `base` varied by up to 10 % either way.
+fn scaled(rng: &mut SeededRandom, base: f64) -> f64 {
+    base * (1.0 + rng.jitter(0.1))
+}
+
+/// An instance of a catalogue object (its size and colour).
+fn entity(id: &str, model: &str) -> Entity {
+    let m = object_model(model);
+    Entity {
+        instance_id: id.into(),
+        class_name: model.into(),
+        size: m.map_or([0.05; 3], |m| m.size),
+        color: m.map_or([128; 3], |m| m.color),
+    }
+}
+
+fn model_size(model: &str) -> [f64; 3] {
+    object_model(model).map_or([0.05; 3], |m| m.size)
+}
+
+fn on_table(x: f64, y: f64, size: [f64; 3], yaw: f64) -> Placement {
+    Placement {
+        position: [x, y, size[2] / 2.0],
+        yaw,
+    }
+}
+
+/// The demonstration of `action` (one of [`ACTIONS`]) for `seed`; `None` for another label.
+pub fn demonstration(action: &str, seed: u64, camera: Camera, fps: f64) -> Option<Demonstration> {
+    let mut rng = SeededRandom::new(seed.wrapping_mul(31).wrapping_add(action.len() as u64));
+    // Objects have fixed dimensions (as DOPE's objects do); see `OBJECT_MODELS`.
+    let small_box = model_size("small_box");
+    let big_box = model_size("big_box");
+    let tempo = scaled(&mut rng, 1.0);
+    let (dx, dy) = (rng.jitter(0.02), rng.jitter(0.02));
+    let yaw = rng.jitter(0.25);
+    let rest = [0.20 + rng.jitter(0.02), -0.02 + rng.jitter(0.02), 0.20];
+    let left = (-0.10 + dx, 0.06 + dy);
+    let right = (0.08 + dx, 0.08 - dy);
+
+    let mut choreo = match action {
+        "chopping" | "cutting" => {
+            // The tool lies well left of the food (its far end clear of the margin).
+            let left = (left.0 - 0.05, left.1);
+            let (tool, class, food, food_class) = if action == "chopping" {
+                ("chopper_0", "cleaver", "cucumber_0", "cucumber")
+            } else {
+                ("knife_0", "knife", "bread_0", "bread")
+            };
+            let (tool_size, food_size) = (model_size(class), model_size(food_class));
+            let mut c = Choreographer::new(
+                vec![
+                    (
+                        entity(tool, class),
+                        on_table(left.0, left.1, tool_size, yaw),
+                    ),
+                    (
+                        entity(food, food_class),
+                        on_table(right.0, right.1, food_size, std::f64::consts::FRAC_PI_2),
+                    ),
+                ],
+                rest,
+                tempo,
+            );
+            let food_top = c.top(1);
+            c.pick(0, 0.12);
+            let strokes = if action == "chopping" { 3 } else { 2 };
+            let (_, offset) = c.held?;
+            let tool_bottom_to_hand = offset.z + tool_size[2] / 2.0;
+            let over = |z: f64, x: f64| [x + offset.x, right.1 + offset.y, z + tool_bottom_to_hand];
+            c.hand_to(1.0, over(food_top + CLEARANCE, right.0), Some(0.0));
+            for _ in 0..strokes {
+                if action == "chopping" {
+                    c.hand_to(0.35, over(food_top + CONTACT_GAP - 0.01, right.0), None);
+                    c.wait(0.2);
+                    c.hand_to(0.35, over(food_top + CLEARANCE, right.0), None);
+                } else {
+                    c.hand_to(0.4, over(food_top + CONTACT_GAP - 0.015, right.0), None);
+                    c.hand_to(0.4, over(food_top - 0.015, right.0 + 0.04), None);
+                    c.hand_to(0.4, over(food_top - 0.015, right.0 - 0.04), None);
+                    c.hand_to(0.4, over(food_top + CLEARANCE, right.0), None);
+                }
+            }
+            c.place_at(left.0, left.1 - 0.03, 0.0);
+            c
+        }
+        "hiding" | "uncover" => {
+            let (bowl_size, ball_size) = (model_size("bowl"), model_size("ball"));
+            let hidden = action == "uncover";
+            let bowl_at = if hidden { right } else { left };
+            let mut c = Choreographer::new(
+                vec![
+                    (
+                        entity("bowl_0", "bowl"),
+                        on_table(bowl_at.0, bowl_at.1, bowl_size, yaw),
+                    ),
+                    (
+                        entity("ball_0", "ball"),
+                        on_table(right.0, right.1, ball_size, 0.0),
+                    ),
+                ],
+                rest,
+                tempo,
+            );
+            c.pick(0, 0.12);
+            if hidden {
+                c.place_at(left.0, left.1, 0.0);
+            } else {
+                c.place_at(right.0, right.1, 0.0);
+            }
+            c
+        }
+        "pushing" => {
+            // The hand rests on the box and slides it along the table.
+            let mut c = Choreographer::new(
+                vec![(
+                    entity("box_0", "small_box"),
+                    on_table(left.0, left.1, small_box, 0.0),
+                )],
+                rest,
+                tempo,
+            );
+            let on = c.on_top_of(0);
+            c.hand_to(1.0, [on[0], on[1], on[2] + CLEARANCE], None);
+            c.hand_to(0.5, on, None);
+            c.grasp(0);
+            c.hand_to(1.2, [on[0] + 0.16, on[1] + 0.02, on[2]], None);
+            c.release();
+            c
+        }
+        "put on top" | "take down" => {
+            let stacked = action == "take down";
+            let base = on_table(right.0, right.1, big_box, yaw);
+            let top = if stacked {
+                Placement {
+                    position: [
+                        right.0,
+                        right.1,
+                        big_box[2] + CONTACT_GAP + small_box[2] / 2.0,
+                    ],
+                    yaw: 0.0,
+                }
+            } else {
+                on_table(left.0, left.1, small_box, 0.0)
+            };
+            let mut c = Choreographer::new(
+                vec![
+                    (entity("box_0", "small_box"), top),
+                    (entity("box_1", "big_box"), base),
+                ],
+                rest,
+                tempo,
+            );
+            c.pick(0, 0.10);
+            if stacked {
+                c.place_at(left.0, left.1, 0.0);
+            } else {
+                let on = c.top(1) + CONTACT_GAP;
+                c.place_at(right.0, right.1, on);
+            }
+            c
+        }
+        "stirring" => {
+            // A standing spoon, held at its top, so the hand stays clear of the cup.
+            let (cup, liquid, spoon) =
+                (model_size("cup"), model_size("liquid"), model_size("spoon"));
+            let mut c = Choreographer::new(
+                vec![
+                    (
+                        entity("spoon_0", "spoon"),
+                        on_table(left.0, left.1, spoon, yaw),
+                    ),
+                    (entity("cup_0", "cup"), on_table(right.0, right.1, cup, 0.0)),
+                    (
+                        entity("liquid_0", "liquid"),
+                        on_table(right.0, right.1, liquid, 0.0),
+                    ),
+                ],
+                rest,
+                tempo,
+            );
+            // A tall spoon: lifted just clear of the cup, so the hand stays in view.
+            c.pick(0, 0.06);
+            let (_, offset) = c.held?;
+            let spoon_centre_z = liquid[2] - 0.01 + spoon[2] / 2.0;
+            let at = |dx: f64, dy: f64, z: f64| {
+                [
+                    right.0 + dx + offset.x,
+                    right.1 + dy + offset.y,
+                    z + offset.z,
+                ]
+            };
+            c.hand_to(1.0, at(0.0, 0.0, cup[2] + 0.04 + spoon[2] / 2.0), Some(0.0));
+            c.hand_to(0.6, at(0.0, 0.0, spoon_centre_z), None);
+            for round in 0..2 {
+                let r = 0.012;
+                for k in 1..=4 {
+                    let angle = std::f64::consts::FRAC_PI_2 * k as f64 + round as f64 * 0.0;
+                    c.hand_to(
+                        0.25,
+                        at(r * angle.cos(), r * angle.sin(), spoon_centre_z),
+                        None,
+                    );
+                }
+            }
+            c.hand_to(0.6, at(0.0, 0.0, cup[2] + 0.04 + spoon[2] / 2.0), None);
+            c.place_at(left.0, left.1 - 0.04, 0.0);
+            c
+        }
+        _ => return None,
+    };
+    choreo.retreat(rest);
+    Some(choreo.finish(action, seed, fps, camera))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn every_action_has_a_deterministic_script() {
+        for action in ACTIONS {
+            let camera = Camera::default_for(320, 240);
+            let a = demonstration(action, 3, camera.clone(), 30.0).expect("known action");
+            let b = demonstration(action, 3, camera.clone(), 30.0).expect("known action");
+            assert!(a.frame_count() > 60, "{action}: {} frames", a.frame_count());
+            let last = a.frame_count() - 1;
+            assert_eq!(a.state(last), b.state(last), "{action}");
+            let other = demonstration(action, 4, camera, 30.0).expect("known action");
+            assert_ne!(
+                a.state(0),
+                other.state(0),
+                "{action}: the seed changes the scene"
+            );
+        }
+        assert!(demonstration("juggling", 1, Camera::default_for(32, 24), 30.0).is_none());
+    }
+
+    #[test]
+    fn a_grasped_object_follows_the_hand() {
+        let demo =
+            demonstration("put on top", 1, Camera::default_for(320, 240), 30.0).expect("known");
+        let start = demo.state(0).placements[0].position;
+        let end = demo.state(demo.frame_count() - 1).placements[0].position;
+        let base = demo.state(0).placements[1].position;
+        // The small box ends above the big one, the big one never moves.
+        assert!((end[0] - base[0]).abs() < 1e-9 && (end[1] - base[1]).abs() < 1e-9);
+        assert!(end[2] > start[2]);
+        assert_eq!(
+            demo.state(demo.frame_count() - 1).placements[1].position,
+            base
+        );
+    }
+}

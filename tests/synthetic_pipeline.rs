@@ -1,0 +1,279 @@
+//! End to end on synthetic RealSense bags, inside the private network namespace: for one
+//! demonstration of every MANIAC action, `manigraph synth` writes a real RealSense `.bag`
+//! (librealsense's recorder) and its ground truth; `launch_scripts/pipeline_ground_truth.yaml`
+//! plays it through camera_driver -> ground_truth_detections (the TEST SOURCE of detections:
+//! ground truth + the default noise and drops) -> sync_listener -> scene_graph_builder ->
+//! gnn_predictor, and `pipeline_probe` scores what comes out.
+//! Checked: the graphs match the ground-truth relations for >= 95 % of frames, and
+//! `/action_prediction` is published for every window of keyframes. (Accuracy of the
+//! predicted action is the next issue's; rates and latencies are in the benchmark.)
+
+use std::path::Path;
+use std::process::Command;
+
+use manigraph_system_tests::{in_private_network, python, workspace_bin, workspace_root};
+
+const ACTIONS: [&str; 8] = [
+    "chopping",
+    "cutting",
+    "hiding",
+    "pushing",
+    "put on top",
+    "stirring",
+    "take down",
+    "uncover",
+];
+const SEED: u64 = 100;
+
+fn json(path: &Path) -> serde_json::Value {
+    let text = std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    serde_json::from_str(&text).unwrap_or_else(|e| panic!("{}: {e}", path.display()))
+}
+
+fn number(value: &serde_json::Value, key: &str) -> u64 {
+    value[key]
+        .as_u64()
+        .unwrap_or_else(|| panic!("{key} missing in {value}"))
+}
+
+#[test]
+fn synthetic_bags_through_the_node_graph_match_the_ground_truth() {
+    if !in_private_network("synthetic_bags_through_the_node_graph_match_the_ground_truth") {
+        return;
+    }
+    let dir = tempfile::tempdir().expect("tempdir");
+    // The bag writer feeds frames at the camera rate (librealsense replays arrival times),
+    // so the eight demonstrations are rendered side by side.
+    let renders: Vec<_> = ACTIONS
+        .iter()
+        .map(|action| {
+            Command::new(workspace_bin("manigraph"))
+                .args(["synth", "--actions", action, "--seed", &SEED.to_string()])
+                .args(["--width", "320", "--height", "240"])
+                .arg("--out")
+                .arg(dir.path())
+                .arg("--python")
+                .arg(python())
+                .spawn()
+                .expect("start manigraph synth")
+        })
+        .collect();
+    for (mut child, action) in renders.into_iter().zip(ACTIONS) {
+        assert!(
+            child.wait().expect("synth").success(),
+            "synth {action} failed"
+        );
+    }
+
+    let mut frames = 0;
+    let mut graphs = 0;
+    let mut matched = 0;
+    for action in ACTIONS {
+        let recording = format!("synth_{}_{SEED}", action.replace(' ', "_"));
+        let stem = dir.path().join(&recording);
+        let report = dir.path().join(format!("{recording}.report.json"));
+        let stats = dir.path().join(format!("{recording}.stats"));
+        let status = Command::new(workspace_bin("manigraph_launch"))
+            .arg(workspace_root().join("launch_scripts/pipeline_ground_truth.yaml"))
+            .arg(format!("bag:={}", stem.with_extension("bag").display()))
+            .arg(format!(
+                "truth:={}",
+                stem.with_extension("truth.json").display()
+            ))
+            .arg(format!("recording:={recording}"))
+            .arg(format!("report:={}", report.display()))
+            .env("MANIGRAPH_STATS_DIR", &stats)
+            .current_dir(workspace_root())
+            .status()
+            .expect("run the launcher");
+        assert!(
+            status.success(),
+            "{action}: the pipeline did not end cleanly"
+        );
+
+        let report = json(&report);
+        let truth_frames = number(&report, "truth_frames");
+        let action_graphs = number(&report, "graphs");
+        let action_matched = number(&report["relations"], "matched");
+        let keyframes = number(&report, "keyframes");
+        let predictions = report["predictions"].as_array().map_or(0, Vec::len) as u64;
+        eprintln!(
+            "{action}: {action_graphs} graphs of {truth_frames} frames, {action_matched} match the truth; {keyframes} keyframes, {predictions} predictions"
+        );
+        assert_eq!(number(&report, "graphs_without_truth"), 0, "{action}");
+        // The test source drops 2 % of frames; best-effort images may lose a few more.
+        assert!(
+            action_graphs * 100 >= truth_frames * 90,
+            "{action}: {report}"
+        );
+        assert!(
+            keyframes >= 2,
+            "{action}: the relations never changed: {report}"
+        );
+        assert_eq!(
+            predictions,
+            number(&report, "expected_predictions"),
+            "{action}: {report}"
+        );
+        for node in [
+            "camera_driver",
+            "ground_truth_detections",
+            "sync_listener",
+            "scene_graph_builder",
+            "gnn_predictor",
+        ] {
+            let node_stats = json(&stats.join(format!("{node}.json")));
+            assert_eq!(
+                number(&node_stats, "errors"),
+                0,
+                "{action}: {node}: {node_stats}"
+            );
+        }
+        frames += truth_frames;
+        graphs += action_graphs;
+        matched += action_matched;
+    }
+    eprintln!("all actions: {matched}/{graphs} graphs match the truth ({frames} frames)");
+    assert!(matched * 100 >= graphs * 95, "{matched}/{graphs}");
+}
+
+/// A DOPE-contract TEST network (manigraph-onnx) whose outputs are the maps of `object`
+/// whatever the image: stands in for the trained networks of the next issue.
+fn constant_dope_network(
+    path: &Path,
+    object: &manigraph_perception::geometry::OrientedBox,
+    camera: &manigraph_perception::geometry::Intrinsics,
+    h: usize,
+    w: usize,
+) {
+    let (beliefs, affinities) = manigraph_perception::dope::render_maps(
+        &[*object],
+        camera,
+        h,
+        w,
+        &manigraph_perception::dope::DopeConfig::default(),
+    );
+    let (h, w) = (h as i64, w as i64);
+    manigraph_onnx::constant_output_model(
+        "dope_test_maps",
+        "input",
+        &[Some(1), Some(3), None, None],
+        vec![
+            ("belief", vec![1, 9, h, w], beliefs),
+            ("affinity", vec![1, 16, h, w], affinities),
+        ],
+    )
+    .expect("sizes")
+    .save(path)
+    .expect("write the test network");
+}
+
+/// `launch_scripts/pipeline.yaml` with networks in the loop: dope_pose runs a DOPE-contract
+/// TEST network (constant maps of the demonstration's static box: test tensors, not a
+/// trained network) and hand_box the real MediaPipe networks (which find no palm on the
+/// generator's cuboid hand). Checked: every node runs without errors, dope_pose reports
+/// the box in every frame it sees, and a graph comes out for >= 90 % of the frames.
+#[test]
+fn pipeline_with_network_nodes_runs_end_to_end() {
+    if !in_private_network("pipeline_with_network_nodes_runs_end_to_end") {
+        return;
+    }
+    let dir = tempfile::tempdir().expect("tempdir");
+    let status = Command::new(workspace_bin("manigraph"))
+        .args([
+            "synth",
+            "--actions",
+            "put on top",
+            "--seed",
+            "101",
+            "--width",
+            "320",
+            "--height",
+            "240",
+        ])
+        .arg("--out")
+        .arg(dir.path())
+        .arg("--python")
+        .arg(python())
+        .status()
+        .expect("manigraph synth");
+    assert!(status.success());
+    let recording = "synth_put_on_top_101";
+    let stem = dir.path().join(recording);
+    let truth =
+        manigraph_synth::DemoTruth::load(&stem.with_extension("truth.json")).expect("truth");
+    let big_box = truth
+        .objects
+        .iter()
+        .position(|o| o.instance_id == "box_1")
+        .expect("box_1");
+    let object = truth.frames[0].objects[big_box].oriented_box(truth.objects[big_box].size);
+    let network = dir.path().join("box.onnx");
+    // 320 x 240 at input height 240: maps of 30 x 40 cells.
+    constant_dope_network(&network, &object, &truth.camera.intrinsics(), 30, 40);
+    let size_cm = truth.objects[big_box].size.map(|s| s * 100.0);
+    let dope_config = dir.path().join("dope.yaml");
+    std::fs::write(
+        &dope_config,
+        format!(
+            "ros: {{health_period_s: 0}}\ndope:\n  input_height: 240\n  models:\n    - class_name: box\n      network: {}\n      dimensions_cm: [{}, {}, {}]\n",
+            network.display(),
+            size_cm[0],
+            size_cm[1],
+            size_cm[2]
+        ),
+    )
+    .expect("write dope config");
+    let models = manigraph_core::settings::shared_dir().join("models/mediapipe");
+    let hand_config = dir.path().join("hand.yaml");
+    std::fs::write(
+        &hand_config,
+        format!(
+            "ros: {{health_period_s: 0}}\nhand:\n  backend: mediapipe\n  palm_network: {}\n  landmark_network: {}\n",
+            models.join("palm_detection_full.onnx").display(),
+            models.join("hand_landmark_full.onnx").display()
+        ),
+    )
+    .expect("write hand config");
+    let report = dir.path().join("report.json");
+    let stats = dir.path().join("stats");
+    let status = Command::new(workspace_bin("manigraph_launch"))
+        .arg(workspace_root().join("launch_scripts/pipeline.yaml"))
+        .arg(format!("bag:={}", stem.with_extension("bag").display()))
+        .arg(format!("recording:={recording}"))
+        .arg(format!("dope_config:={}", dope_config.display()))
+        .arg(format!("hand_config:={}", hand_config.display()))
+        .arg(format!("report:={}", report.display()))
+        .env("MANIGRAPH_STATS_DIR", &stats)
+        .current_dir(workspace_root())
+        .status()
+        .expect("run the launcher");
+    assert!(status.success(), "the pipeline did not end cleanly");
+    let report = json(&report);
+    let graphs = number(&report, "graphs");
+    let frames = truth.frames.len() as u64;
+    eprintln!("{graphs} graphs of {frames} frames: {report}");
+    assert!(graphs * 100 >= frames * 90, "{report}");
+    for node in [
+        "camera_driver",
+        "dope_pose",
+        "hand_box",
+        "sync_listener",
+        "scene_graph_builder",
+        "gnn_predictor",
+    ] {
+        let node_stats = json(&stats.join(format!("{node}.json")));
+        eprintln!("{node_stats}");
+        assert_eq!(number(&node_stats, "errors"), 0, "{node}: {node_stats}");
+    }
+    let dope = json(&stats.join("dope_pose.json"));
+    // Images before the first camera info are skipped (counted as dropped), no others.
+    assert_eq!(
+        number(&dope, "published") + number(&dope, "dropped"),
+        number(&dope, "received"),
+        "{dope}"
+    );
+    assert!(number(&dope, "dropped") <= 3, "{dope}");
+    let hand = json(&stats.join("hand_box.json"));
+    assert!(number(&hand, "published") * 100 >= frames * 90, "{hand}");
+}
