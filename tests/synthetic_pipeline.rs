@@ -11,18 +11,9 @@
 use std::path::Path;
 use std::process::Command;
 
+use manigraph_synth::ACTIONS;
 use manigraph_system_tests::{in_private_network, python, workspace_bin, workspace_root};
 
-const ACTIONS: [&str; 8] = [
-    "chopping",
-    "cutting",
-    "hiding",
-    "pushing",
-    "put on top",
-    "stirring",
-    "take down",
-    "uncover",
-];
 const SEED: u64 = 100;
 
 fn json(path: &Path) -> serde_json::Value {
@@ -205,8 +196,8 @@ fn pipeline_with_network_nodes_runs_end_to_end() {
     let big_box = truth
         .objects
         .iter()
-        .position(|o| o.instance_id == "box_1")
-        .expect("box_1");
+        .position(|o| o.instance_id == "box_0")
+        .expect("box_0 (the big box)");
     let object = truth.frames[0].objects[big_box].oriented_box(truth.objects[big_box].size);
     let network = dir.path().join("box.onnx");
     // 320 x 240 at input height 240: maps of 30 x 40 cells.

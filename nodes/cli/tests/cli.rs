@@ -286,3 +286,83 @@ fn a_config_with_an_unknown_key_is_refused_naming_the_file() {
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(err.contains("typo.yaml") && err.contains("windw"), "{err}");
 }
+
+/// The repository root (the committed models and launch configs live there).
+fn repo_file(relative: &str) -> String {
+    format!("{}/../../{relative}", env!("CARGO_MANIFEST_DIR"))
+}
+
+#[test]
+fn evaluate_demos_scores_every_action_with_the_committed_model() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let json = dir.path().join("demos.json");
+    let png = dir.path().join("demos.png");
+    let out = manigraph(&[
+        "evaluate-demos",
+        "--model",
+        &repo_file("models/maniac-ours-action-w2"),
+        "--builder-config",
+        &repo_file("launch_scripts/config/builder_synthetic.yaml"),
+        "--detections-config",
+        &repo_file("launch_scripts/config/ground_truth_detections.yaml"),
+        "--count",
+        "2",
+        "--json",
+        path(&json),
+        "--confusion-png",
+        path(&png),
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let report: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&json).expect("json")).expect("JSON");
+    let demos = report["demonstrations"].as_array().expect("demonstrations");
+    assert_eq!(
+        demos.len(),
+        16,
+        "2 held-out demonstrations of each of 8 actions"
+    );
+    for demo in demos {
+        assert!(
+            !demo["predictions"]
+                .as_array()
+                .expect("predictions")
+                .is_empty(),
+            "every demonstration has enough keyframes for a window: {demo}"
+        );
+        assert!(
+            demo["seed"].as_u64().expect("seed") >= 1_000_000,
+            "held-out seeds"
+        );
+    }
+    // docs/results.md: 0.786 per window on 10 demonstrations per action.
+    let accuracy = report["accuracy"].as_f64().expect("accuracy");
+    assert!(accuracy >= 0.75, "{accuracy}");
+    assert_eq!(report["per_action"].as_array().map(Vec::len), Some(8));
+    assert!(std::fs::metadata(&png).expect("png").len() > 1000);
+}
+
+#[test]
+fn evaluate_demos_refuses_an_unknown_builder_key_naming_the_file() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let config = dir.path().join("builder.yaml");
+    std::fs::write(&config, "builder:\n  touching_margin: 0.02\n").expect("write");
+    let out = manigraph(&[
+        "evaluate-demos",
+        "--model",
+        &repo_file("models/maniac-ours-action-w2"),
+        "--builder-config",
+        path(&config),
+        "--count",
+        "1",
+    ]);
+    assert!(!out.status.success());
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        stderr.contains("builder.yaml") && stderr.contains("touching_margin"),
+        "{stderr}"
+    );
+}

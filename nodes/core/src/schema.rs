@@ -47,7 +47,8 @@ const MANIAC_OBJECTS: [&str; 21] = [
     "null",
 ];
 const MANIAC_RELATIONS: [&str; 3] = ["noconnection", "temporal", "touching"];
-const MANIAC_ACTIONS: [&str; 8] = [
+/// The MANIAC action labels, in vocabulary order.
+pub const MANIAC_ACTIONS: [&str; 8] = [
     "chopping",
     "cutting",
     "hiding",

@@ -222,13 +222,13 @@ impl SceneGraphBuilder {
         if let Some(h) = hand {
             stamps.push(h.header.stamp.clone());
             let [x0, y0, x1, y1] = h.r#box.map(f64::from);
-            let usable = h.position_valid
-                && [x0, y0, x1, y1, h.position.x, h.position.y, h.position.z]
-                    .iter()
-                    .all(|v| v.is_finite())
+            let usable = [x0, y0, x1, y1, h.position.x, h.position.y, h.position.z]
+                .iter()
+                .all(|v| v.is_finite())
                 && x1 > x0
                 && y1 > y0;
-            if usable {
+            // `position_valid: false` is the detector saying "no hand": nothing to warn about.
+            if h.position_valid && usable {
                 nodes.push(Node {
                     class_name: self.config.hand_class.clone(),
                     instance_id: "hand_0".into(),
@@ -249,8 +249,11 @@ impl SceneGraphBuilder {
                         position: [h.position.x, h.position.y, h.position.z],
                     }),
                 });
-            } else {
-                warnings.push("hand detection without valid box or depth: left out".into());
+            } else if h.position_valid {
+                warnings.push(
+                    "hand detection marked valid without a finite box and position: left out"
+                        .into(),
+                );
             }
         }
         let mut relations = Vec::new();

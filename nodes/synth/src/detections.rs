@@ -61,6 +61,9 @@ pub struct Detections {
     pub hand: HandDetection,
 }
 
+/// A hand seen over less than this (pixels across, at the image border) is not detected.
+const MIN_HAND_BOX_PX: f64 = 4.0;
+
 pub struct GroundTruthDetector {
     truth: DemoTruth,
     noise: NoiseConfig,
@@ -210,7 +213,11 @@ impl GroundTruthDetector {
             .hand
             .position
             .map(|p| p + sigma * self.random.normal());
-        let visible = frame.hand.visible_pixels > 0 && image_box[2] > image_box[0];
+        // Judged on the true box: noise must not make a hand outside the view seen.
+        let [x0, y0, x1, y1] = frame.hand_box;
+        let visible = frame.hand.visible_pixels > 0
+            && x1 - x0 >= MIN_HAND_BOX_PX
+            && y1 - y0 >= MIN_HAND_BOX_PX;
         HandDetection {
             header,
             r#box: image_box,

@@ -76,7 +76,7 @@ pub struct ObjectModel {
 }
 
 /// Every object the scripted demonstrations use.
-pub const OBJECT_MODELS: [ObjectModel; 11] = [
+pub const OBJECT_MODELS: [ObjectModel; 15] = [
     ObjectModel {
         name: "cleaver",
         size: [0.16, 0.03, 0.07],
@@ -132,7 +132,32 @@ pub const OBJECT_MODELS: [ObjectModel; 11] = [
         size: [0.075, 0.075, 0.05],
         color: [120, 70, 30],
     },
+    // Added after the first DOPE network was trained: training images draw their
+    // distractors from the models above only (`TRAINING_DISTRACTORS`), so they stay the same.
+    ObjectModel {
+        name: "apple",
+        size: [0.065, 0.065, 0.055],
+        color: [200, 30, 40],
+    },
+    ObjectModel {
+        name: "carrot",
+        size: [0.15, 0.03, 0.03],
+        color: [240, 120, 20],
+    },
+    ObjectModel {
+        name: "sausage",
+        size: [0.12, 0.03, 0.03],
+        color: [150, 60, 50],
+    },
+    ObjectModel {
+        name: "plate",
+        size: [0.18, 0.18, 0.015],
+        color: [230, 230, 220],
+    },
 ];
+
+/// Training images take distractors from the first this many catalogue models.
+pub const TRAINING_DISTRACTORS: usize = 11;
 
 pub fn object_model(name: &str) -> Option<&'static ObjectModel> {
     OBJECT_MODELS.iter().find(|m| m.name == name)

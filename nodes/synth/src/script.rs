@@ -7,16 +7,7 @@ use nalgebra::Vector3;
 use crate::scene::{Camera, Entity, Placement, SceneState, object_model};
 
 /// The MANIAC action labels, in the order of the MANIAC vocabulary.
-pub const ACTIONS: [&str; 8] = [
-    "chopping",
-    "cutting",
-    "hiding",
-    "pushing",
-    "put on top",
-    "stirring",
-    "take down",
-    "uncover",
-];
+pub const ACTIONS: [&str; 8] = manigraph_core::schema::MANIAC_ACTIONS;
 
 /// The hand proxy's extents: 8 cm across, 10 cm long, 3 cm thick.
 pub const HAND_SIZE: [f64; 3] = [0.08, 0.10, 0.03];
@@ -25,6 +16,53 @@ const HAND_COLOR: [u8; 3] = [224, 172, 140];
 const CONTACT_GAP: f64 = 0.003;
 /// Clearance of a hand or object carried over others (well outside the margin).
 const CLEARANCE: f64 = 0.08;
+/// Where the hand waits outside the camera's view (right of the table): demonstrations
+/// start and end without it, as MANIAC's do (its first and last keyframes have no hand).
+const OFFSTAGE_X: f64 = 0.62;
+/// Seconds the scene is seen without the hand, before it enters and after it left.
+const EMPTY_SCENE_S: f64 = 0.6;
+/// The back row of bystander objects (table y), clear of where the action happens.
+const BACK_ROW_Y: f64 = 0.30;
+/// Gap between bystanders in the back row (well outside the touching margin).
+const BACK_ROW_GAP: f64 = 0.05;
+
+/// Bystander objects of each action's scene: the catalogue objects found in at least 60 %
+/// (9 of 15) of that action's MANIAC demonstrations and not already acting (MANIAC's
+/// object counts per action are in docs/results.md). A network trained on MANIAC has seen
+/// each action among those objects.
+fn bystanders(action: &str) -> &'static [&'static str] {
+    match action {
+        "chopping" => &["carrot", "bowl", "sausage", "plate"],
+        "hiding" => &["cup", "small_box"],
+        "pushing" => &["cup"],
+        "put on top" => &["cup"],
+        "take down" => &["bowl", "apple"],
+        "uncover" => &["cup", "small_box"],
+        _ => &[],
+    }
+}
+
+/// The bystanders of `action`, side by side along the back row, centred, each yawed a little.
+fn back_row(action: &str, rng: &mut SeededRandom) -> Vec<(Entity, Placement)> {
+    let names = bystanders(action);
+    let widths: Vec<f64> = names.iter().map(|n| model_size(n)[0]).collect();
+    let total = widths.iter().sum::<f64>() + BACK_ROW_GAP * names.len().saturating_sub(1) as f64;
+    let mut x = -total / 2.0 + rng.jitter(0.02);
+    let y = BACK_ROW_Y + rng.jitter(0.01);
+    names
+        .iter()
+        .zip(&widths)
+        .map(|(name, width)| {
+            let centre = x + width / 2.0;
+            x += width + BACK_ROW_GAP;
+            let size = model_size(name);
+            (
+                entity(&format!("{}_bystander", name), name),
+                on_table(centre, y, size, rng.jitter(0.1)),
+            )
+        })
+        .collect()
+}
 
 /// A scripted demonstration: entities (the hand last), their key poses, the label.
 #[derive(Debug, Clone)]
@@ -146,10 +184,17 @@ struct Choreographer {
 }
 
 impl Choreographer {
-    fn new(objects: Vec<(Entity, Placement)>, hand_rest: [f64; 3], tempo: f64) -> Self {
+    /// The acting objects first (scripts address them by index), then the bystanders, then
+    /// the hand.
+    fn new(
+        objects: Vec<(Entity, Placement)>,
+        bystanders: &[(Entity, Placement)],
+        hand_rest: [f64; 3],
+        tempo: f64,
+    ) -> Self {
         let mut entities = Vec::new();
         let mut current = Vec::new();
-        for (entity, placement) in objects {
+        for (entity, placement) in objects.into_iter().chain(bystanders.iter().cloned()) {
             entities.push(entity);
             current.push(placement);
         }
@@ -160,7 +205,7 @@ impl Choreographer {
             color: HAND_COLOR,
         });
         current.push(Placement {
-            position: hand_rest,
+            position: offstage(hand_rest),
             yaw: 0.0,
         });
         let tracks = current
@@ -171,14 +216,17 @@ impl Choreographer {
                 track
             })
             .collect();
-        Self {
+        let mut choreo = Self {
             t: 0.0,
             tempo,
             entities,
             tracks,
             current,
             held: None,
-        }
+        };
+        choreo.wait(EMPTY_SCENE_S);
+        choreo.hand_to(0.8, hand_rest, None);
+        choreo
     }
 
     fn hand(&self) -> usize {
@@ -263,11 +311,13 @@ impl Choreographer {
         self.release();
     }
 
+    /// Lifts the hand clear, back to its rest pose, then out of view.
     fn retreat(&mut self, rest: [f64; 3]) {
         let p = self.current[self.hand()].position;
         self.hand_to(0.5, [p[0], p[1], p[2] + CLEARANCE], None);
         self.hand_to(0.9, rest, Some(0.0));
-        self.wait(0.5);
+        self.hand_to(0.8, offstage(rest), None);
+        self.wait(EMPTY_SCENE_S);
     }
 
     fn finish(self, action: &str, seed: u64, fps: f64, camera: Camera) -> Demonstration {
@@ -283,6 +333,11 @@ impl Choreographer {
             frames,
         }
     }
+}
+
+/// The hand's waiting place outside the view, level with its rest pose.
+fn offstage(rest: [f64; 3]) -> [f64; 3] {
+    [OFFSTAGE_X, rest[1], rest[2] + 0.05]
 }
 
 /// `base` varied by up to 10 % either way.
@@ -317,13 +372,13 @@ pub fn demonstration(action: &str, seed: u64, camera: Camera, fps: f64) -> Optio
     let mut rng = SeededRandom::new(seed.wrapping_mul(31).wrapping_add(action.len() as u64));
     // Objects have fixed dimensions (as DOPE's objects do); see `OBJECT_MODELS`.
     let small_box = model_size("small_box");
-    let big_box = model_size("big_box");
     let tempo = scaled(&mut rng, 1.0);
     let (dx, dy) = (rng.jitter(0.02), rng.jitter(0.02));
     let yaw = rng.jitter(0.25);
     let rest = [0.20 + rng.jitter(0.02), -0.02 + rng.jitter(0.02), 0.20];
     let left = (-0.10 + dx, 0.06 + dy);
     let right = (0.08 + dx, 0.08 - dy);
+    let bystanders = back_row(action, &mut rng);
 
     let mut choreo = match action {
         "chopping" | "cutting" => {
@@ -332,7 +387,7 @@ pub fn demonstration(action: &str, seed: u64, camera: Camera, fps: f64) -> Optio
             let (tool, class, food, food_class) = if action == "chopping" {
                 ("chopper_0", "cleaver", "cucumber_0", "cucumber")
             } else {
-                ("knife_0", "knife", "bread_0", "bread")
+                ("knife_0", "knife", "cucumber_0", "cucumber")
             };
             let (tool_size, food_size) = (model_size(class), model_size(food_class));
             let mut c = Choreographer::new(
@@ -346,6 +401,7 @@ pub fn demonstration(action: &str, seed: u64, camera: Camera, fps: f64) -> Optio
                         on_table(right.0, right.1, food_size, std::f64::consts::FRAC_PI_2),
                     ),
                 ],
+                &bystanders,
                 rest,
                 tempo,
             );
@@ -372,8 +428,14 @@ pub fn demonstration(action: &str, seed: u64, camera: Camera, fps: f64) -> Optio
             c
         }
         "hiding" | "uncover" => {
-            let (bowl_size, ball_size) = (model_size("bowl"), model_size("ball"));
+            // MANIAC's scenes: a ball is hidden under the bowl, an apple uncovered.
             let hidden = action == "uncover";
+            let (thing, thing_class) = if hidden {
+                ("apple_0", "apple")
+            } else {
+                ("ball_0", "ball")
+            };
+            let (bowl_size, thing_size) = (model_size("bowl"), model_size(thing_class));
             let bowl_at = if hidden { right } else { left };
             let mut c = Choreographer::new(
                 vec![
@@ -382,10 +444,11 @@ pub fn demonstration(action: &str, seed: u64, camera: Camera, fps: f64) -> Optio
                         on_table(bowl_at.0, bowl_at.1, bowl_size, yaw),
                     ),
                     (
-                        entity("ball_0", "ball"),
-                        on_table(right.0, right.1, ball_size, 0.0),
+                        entity(thing, thing_class),
+                        on_table(right.0, right.1, thing_size, 0.0),
                     ),
                 ],
+                &bystanders,
                 rest,
                 tempo,
             );
@@ -404,6 +467,7 @@ pub fn demonstration(action: &str, seed: u64, camera: Camera, fps: f64) -> Optio
                     entity("box_0", "small_box"),
                     on_table(left.0, left.1, small_box, 0.0),
                 )],
+                &bystanders,
                 rest,
                 tempo,
             );
@@ -416,25 +480,29 @@ pub fn demonstration(action: &str, seed: u64, camera: Camera, fps: f64) -> Optio
             c
         }
         "put on top" | "take down" => {
+            // As in many MANIAC demonstrations: a cup put on top of a box, or taken down.
             let stacked = action == "take down";
-            let base = on_table(right.0, right.1, big_box, yaw);
+            let (moved, moved_class, base, base_class) = ("cup_0", "cup", "box_0", "big_box");
+            let (moved_size, base_size) = (model_size(moved_class), model_size(base_class));
+            let base_at = on_table(right.0, right.1, base_size, yaw);
             let top = if stacked {
                 Placement {
                     position: [
                         right.0,
                         right.1,
-                        big_box[2] + CONTACT_GAP + small_box[2] / 2.0,
+                        base_size[2] + CONTACT_GAP + moved_size[2] / 2.0,
                     ],
                     yaw: 0.0,
                 }
             } else {
-                on_table(left.0, left.1, small_box, 0.0)
+                on_table(left.0, left.1, moved_size, 0.0)
             };
             let mut c = Choreographer::new(
                 vec![
-                    (entity("box_0", "small_box"), top),
-                    (entity("box_1", "big_box"), base),
+                    (entity(moved, moved_class), top),
+                    (entity(base, base_class), base_at),
                 ],
+                &bystanders,
                 rest,
                 tempo,
             );
@@ -448,25 +516,32 @@ pub fn demonstration(action: &str, seed: u64, camera: Camera, fps: f64) -> Optio
             c
         }
         "stirring" => {
-            // A standing spoon, held at its top, so the hand stays clear of the cup.
-            let (cup, liquid, spoon) =
-                (model_size("cup"), model_size("liquid"), model_size("spoon"));
+            // A standing spoon, held at its top, stirs the liquid in a bowl (as in MANIAC).
+            let (bowl, liquid, spoon) = (
+                model_size("bowl"),
+                model_size("liquid"),
+                model_size("spoon"),
+            );
             let mut c = Choreographer::new(
                 vec![
                     (
                         entity("spoon_0", "spoon"),
                         on_table(left.0, left.1, spoon, yaw),
                     ),
-                    (entity("cup_0", "cup"), on_table(right.0, right.1, cup, 0.0)),
+                    (
+                        entity("bowl_0", "bowl"),
+                        on_table(right.0, right.1, bowl, 0.0),
+                    ),
                     (
                         entity("liquid_0", "liquid"),
                         on_table(right.0, right.1, liquid, 0.0),
                     ),
                 ],
+                &bystanders,
                 rest,
                 tempo,
             );
-            // A tall spoon: lifted just clear of the cup, so the hand stays in view.
+            // A tall spoon: lifted just clear of the bowl, so the hand stays in view.
             c.pick(0, 0.06);
             let (_, offset) = c.held?;
             let spoon_centre_z = liquid[2] - 0.01 + spoon[2] / 2.0;
@@ -477,7 +552,11 @@ pub fn demonstration(action: &str, seed: u64, camera: Camera, fps: f64) -> Optio
                     z + offset.z,
                 ]
             };
-            c.hand_to(1.0, at(0.0, 0.0, cup[2] + 0.04 + spoon[2] / 2.0), Some(0.0));
+            c.hand_to(
+                1.0,
+                at(0.0, 0.0, bowl[2] + 0.04 + spoon[2] / 2.0),
+                Some(0.0),
+            );
             c.hand_to(0.6, at(0.0, 0.0, spoon_centre_z), None);
             for round in 0..2 {
                 let r = 0.012;
@@ -490,7 +569,7 @@ pub fn demonstration(action: &str, seed: u64, camera: Camera, fps: f64) -> Optio
                     );
                 }
             }
-            c.hand_to(0.6, at(0.0, 0.0, cup[2] + 0.04 + spoon[2] / 2.0), None);
+            c.hand_to(0.6, at(0.0, 0.0, bowl[2] + 0.04 + spoon[2] / 2.0), None);
             c.place_at(left.0, left.1 - 0.04, 0.0);
             c
         }

@@ -12,7 +12,8 @@ use manigraph_perception::geometry::OrientedBox;
 
 use crate::render::{RenderStyle, RenderedFrame, render_styled};
 use crate::scene::{
-    Camera, Entity, OBJECT_MODELS, Placement, SceneState, camera_box, object_model,
+    Camera, Entity, OBJECT_MODELS, Placement, SceneState, TRAINING_DISTRACTORS, camera_box,
+    object_model,
 };
 use crate::script::{HAND_SIZE, SeededRandom};
 
@@ -93,7 +94,7 @@ pub fn training_sample(model: &str, seed: u64, width: u32, height: u32) -> Optio
     // Distractors: other catalogue objects, kept clear of the target.
     let distractors = (rng.unit() * 4.0) as usize;
     for k in 0..distractors {
-        let other = &OBJECT_MODELS[(rng.next_u64() % OBJECT_MODELS.len() as u64) as usize];
+        let other = &OBJECT_MODELS[(rng.next_u64() % TRAINING_DISTRACTORS as u64) as usize];
         if other.name == model {
             continue;
         }

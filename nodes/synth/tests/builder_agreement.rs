@@ -117,15 +117,24 @@ fn default_noise_keeps_95_percent_of_frames() {
 }
 
 #[test]
-fn the_hand_stays_in_view() {
+fn the_hand_enters_and_leaves_the_view_and_acts_inside_it() {
     for action in ACTIONS {
         for seed in [0, 1, 2, 3, 100, 101, 200] {
             let truth = truth_of(action, seed);
+            let width = |frame: &manigraph_synth::FrameTruth| frame.hand_box[2] - frame.hand_box[0];
+            let (first, last) = (&truth.frames[0], &truth.frames[truth.frames.len() - 1]);
+            assert!(
+                width(first) <= 0.0 && width(last) <= 0.0,
+                "{action} seed {seed}: the hand starts and ends out of view"
+            );
             for frame in &truth.frames {
+                if !frame.touching.iter().flatten().any(|id| id == "hand_0") {
+                    continue;
+                }
                 let [x0, y0, x1, y1] = frame.hand_box;
                 assert!(
                     x0 > 0.0 && y0 > 0.0 && x1 < 320.0 && y1 < 240.0,
-                    "{action} seed {seed} frame {}: hand box {:?}",
+                    "{action} seed {seed} frame {}: hand box {:?} while touching",
                     frame.index,
                     frame.hand_box
                 );

@@ -3,6 +3,7 @@
 use clap::{Parser, Subcommand};
 
 pub mod dataset;
+pub mod demo_accuracy;
 pub mod model;
 pub mod synth;
 pub mod vision;
@@ -31,6 +32,9 @@ pub enum Command {
     Bench(model::BenchArgs),
     /// Render scripted demonstrations of the MANIAC actions: RealSense `.bag` + ground truth.
     Synth(synth::SynthArgs),
+    /// Score `/action_prediction` on synthetic demonstrations of every action (the thesis's
+    /// Table 12 analogue), through the builder and predictor logic, no middleware.
+    EvaluateDemos(demo_accuracy::DemoAccuracyArgs),
     /// Train and evaluate the perception networks on synthetic images.
     Vision {
         #[command(subcommand)]
@@ -45,6 +49,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Evaluate(args) => model::run_evaluate(&args),
         Command::Bench(args) => model::run_bench(&args),
         Command::Synth(args) => synth::run_synth(&args),
+        Command::EvaluateDemos(args) => demo_accuracy::run_demo_accuracy(&args),
         Command::Vision { command } => vision::run(command),
     }
 }

@@ -140,6 +140,8 @@ fn evaluate(args: &EvaluateDopeArgs) -> anyhow::Result<()> {
         &runtime,
     )?;
     let (mut visible, mut detected, mut false_alarms) = (0usize, 0usize, 0usize);
+    // Why a visible object was missed: no pose at all, or a pose more than 5 cm off.
+    let (mut missed_no_pose, mut missed_far) = (0usize, 0usize);
     let (mut reprojection, mut translation, mut rotation, mut times) =
         (Vec::new(), Vec::new(), Vec::new(), Vec::new());
     let progress = ProgressBar::new(args.count);
@@ -181,12 +183,16 @@ fn evaluate(args: &EvaluateDopeArgs) -> anyhow::Result<()> {
             };
             d(a).total_cmp(&d(b))
         });
-        let Some(best) = best else { continue };
+        let Some(best) = best else {
+            missed_no_pose += 1;
+            continue;
+        };
         let p = &best.pose.position;
         let error_m = (p.x - truth.center[0])
             .hypot(p.y - truth.center[1])
             .hypot(p.z - truth.center[2]);
         if error_m > 0.05 {
+            missed_far += 1;
             continue;
         }
         detected += 1;
@@ -231,6 +237,8 @@ fn evaluate(args: &EvaluateDopeArgs) -> anyhow::Result<()> {
         "images": args.count,
         "visible": visible,
         "detection_rate": detected as f64 / visible.max(1) as f64,
+        "missed_without_pose": missed_no_pose,
+        "missed_more_than_5cm_off": missed_far,
         "false_alarms_on_hidden": false_alarms,
         "reprojection_px": {"mean": mean(&reprojection), "median": median(&mut reprojection.clone())},
         "translation_cm": {"mean": mean(&translation), "median": median(&mut translation.clone())},

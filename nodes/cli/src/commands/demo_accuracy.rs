@@ -1,0 +1,384 @@
+//! `manigraph evaluate-demos`: the thesis's Table 12 analogue without middleware. Each
+//! synthetic demonstration goes frame by frame through the same logic the nodes run
+//! (detections -> `SceneGraphBuilder` -> `Predictor`), and every `/action_prediction` it
+//! would publish is scored against the demonstrated action; per demonstration the majority
+//! of its predictions is scored too. The detections come from the ground-truth test source
+//! (`GroundTruthDetector`, noise from its YAML); the DDS pipeline publishes the same
+//! predictions (tests/synthetic_pipeline.rs).
+
+use std::path::{Path, PathBuf};
+
+use anyhow::{Context as _, bail};
+use clap::Args;
+use indicatif::{ProgressBar, ProgressStyle};
+use manigraph_gnn_predictor::{Predictor, PredictorConfig};
+use manigraph_model::manifest::TrainedModel;
+use manigraph_model::metrics::{ClassificationReport, top_k};
+use manigraph_model::plot;
+use manigraph_msgs::{CameraInfo, SceneGraph as SceneGraphMsg, Time};
+use manigraph_perception::builder::{BuilderConfig, SceneGraphBuilder};
+use manigraph_synth::{
+    ACTIONS, Camera, DemoTruth, GroundTruthDetector, NoiseConfig, RenderedFrame, demonstration,
+    frame_truth, render_frame,
+};
+use rayon::prelude::*;
+use serde::de::DeserializeOwned;
+use serde::{Deserialize, Serialize};
+
+#[derive(Debug, Args)]
+pub struct DemoAccuracyArgs {
+    /// Trained MANIAC model folder (manifest.json + weights).
+    #[arg(long, default_value = "models/maniac-ours-action-w4")]
+    pub model: PathBuf,
+    /// The scene_graph_builder node's YAML (its `builder:` section is used).
+    #[arg(long, default_value = "launch_scripts/config/builder_synthetic.yaml")]
+    pub builder_config: PathBuf,
+    /// The ground_truth_detections node's YAML (its `detections:` section is used).
+    #[arg(
+        long,
+        default_value = "launch_scripts/config/ground_truth_detections.yaml"
+    )]
+    pub detections_config: PathBuf,
+    /// First seed; demonstration k of an action uses seed + k. The held-out set starts at
+    /// 1,000,000 (scripts were tuned on seeds below 1,000).
+    #[arg(long, default_value_t = 1_000_000)]
+    pub seed: u64,
+    /// Demonstrations per action.
+    #[arg(long, default_value_t = 10)]
+    pub count: u64,
+    /// Image size (as the pipeline's bags); frames are rendered for the occlusion counts
+    /// only when the detections config sets `min_visible_pixels`.
+    #[arg(long, default_value_t = 640)]
+    pub width: u32,
+    #[arg(long, default_value_t = 480)]
+    pub height: u32,
+    #[arg(long, default_value_t = 30.0)]
+    pub fps: f64,
+    /// Metrics JSON (per window and per demonstration, with every prediction).
+    #[arg(long)]
+    pub json: Option<PathBuf>,
+    /// Confusion matrix of the per-window predictions as PNG.
+    #[arg(long)]
+    pub confusion_png: Option<PathBuf>,
+}
+
+/// One demonstration's outcome.
+#[derive(Debug, Clone, Serialize)]
+struct DemoOutcome {
+    recording_id: String,
+    action: String,
+    seed: u64,
+    keyframes: usize,
+    /// Each keyframe graph in short: its nodes' classes, then its touching pairs.
+    keyframe_graphs: Vec<String>,
+    /// The predicted action of each published window, in order.
+    predictions: Vec<String>,
+    /// The most frequent prediction (ties: the later-published one wins, as a listener
+    /// keeping the latest would see it); `None` without predictions.
+    majority: Option<String>,
+}
+
+/// The named section of a node's YAML, strictly typed (unknown keys rejected).
+fn section<T: DeserializeOwned + Default>(path: &Path, key: &str) -> anyhow::Result<T> {
+    let text =
+        std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
+    let document: serde_yaml_ng::Value =
+        serde_yaml_ng::from_str(&text).with_context(|| format!("parsing {}", path.display()))?;
+    match document.get(key) {
+        None => Ok(T::default()),
+        Some(value) => serde_yaml_ng::from_value(value.clone())
+            .with_context(|| format!("{}: section `{key}`", path.display())),
+    }
+}
+
+/// `Bowl Hand | Bowl-Hand`: the classes of a graph's nodes and its touching pairs.
+fn describe(graph: &SceneGraphMsg) -> String {
+    let class = |i: u32| {
+        graph
+            .objects
+            .get(i as usize)
+            .map_or("?", |o| o.class_name.as_str())
+    };
+    let mut nodes: Vec<&str> = graph
+        .objects
+        .iter()
+        .map(|o| o.class_name.as_str())
+        .collect();
+    nodes.sort_unstable();
+    let mut pairs: Vec<String> = graph
+        .relations
+        .iter()
+        .filter(|r| r.relation_type == "touching" && r.subject < r.object)
+        .map(|r| {
+            let mut pair = [class(r.subject), class(r.object)];
+            pair.sort_unstable();
+            pair.join("-")
+        })
+        .collect();
+    pairs.sort();
+    format!("{} | {}", nodes.join(" "), pairs.join(" "))
+}
+
+fn majority(predictions: &[String]) -> Option<String> {
+    let mut best: Option<(&String, usize)> = None;
+    for label in predictions {
+        let count = predictions.iter().filter(|p| *p == label).count();
+        if best.is_none_or(|(_, c)| count >= c) {
+            best = Some((label, count));
+        }
+    }
+    best.map(|(label, _)| label.clone())
+}
+
+struct Scored {
+    outcome: DemoOutcome,
+    /// (true label id, probabilities) of every window.
+    windows: Vec<(usize, Vec<f32>)>,
+}
+
+fn run_demo(
+    args: &DemoAccuracyArgs,
+    action: &str,
+    seed: u64,
+    builder_config: &BuilderConfig,
+    noise: &NoiseConfig,
+) -> anyhow::Result<Scored> {
+    // One model per demonstration: the predictor owns it (and a tch model is not Clone).
+    let model = TrainedModel::load(&args.model)
+        .with_context(|| format!("loading the model {}", args.model.display()))?;
+    let camera = Camera::default_for(args.width, args.height);
+    let demo = demonstration(action, seed, camera, args.fps)
+        .with_context(|| format!("no script for action {action:?}"))?;
+    let margin = builder_config.touching_margin_m;
+    let mut truth = DemoTruth::new(&demo, margin);
+    // Pixels are needed only for the occlusion counts; without a visibility threshold every
+    // entity counts as seen (the hand still leaves the view: its image box is empty then).
+    let unrendered = RenderedFrame {
+        width: args.width,
+        height: args.height,
+        color: Vec::new(),
+        depth_mm: Vec::new(),
+        visible_pixels: vec![1; demo.entities.len()],
+    };
+    truth.frames = (0..demo.frame_count())
+        .map(|i| {
+            if noise.min_visible_pixels == 0 {
+                frame_truth(&demo, i, &unrendered, margin)
+            } else {
+                let rendered = render_frame(&demo.camera, &demo.entities, &demo.state(i));
+                frame_truth(&demo, i, &rendered, margin)
+            }
+        })
+        .collect();
+    let intrinsics = demo.camera.intrinsics();
+    let mut config = builder_config.clone();
+    config.recording_id = demo.recording_id.clone();
+    let schema = model.manifest.schema.clone();
+    let mut builder = SceneGraphBuilder::new(config, schema)
+        .with_context(|| format!("{}: builder config", args.builder_config.display()))?;
+    builder.set_camera_info(&CameraInfo {
+        p: [
+            intrinsics.fx,
+            0.0,
+            intrinsics.cx,
+            0.0,
+            0.0,
+            intrinsics.fy,
+            intrinsics.cy,
+            0.0,
+            0.0,
+            0.0,
+            1.0,
+            0.0,
+        ],
+        ..CameraInfo::default()
+    });
+    let label_id = model
+        .manifest
+        .labels
+        .iter()
+        .position(|l| l == action)
+        .with_context(|| format!("the model has no label {action:?}"))?;
+    let mut predictor = Predictor::new(&PredictorConfig::default(), model)
+        .map_err(|e| anyhow::anyhow!("{}: {e}", args.model.display()))?;
+    let frames = truth.frames.clone();
+    // Each demonstration its own noise stream, reproducible from its seed.
+    let noise = NoiseConfig {
+        seed: noise.seed.wrapping_add(seed),
+        ..noise.clone()
+    };
+    let mut detector = GroundTruthDetector::new(truth, noise).context("detections config")?;
+    let (mut keyframes, mut predictions, mut windows) = (0, Vec::new(), Vec::new());
+    let mut keyframe_graphs = Vec::new();
+    for frame in &frames {
+        let stamp = Time::from_nanos(frame.stamp_ns);
+        let Some(detections) = detector.process(&stamp, "camera_color_optical_frame")? else {
+            continue;
+        };
+        let built = builder.process(&detections.objects, Some(&detections.hand));
+        if built.graph.keyframe {
+            keyframes += 1;
+            keyframe_graphs.push(describe(&built.graph));
+        }
+        if let Some(prediction) = predictor
+            .process(&built.graph)
+            .map_err(|e| anyhow::anyhow!("{}: {e}", demo.recording_id))?
+        {
+            predictions.push(prediction.action.clone());
+            windows.push((label_id, prediction.probabilities));
+        }
+    }
+    Ok(Scored {
+        outcome: DemoOutcome {
+            recording_id: demo.recording_id,
+            action: action.into(),
+            seed,
+            keyframes,
+            keyframe_graphs,
+            majority: majority(&predictions),
+            predictions,
+        },
+        windows,
+    })
+}
+
+#[derive(Debug, Serialize, Deserialize)]
+struct PerAction {
+    action: String,
+    windows: usize,
+    window_accuracy: f64,
+    demonstrations: usize,
+    demonstration_accuracy: f64,
+}
+
+pub fn run_demo_accuracy(args: &DemoAccuracyArgs) -> anyhow::Result<()> {
+    if args.count == 0 || args.width == 0 || args.height == 0 || args.fps <= 0.0 {
+        bail!("--count, --width, --height and --fps must be positive");
+    }
+    let model = TrainedModel::load(&args.model)
+        .with_context(|| format!("loading the model {}", args.model.display()))?;
+    let builder_config: BuilderConfig = section(&args.builder_config, "builder")?;
+    let noise: NoiseConfig = section(&args.detections_config, "detections")?;
+    let jobs: Vec<(&str, u64)> = ACTIONS
+        .iter()
+        .flat_map(|a| (0..args.count).map(move |k| (*a, args.seed + k)))
+        .collect();
+    let progress = ProgressBar::new(jobs.len() as u64).with_style(
+        ProgressStyle::with_template("{bar:30} {pos}/{len} demonstrations ({elapsed})")
+            .context("progress bar template")?,
+    );
+    let scored: Vec<Scored> = jobs
+        .par_iter()
+        .map(|(action, seed)| {
+            let result = run_demo(args, action, *seed, &builder_config, &noise);
+            progress.inc(1);
+            result
+        })
+        .collect::<anyhow::Result<_>>()?;
+    progress.finish_and_clear();
+
+    let labels = model.manifest.labels.clone();
+    let (truth, scores): (Vec<usize>, Vec<Vec<f32>>) = scored
+        .iter()
+        .flat_map(|s| s.windows.iter().cloned())
+        .unzip();
+    if truth.is_empty() {
+        bail!("no demonstration produced a prediction (too few keyframes for the window)");
+    }
+    let report = ClassificationReport::compute(&truth, &scores, &labels);
+    let mut per_action = Vec::new();
+    for action in ACTIONS {
+        let of_action: Vec<&Scored> = scored
+            .iter()
+            .filter(|s| s.outcome.action == action)
+            .collect();
+        let windows: usize = of_action.iter().map(|s| s.windows.len()).sum();
+        let right: usize = of_action
+            .iter()
+            .flat_map(|s| &s.windows)
+            .filter(|(t, p)| top_k(p, 1).first() == Some(t))
+            .count();
+        let demos_right = of_action
+            .iter()
+            .filter(|s| s.outcome.majority.as_deref() == Some(action))
+            .count();
+        per_action.push(PerAction {
+            action: action.into(),
+            windows,
+            window_accuracy: right as f64 / windows.max(1) as f64,
+            demonstrations: of_action.len(),
+            demonstration_accuracy: demos_right as f64 / of_action.len().max(1) as f64,
+        });
+    }
+    let demos_right = scored
+        .iter()
+        .filter(|s| s.outcome.majority.as_deref() == Some(s.outcome.action.as_str()))
+        .count();
+    let demonstration_accuracy = demos_right as f64 / scored.len() as f64;
+    let mut table = comfy_table::Table::new();
+    table.set_header(vec![
+        "action",
+        "windows",
+        "window acc",
+        "demos",
+        "demo acc (majority)",
+    ]);
+    for row in &per_action {
+        table.add_row(vec![
+            row.action.clone(),
+            row.windows.to_string(),
+            format!("{:.3}", row.window_accuracy),
+            row.demonstrations.to_string(),
+            format!("{:.3}", row.demonstration_accuracy),
+        ]);
+    }
+    table.add_row(vec![
+        "all".to_string(),
+        report.n_samples.to_string(),
+        format!("{:.3}", report.accuracy),
+        scored.len().to_string(),
+        format!("{demonstration_accuracy:.3}"),
+    ]);
+    println!("{table}");
+    if let Some(path) = &args.json {
+        let json = serde_json::json!({
+            "model": args.model,
+            "model_id": model.manifest.model_id,
+            "builder_config": args.builder_config,
+            "detections_config": args.detections_config,
+            "detections_source": "ground truth + noise (test source, not a network)",
+            "seeds": [args.seed, args.seed + args.count - 1],
+            "accuracy": report.accuracy,
+            "demonstration_accuracy": demonstration_accuracy,
+            "per_action": per_action,
+            "windows": report,
+            "demonstrations": scored.iter().map(|s| &s.outcome).collect::<Vec<_>>(),
+        });
+        std::fs::write(path, serde_json::to_string_pretty(&json)?)
+            .with_context(|| format!("writing {}", path.display()))?;
+    }
+    if let Some(path) = &args.confusion_png {
+        plot::confusion_matrix(
+            path,
+            "synthetic demonstrations: action per window",
+            &labels,
+            &report.confusion,
+        )
+        .with_context(|| format!("writing {}", path.display()))?;
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_majority_breaks_ties_towards_the_latest() {
+        let p = |v: &[&str]| v.iter().map(|s| s.to_string()).collect::<Vec<_>>();
+        assert_eq!(majority(&p(&["a", "b", "b"])), Some("b".into()));
+        assert_eq!(majority(&p(&["a", "b"])), Some("b".into()));
+        assert_eq!(majority(&p(&["a", "a", "b"])), Some("a".into()));
+        assert_eq!(majority(&[]), None);
+    }
+}
