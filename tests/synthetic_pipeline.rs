@@ -59,6 +59,9 @@ fn synthetic_bags_through_the_node_graph_match_the_ground_truth() {
     let mut frames = 0;
     let mut graphs = 0;
     let mut matched = 0;
+    // Published predictions naming the demonstrated action (the thesis's Table 12 analogue
+    // over DDS; `manigraph evaluate-demos` scores the same logic on more demonstrations).
+    let (mut predicted, mut right) = (0, 0);
     for action in ACTIONS {
         let recording = format!("synth_{}_{SEED}", action.replace(' ', "_"));
         let stem = dir.path().join(&recording);
@@ -123,9 +126,24 @@ fn synthetic_bags_through_the_node_graph_match_the_ground_truth() {
         frames += truth_frames;
         graphs += action_graphs;
         matched += action_matched;
+        let named: Vec<&str> = report["predictions"]
+            .as_array()
+            .into_iter()
+            .flatten()
+            .filter_map(|p| p["action"].as_str())
+            .collect();
+        eprintln!("{action}: predicted {named:?}");
+        predicted += named.len();
+        right += named.iter().filter(|p| **p == action).count();
     }
     eprintln!("all actions: {matched}/{graphs} graphs match the truth ({frames} frames)");
     assert!(matched * 100 >= graphs * 95, "{matched}/{graphs}");
+    eprintln!(
+        "all actions: {right}/{predicted} published predictions name the demonstrated action"
+    );
+    // docs/results.md: the MANIAC model misses put on top and uncover (as on MANIAC's own
+    // test split); the other six are right.
+    assert!(right * 100 >= predicted * 70, "{right}/{predicted}");
 }
 
 /// A DOPE-contract TEST network (manigraph-onnx) whose outputs are the maps of `object`

@@ -11,6 +11,8 @@ batch_size: 16
 learning_rate: 0.001
 peak_weight: 20.0
 affinity_weight: 1.0
+# Best of the 4 equivalent corner labellings of the square-based box (docs/results.md).
+symmetric_loss: true
 seed: 0
 network:
   backbone:

@@ -9,7 +9,8 @@ use std::time::Instant;
 
 use indicatif::{ProgressBar, ProgressStyle};
 use manigraph_perception::dope::{DopeConfig, render_maps};
-use manigraph_synth::{object_model, training_sample};
+use manigraph_perception::geometry::OrientedBox;
+use manigraph_synth::{object_model, symmetric_equivalents, training_sample};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use tch::nn::{self, OptimizerConfig, VarStore};
@@ -43,6 +44,10 @@ pub struct DopeTrainConfig {
     /// Weight of belief-map pixels near a peak (1 + weight x target).
     pub peak_weight: f64,
     pub affinity_weight: f64,
+    /// Score each image against the best of its object's symmetric labellings (a uniformly
+    /// coloured cuboid looks the same turned by 90 or 180 degrees): without it, images near
+    /// the end of the canonical yaw range teach contradicting corner labels.
+    pub symmetric_loss: bool,
     pub seed: u64,
     pub network: MapNetConfig,
 }
@@ -62,6 +67,7 @@ impl Default for DopeTrainConfig {
             learning_rate: 1e-3,
             peak_weight: 20.0,
             affinity_weight: 1.0,
+            symmetric_loss: false,
             seed: 0,
             network: MapNetConfig::dope_small(),
         }
@@ -110,14 +116,17 @@ pub struct DopeManifest {
     pub weights_file: String,
 }
 
-/// Images (normalised CHW) and targets (9 + 16 maps) of a seed range, rendered in parallel.
+/// Images (normalised CHW) and targets (9 + 16 maps per labelling) of a seed range,
+/// rendered in parallel.
 struct Samples {
     images: Tensor,
+    /// `[n, labellings, 25, h, w]`: one labelling, or every symmetric one.
     targets: Tensor,
 }
 
 fn render_samples(
     config: &DopeTrainConfig,
+    labellings: usize,
     first_seed: u64,
     count: u64,
     progress: &ProgressBar,
@@ -134,18 +143,26 @@ fn render_samples(
         .map(|seed| {
             let sample = training_sample(&config.object, seed, config.width, config.height)?;
             let image = normalise_rgb(&sample.frame.color, w, h);
-            let (mut beliefs, affinities) = if sample.visible_pixels >= 20 {
-                render_maps(&[sample.object], &sample.camera.intrinsics(), mh, mw, &post)
-            } else {
-                (vec![0.0; 9 * mh * mw], vec![0.0; 16 * mh * mw])
-            };
-            beliefs.extend(affinities);
+            let mut maps = Vec::with_capacity(labellings * 25 * mh * mw);
+            for labelled in symmetric_equivalents(&sample.object)
+                .into_iter()
+                .cycle()
+                .take(labellings)
+            {
+                let (beliefs, affinities) = if sample.visible_pixels >= 20 {
+                    render_maps(&[labelled], &sample.camera.intrinsics(), mh, mw, &post)
+                } else {
+                    (vec![0.0; 9 * mh * mw], vec![0.0; 16 * mh * mw])
+                };
+                maps.extend(beliefs);
+                maps.extend(affinities);
+            }
             progress.inc(1);
-            Some((image, beliefs))
+            Some((image, maps))
         })
         .collect();
     let mut images = Vec::with_capacity(count as usize * 3 * w * h);
-    let mut targets = Vec::with_capacity(count as usize * 25 * mh * mw);
+    let mut targets = Vec::with_capacity(count as usize * labellings * 25 * mh * mw);
     for (image, target) in rendered.into_iter().flatten() {
         images.extend(image);
         targets.extend(target);
@@ -159,17 +176,41 @@ fn render_samples(
     }
     Ok(Samples {
         images: Tensor::from_slice(&images).view([n, 3, h as i64, w as i64]),
-        targets: Tensor::from_slice(&targets).view([n, 25, mh as i64, mw as i64]),
+        targets: Tensor::from_slice(&targets).view([
+            n,
+            labellings as i64,
+            25,
+            mh as i64,
+            mw as i64,
+        ]),
     })
 }
 
-fn loss(outputs: &[Tensor], targets: &Tensor, config: &DopeTrainConfig) -> Tensor {
+/// Per-image loss against one labelling's maps `[batch, 25, h, w]`.
+fn image_losses(outputs: &[Tensor], targets: &Tensor, config: &DopeTrainConfig) -> Tensor {
     let beliefs = targets.narrow(1, 0, 9);
     let affinities = targets.narrow(1, 9, 16);
     let weight = beliefs.shallow_clone() * config.peak_weight + 1.0;
-    let belief_loss = ((&outputs[0] - &beliefs).square() * weight).mean(Kind::Float);
-    let affinity_loss = (&outputs[1] - &affinities).square().mean(Kind::Float);
+    let dims: &[i64] = &[1, 2, 3];
+    let belief_loss =
+        ((&outputs[0] - &beliefs).square() * weight).mean_dim(dims, false, Kind::Float);
+    let affinity_loss = (&outputs[1] - &affinities)
+        .square()
+        .mean_dim(dims, false, Kind::Float);
     belief_loss + affinity_loss * config.affinity_weight
+}
+
+/// Mean over the batch of each image's loss against its best labelling
+/// (`targets`: `[batch, labellings, 25, h, w]`).
+fn loss(outputs: &[Tensor], targets: &Tensor, config: &DopeTrainConfig) -> Tensor {
+    let labellings = targets.size()[1];
+    let per_labelling: Vec<Tensor> = (0..labellings)
+        .map(|j| image_losses(outputs, &targets.select(1, j), config))
+        .collect();
+    Tensor::stack(&per_labelling, 1)
+        .min_dim(1, false)
+        .0
+        .mean(Kind::Float)
 }
 
 /// The best checkpoint so far: validation loss, epoch, a copy of every variable.
@@ -203,9 +244,26 @@ pub fn train_dope(
     let progress = ProgressBar::new(config.train_samples + config.validation_samples)
         .with_style(style.clone());
     progress.set_message("rendering images");
-    let train = render_samples(config, config.train_seed, config.train_samples, &progress)?;
+    let labellings = if config.symmetric_loss {
+        symmetric_equivalents(&OrientedBox {
+            center: [0.0; 3],
+            rotation: [0.0, 0.0, 0.0, 1.0],
+            size: spec.size,
+        })
+        .len()
+    } else {
+        1
+    };
+    let train = render_samples(
+        config,
+        labellings,
+        config.train_seed,
+        config.train_samples,
+        &progress,
+    )?;
     let validation = render_samples(
         config,
+        labellings,
         config.validation_seed,
         config.validation_samples,
         &progress,
@@ -355,4 +413,34 @@ pub fn train_dope(
         &[],
     )?;
     Ok((manifest, history))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_symmetric_loss_takes_the_best_labelling() {
+        let config = DopeTrainConfig::default();
+        let outputs = [
+            Tensor::ones([1, 9, 2, 2], (Kind::Float, Device::Cpu)),
+            Tensor::ones([1, 16, 2, 2], (Kind::Float, Device::Cpu)),
+        ];
+        // Labelling 0 is all zeros, labelling 1 is what the network said.
+        let targets = Tensor::stack(
+            &[
+                Tensor::zeros([1, 25, 2, 2], (Kind::Float, Device::Cpu)),
+                Tensor::ones([1, 25, 2, 2], (Kind::Float, Device::Cpu)),
+            ],
+            1,
+        );
+        let best = loss(&outputs, &targets, &config).double_value(&[]);
+        let first_only = loss(&outputs, &targets.narrow(1, 0, 1), &config).double_value(&[]);
+        assert!(best.abs() < 1e-9, "{best}");
+        // Against zeros: beliefs (1 - 0)^2 x weight 1, affinities 1 x affinity weight.
+        assert!(
+            (first_only - (1.0 + config.affinity_weight)).abs() < 1e-6,
+            "{first_only}"
+        );
+    }
 }

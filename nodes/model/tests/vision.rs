@@ -64,6 +64,8 @@ fn tiny_training_lowers_the_loss_and_writes_the_model() {
         epochs: 4,
         batch_size: 8,
         learning_rate: 3e-3,
+        // The 4 labellings of the square-based box per image.
+        symmetric_loss: true,
         ..DopeTrainConfig::default()
     };
     let dir = tempfile::tempdir().expect("tempdir");

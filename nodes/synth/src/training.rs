@@ -7,8 +7,11 @@
 //! The cuboids are uniformly coloured, hence symmetric about their vertical axis (by 180
 //! degrees, or 90 when the base is square): the yaw is drawn from the canonical range so
 //! that corner labels are unambiguous; estimated orientations are meant modulo symmetry.
+//! Near the ends of that range two labellings look alike: training can score a network
+//! against the best of the equivalent labellings (`symmetric_equivalents`).
 
 use manigraph_perception::geometry::OrientedBox;
+use nalgebra::{Quaternion, UnitQuaternion, Vector3};
 
 use crate::render::{RenderStyle, RenderedFrame, render_styled};
 use crate::scene::{
@@ -35,6 +38,25 @@ pub fn yaw_half_range(size: [f64; 3]) -> f64 {
     } else {
         std::f64::consts::FRAC_PI_2
     }
+}
+
+/// The boxes that look the same as `b` (uniformly coloured): turns about its own vertical
+/// axis by multiples of twice [`yaw_half_range`], `b` itself first.
+pub fn symmetric_equivalents(b: &OrientedBox) -> Vec<OrientedBox> {
+    let half = yaw_half_range(b.size);
+    let steps = (std::f64::consts::PI / half).round() as usize;
+    let [x, y, z, w] = b.rotation;
+    let rotation = UnitQuaternion::from_quaternion(Quaternion::new(w, x, y, z));
+    (0..steps)
+        .map(|k| {
+            let turn = UnitQuaternion::from_axis_angle(&Vector3::z_axis(), 2.0 * half * k as f64);
+            let q = rotation * turn;
+            OrientedBox {
+                rotation: [q.i, q.j, q.k, q.w],
+                ..*b
+            }
+        })
+        .collect()
 }
 
 fn jitter_color(rng: &mut SeededRandom, base: [u8; 3], amount: f64) -> [u8; 3] {

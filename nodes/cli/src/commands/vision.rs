@@ -13,8 +13,8 @@ use manigraph_perception::dope_estimator::{DopeEstimator, DopeEstimatorConfig, D
 use manigraph_perception::geometry::OrientedBox;
 use manigraph_perception::onnx::{OnnxRuntime, runtime_library};
 use manigraph_synth::training::yaw_half_range;
-use manigraph_synth::training_sample;
-use nalgebra::{Quaternion, UnitQuaternion, Vector3};
+use manigraph_synth::{Camera, symmetric_equivalents, training_sample};
+use nalgebra::{Quaternion, UnitQuaternion};
 
 #[derive(Debug, Subcommand)]
 pub enum VisionCommand {
@@ -83,24 +83,18 @@ fn train(args: &TrainDopeArgs) -> anyhow::Result<()> {
     Ok(())
 }
 
-fn unit(q: [f64; 4]) -> UnitQuaternion<f64> {
-    UnitQuaternion::from_quaternion(Quaternion::new(q[3], q[0], q[1], q[2]))
+/// Which third of its symmetry half-period the object's yaw (about the table normal) is in:
+/// 0 near the canonical centre, 2 where two corner labellings look alike.
+fn yaw_bin(camera: &Camera, object: &OrientedBox) -> usize {
+    let world = camera.rotation().inverse() * unit(object.rotation).to_rotation_matrix();
+    let yaw = world[(1, 0)].atan2(world[(0, 0)]);
+    let half = yaw_half_range(object.size);
+    let folded = (yaw + half).rem_euclid(2.0 * half) - half;
+    ((folded.abs() / half * 3.0) as usize).min(2)
 }
 
-/// The truth box's symmetric equivalents (turns about its own vertical axis).
-fn equivalents(truth: &OrientedBox) -> Vec<OrientedBox> {
-    let half = yaw_half_range(truth.size);
-    let steps = (std::f64::consts::PI / half).round() as usize;
-    (0..steps)
-        .map(|k| {
-            let turn = UnitQuaternion::from_axis_angle(&Vector3::z_axis(), 2.0 * half * k as f64);
-            let q = unit(truth.rotation) * turn;
-            OrientedBox {
-                rotation: [q.i, q.j, q.k, q.w],
-                ..*truth
-            }
-        })
-        .collect()
+fn unit(q: [f64; 4]) -> UnitQuaternion<f64> {
+    UnitQuaternion::from_quaternion(Quaternion::new(q[3], q[0], q[1], q[2]))
 }
 
 fn median(values: &mut [f64]) -> f64 {
@@ -142,6 +136,9 @@ fn evaluate(args: &EvaluateDopeArgs) -> anyhow::Result<()> {
     let (mut visible, mut detected, mut false_alarms) = (0usize, 0usize, 0usize);
     // Why a visible object was missed: no pose at all, or a pose more than 5 cm off.
     let (mut missed_no_pose, mut missed_far) = (0usize, 0usize);
+    let mut far_errors_cm = Vec::new();
+    // (visible, detected) per third of the canonical yaw range, centre first.
+    let mut by_yaw = [(0usize, 0usize); 3];
     let (mut reprojection, mut translation, mut rotation, mut times) =
         (Vec::new(), Vec::new(), Vec::new(), Vec::new());
     let progress = ProgressBar::new(args.count);
@@ -174,6 +171,8 @@ fn evaluate(args: &EvaluateDopeArgs) -> anyhow::Result<()> {
         }
         visible += 1;
         let truth = sample.object;
+        let bin = yaw_bin(&sample.camera, &truth);
+        by_yaw[bin].0 += 1;
         let best = poses.objects.iter().min_by(|a, b| {
             let d = |o: &manigraph_msgs::ObjectPose| {
                 let p = &o.pose.position;
@@ -193,9 +192,11 @@ fn evaluate(args: &EvaluateDopeArgs) -> anyhow::Result<()> {
             .hypot(p.z - truth.center[2]);
         if error_m > 0.05 {
             missed_far += 1;
+            far_errors_cm.push(error_m * 100.0);
             continue;
         }
         detected += 1;
+        by_yaw[bin].1 += 1;
         translation.push(error_m * 100.0);
         let q = &best.pose.orientation;
         let estimate = OrientedBox {
@@ -204,7 +205,7 @@ fn evaluate(args: &EvaluateDopeArgs) -> anyhow::Result<()> {
             size: truth.size,
         };
         let (mut best_angle, mut best_pixels) = (f64::INFINITY, f64::INFINITY);
-        for equivalent in equivalents(&truth) {
+        for equivalent in symmetric_equivalents(&truth) {
             let angle = unit(estimate.rotation)
                 .angle_to(&unit(equivalent.rotation))
                 .to_degrees();
@@ -239,6 +240,14 @@ fn evaluate(args: &EvaluateDopeArgs) -> anyhow::Result<()> {
         "detection_rate": detected as f64 / visible.max(1) as f64,
         "missed_without_pose": missed_no_pose,
         "missed_more_than_5cm_off": missed_far,
+        "missed_error_cm_median": median(&mut far_errors_cm.clone()),
+        "detection_rate_by_yaw": {
+            "note": "the object's yaw folded into its symmetry period, in thirds of the half period from the centre (0) to where two corner labellings meet",
+            "centre_third": by_yaw[0].1 as f64 / by_yaw[0].0.max(1) as f64,
+            "middle_third": by_yaw[1].1 as f64 / by_yaw[1].0.max(1) as f64,
+            "outer_third": by_yaw[2].1 as f64 / by_yaw[2].0.max(1) as f64,
+            "images": [by_yaw[0].0, by_yaw[1].0, by_yaw[2].0],
+        },
         "false_alarms_on_hidden": false_alarms,
         "reprojection_px": {"mean": mean(&reprojection), "median": median(&mut reprojection.clone())},
         "translation_cm": {"mean": mean(&translation), "median": median(&mut translation.clone())},
