@@ -5,9 +5,9 @@
 set -euo pipefail
 source "$(dirname "${BASH_SOURCE[0]}")/../scripts/common.sh"
 cd "$REPO_ROOT"
-if [ ! -f runs/synth/synth_put_on_top_0.bag ]; then
+if [ ! -f runs/synth/synth_pushing_0.bag ]; then
   log "rendering the built-in demonstration into runs/synth/"
-  ./target/release/manigraph synth --out runs/synth --actions "put on top" --seed 0 \
+  ./target/release/manigraph synth --out runs/synth --actions pushing --seed 0 \
     --width 640 --height 480
 fi
 exec bash scripts/netns.sh ./target/release/manigraph_launch launch_scripts/pipeline.yaml "$@"

@@ -1,21 +1,24 @@
 description: "RealSense bag -> camera_driver -> dope_pose + hand_box (ONNX networks) -> sync_listener -> scene_graph_builder -> gnn_predictor -> /action_prediction"
 # Run from the repository root, inside the private network namespace:
-#   bash launch_scripts/pipeline.sh [bag:=FILE recording:=ID dope_config:=FILE hand_config:=FILE]
+#   bash launch_scripts/pipeline.sh [bag:=FILE truth:=FILE recording:=ID dope_config:=FILE hand_config:=FILE]
+# Default: the built-in pushing demonstration, whose objects (a small box, a cup) have
+# trained DOPE-contract networks; the probe scores the graphs against its ground truth.
 environment:
   ROS_AUTOMATIC_DISCOVERY_RANGE: LOCALHOST
 grace_period_s: 5
 arguments:
-  bag: runs/synth/synth_put_on_top_0.bag
-  recording: synth_put_on_top_0
-  dope_config: launch_scripts/config/dope_pose.yaml
+  bag: runs/synth/synth_pushing_0.bag
+  truth: runs/synth/synth_pushing_0.truth.json
+  recording: synth_pushing_0
+  dope_config: launch_scripts/config/dope_pose_synthetic.yaml
   hand_config: launch_scripts/config/hand_box_mediapipe.yaml
   builder_config: launch_scripts/config/builder_synthetic.yaml
   report: runs/pipeline_report.json
 nodes:
-  # Times image -> graph -> prediction (no ground truth here).
+  # Scores the graphs against the ground truth and times image -> graph -> prediction.
   - name: pipeline_probe
     executable: pipeline_probe
-    args: [--report, $(var report)]
+    args: [--truth, $(var truth), --report, $(var report)]
     on_exit: shutdown_on_failure
   - name: gnn_predictor
     executable: gnn_predictor

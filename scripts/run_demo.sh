@@ -6,4 +6,10 @@
 set -euo pipefail
 source "$(dirname "${BASH_SOURCE[0]}")/common.sh"
 bash "$REPO_ROOT/scripts/setup.sh"
+# `run_demo.sh pipeline [NAME:=VALUE ...]`: the camera-to-prediction pipeline with the
+# trained perception networks on the built-in synthetic demonstration instead.
+if [ "${1:-}" = "pipeline" ]; then
+  shift
+  exec bash "$REPO_ROOT/launch_scripts/pipeline.sh" "$@"
+fi
 exec bash "$REPO_ROOT/launch_scripts/demo_maniac.sh" "$@"

@@ -177,6 +177,112 @@ fn constant_dope_network(
     .expect("write the test network");
 }
 
+/// A hand_box config with the real MediaPipe networks from the shared data (the launch
+/// config's `../shared` paths assume the default layout).
+fn mediapipe_hand_config(dir: &Path) -> std::path::PathBuf {
+    let models = manigraph_core::settings::shared_dir().join("models/mediapipe");
+    let hand_config = dir.join("hand.yaml");
+    std::fs::write(
+        &hand_config,
+        format!(
+            "ros: {{health_period_s: 0}}\nhand:\n  backend: mediapipe\n  palm_network: {}\n  landmark_network: {}\n",
+            models.join("palm_detection_full.onnx").display(),
+            models.join("hand_landmark_full.onnx").display()
+        ),
+    )
+    .expect("write hand config");
+    hand_config
+}
+
+/// `launch_scripts/pipeline.yaml` as shipped: dope_pose runs the TRAINED DOPE-contract
+/// networks of `models/` (small box, cup) on a 640x480 pushing demonstration, hand_box the
+/// real MediaPipe networks. Checked: no node errors, and the trained networks put both
+/// objects into the graphs near their true positions (docs/results.md has the numbers).
+#[test]
+fn trained_networks_find_the_objects_of_the_pushing_demonstration() {
+    if !in_private_network("trained_networks_find_the_objects_of_the_pushing_demonstration") {
+        return;
+    }
+    let dir = tempfile::tempdir().expect("tempdir");
+    let status = Command::new(workspace_bin("manigraph"))
+        .args(["synth", "--actions", "pushing", "--seed", "7"])
+        .arg("--out")
+        .arg(dir.path())
+        .arg("--python")
+        .arg(python())
+        .status()
+        .expect("manigraph synth");
+    assert!(status.success());
+    let recording = "synth_pushing_7";
+    let stem = dir.path().join(recording);
+    let report = dir.path().join("report.json");
+    let stats = dir.path().join("stats");
+    let status = Command::new(workspace_bin("manigraph_launch"))
+        .arg(workspace_root().join("launch_scripts/pipeline.yaml"))
+        .arg(format!("bag:={}", stem.with_extension("bag").display()))
+        .arg(format!(
+            "truth:={}",
+            stem.with_extension("truth.json").display()
+        ))
+        .arg(format!("recording:={recording}"))
+        .arg(format!(
+            "hand_config:={}",
+            mediapipe_hand_config(dir.path()).display()
+        ))
+        .arg(format!("report:={}", report.display()))
+        .env("MANIGRAPH_STATS_DIR", &stats)
+        .current_dir(workspace_root())
+        .status()
+        .expect("run the launcher");
+    assert!(status.success(), "the pipeline did not end cleanly");
+    let report = json(&report);
+    eprintln!(
+        "{}",
+        serde_json::to_string_pretty(&report["objects"]).unwrap_or_default()
+    );
+    let truth =
+        manigraph_synth::DemoTruth::load(&stem.with_extension("truth.json")).expect("truth");
+    let hand_contact = truth
+        .frames
+        .iter()
+        .filter(|f| f.touching.iter().flatten().any(|id| id == "hand_0"))
+        .count();
+    eprintln!(
+        "relations: {} ({hand_contact} of {} frames have a hand contact, and no network sees the cuboid hand yet); graphs at {} Hz, image -> graph {}",
+        report["relations"],
+        truth.frames.len(),
+        report["graph_rate_hz"],
+        report["image_to_graph"]
+    );
+    for node in [
+        "camera_driver",
+        "dope_pose",
+        "hand_box",
+        "sync_listener",
+        "scene_graph_builder",
+    ] {
+        let node_stats = json(&stats.join(format!("{node}.json")));
+        eprintln!("{node_stats}");
+        assert_eq!(number(&node_stats, "errors"), 0, "{node}: {node_stats}");
+    }
+    // Measured (docs/results.md): in 99-100 % of the graphs, median 1.7 (box) and 2.4 cm
+    // (cup) from the truth; held with a margin.
+    const FOUND_PERCENT: u64 = 90;
+    const MEDIAN_ERROR_CM: f64 = 4.0;
+    let objects = report["objects"].as_array().expect("objects");
+    for id in ["small_box_0", "cup_0"] {
+        let score = objects
+            .iter()
+            .find(|o| o["instance_id"] == id)
+            .unwrap_or_else(|| panic!("{id} not in the truth: {report}"));
+        let found = number(score, "found");
+        let frames = number(score, "frames");
+        assert!(found * 100 >= frames * FOUND_PERCENT, "{id}: {score}");
+        let median = score["position_error_cm_median"].as_f64().expect("error");
+        assert!(median <= MEDIAN_ERROR_CM, "{id}: {score}");
+    }
+}
+
 /// `launch_scripts/pipeline.yaml` with networks in the loop: dope_pose runs a DOPE-contract
 /// TEST network (constant maps of the demonstration's static box: test tensors, not a
 /// trained network) and hand_box the real MediaPipe networks (which find no palm on the
@@ -214,8 +320,8 @@ fn pipeline_with_network_nodes_runs_end_to_end() {
     let big_box = truth
         .objects
         .iter()
-        .position(|o| o.instance_id == "box_0")
-        .expect("box_0 (the big box)");
+        .position(|o| o.instance_id == "big_box_0")
+        .expect("big_box_0");
     let object = truth.frames[0].objects[big_box].oriented_box(truth.objects[big_box].size);
     let network = dir.path().join("box.onnx");
     // 320 x 240 at input height 240: maps of 30 x 40 cells.
@@ -233,22 +339,16 @@ fn pipeline_with_network_nodes_runs_end_to_end() {
         ),
     )
     .expect("write dope config");
-    let models = manigraph_core::settings::shared_dir().join("models/mediapipe");
-    let hand_config = dir.path().join("hand.yaml");
-    std::fs::write(
-        &hand_config,
-        format!(
-            "ros: {{health_period_s: 0}}\nhand:\n  backend: mediapipe\n  palm_network: {}\n  landmark_network: {}\n",
-            models.join("palm_detection_full.onnx").display(),
-            models.join("hand_landmark_full.onnx").display()
-        ),
-    )
-    .expect("write hand config");
+    let hand_config = mediapipe_hand_config(dir.path());
     let report = dir.path().join("report.json");
     let stats = dir.path().join("stats");
     let status = Command::new(workspace_bin("manigraph_launch"))
         .arg(workspace_root().join("launch_scripts/pipeline.yaml"))
         .arg(format!("bag:={}", stem.with_extension("bag").display()))
+        .arg(format!(
+            "truth:={}",
+            stem.with_extension("truth.json").display()
+        ))
         .arg(format!("recording:={recording}"))
         .arg(format!("dope_config:={}", dope_config.display()))
         .arg(format!("hand_config:={}", hand_config.display()))

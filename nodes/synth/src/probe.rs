@@ -61,6 +61,31 @@ pub struct ProbeReport {
     pub image_to_prediction: Option<Percentiles>,
     /// Graphs per second between the first and the last graph.
     pub graph_rate_hz: Option<f64>,
+    /// How well the graphs' objects (and hand) follow the truth, by instance id.
+    pub objects: Vec<ObjectScore>,
+}
+
+/// One true instance across the graphs that have a truth frame.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct ObjectScore {
+    pub instance_id: String,
+    /// Graphs with a truth frame.
+    pub frames: usize,
+    /// Of those, graphs that contain this instance.
+    pub found: usize,
+    /// Distance of its graph position from the truth (cm), over the graphs that have it.
+    pub position_error_cm_median: Option<f64>,
+    pub position_error_cm_p90: Option<f64>,
+}
+
+#[derive(Debug, Clone, Default)]
+struct ObjectTally {
+    frames: usize,
+    errors_cm: Vec<f64>,
+}
+
+fn quantile(sorted: &[f64], q: f64) -> Option<f64> {
+    (!sorted.is_empty()).then(|| sorted[((sorted.len() - 1) as f64 * q).round() as usize])
 }
 
 pub struct PipelineProbe {
@@ -77,6 +102,7 @@ pub struct PipelineProbe {
     to_prediction_us: Vec<u64>,
     first_graph: Option<Instant>,
     last_graph: Option<Instant>,
+    objects: BTreeMap<String, ObjectTally>,
 }
 
 fn since(start: Option<&Instant>, at: Instant) -> Option<u64> {
@@ -99,6 +125,7 @@ impl PipelineProbe {
             to_prediction_us: Vec::new(),
             first_graph: None,
             last_graph: None,
+            objects: BTreeMap::new(),
         }
     }
 
@@ -120,7 +147,27 @@ impl PipelineProbe {
         }
         if let Some(truth) = &self.truth {
             match truth.frame_at(stamp) {
-                Some(frame) => self.relations.add(graph_matches(graph, frame)),
+                Some(frame) => {
+                    self.relations.add(graph_matches(graph, frame));
+                    for true_box in frame.objects.iter().chain([&frame.hand]) {
+                        let tally = self
+                            .objects
+                            .entry(true_box.instance_id.clone())
+                            .or_default();
+                        tally.frames += 1;
+                        if let Some(seen) = graph
+                            .objects
+                            .iter()
+                            .find(|o| o.instance_id == true_box.instance_id)
+                        {
+                            let p = &seen.pose.position;
+                            let [x, y, z] = true_box.position;
+                            tally
+                                .errors_cm
+                                .push((p.x - x).hypot(p.y - y).hypot(p.z - z) * 100.0);
+                        }
+                    }
+                }
                 None => self.graphs_without_truth += 1,
             }
         }
@@ -169,6 +216,21 @@ impl PipelineProbe {
             image_to_graph: percentiles(self.to_graph_us.clone()),
             image_to_prediction: percentiles(self.to_prediction_us.clone()),
             graph_rate_hz,
+            objects: self
+                .objects
+                .iter()
+                .map(|(id, tally)| {
+                    let mut errors = tally.errors_cm.clone();
+                    errors.sort_by(f64::total_cmp);
+                    ObjectScore {
+                        instance_id: id.clone(),
+                        frames: tally.frames,
+                        found: errors.len(),
+                        position_error_cm_median: quantile(&errors, 0.5),
+                        position_error_cm_p90: quantile(&errors, 0.9),
+                    }
+                })
+                .collect(),
         }
     }
 }

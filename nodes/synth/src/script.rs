@@ -56,10 +56,7 @@ fn back_row(action: &str, rng: &mut SeededRandom) -> Vec<(Entity, Placement)> {
             let centre = x + width / 2.0;
             x += width + BACK_ROW_GAP;
             let size = model_size(name);
-            (
-                entity(&format!("{}_bystander", name), name),
-                on_table(centre, y, size, rng.jitter(0.1)),
-            )
+            (entity(name), on_table(centre, y, size, rng.jitter(0.1)))
         })
         .collect()
 }
@@ -194,7 +191,13 @@ impl Choreographer {
     ) -> Self {
         let mut entities = Vec::new();
         let mut current = Vec::new();
-        for (entity, placement) in objects.into_iter().chain(bystanders.iter().cloned()) {
+        for (mut entity, placement) in objects.into_iter().chain(bystanders.iter().cloned()) {
+            // Instance ids as a detector names them: `<model>_<k>`, k counting that model.
+            let k = entities
+                .iter()
+                .filter(|e: &&Entity| e.class_name == entity.class_name)
+                .count();
+            entity.instance_id = format!("{}_{k}", entity.class_name);
             entities.push(entity);
             current.push(placement);
         }
@@ -345,11 +348,11 @@ fn scaled(rng: &mut SeededRandom, base: f64) -> f64 {
     base * (1.0 + rng.jitter(0.1))
 }
 
-/// An instance of a catalogue object (its size and colour).
-fn entity(id: &str, model: &str) -> Entity {
+/// An instance of a catalogue object (its size and colour; `Choreographer::new` numbers it).
+fn entity(model: &str) -> Entity {
     let m = object_model(model);
     Entity {
-        instance_id: id.into(),
+        instance_id: model.into(),
         class_name: model.into(),
         size: m.map_or([0.05; 3], |m| m.size),
         color: m.map_or([128; 3], |m| m.color),
@@ -384,20 +387,17 @@ pub fn demonstration(action: &str, seed: u64, camera: Camera, fps: f64) -> Optio
         "chopping" | "cutting" => {
             // The tool lies well left of the food (its far end clear of the margin).
             let left = (left.0 - 0.05, left.1);
-            let (tool, class, food, food_class) = if action == "chopping" {
-                ("chopper_0", "cleaver", "cucumber_0", "cucumber")
+            let (class, food_class) = if action == "chopping" {
+                ("cleaver", "cucumber")
             } else {
-                ("knife_0", "knife", "cucumber_0", "cucumber")
+                ("knife", "cucumber")
             };
             let (tool_size, food_size) = (model_size(class), model_size(food_class));
             let mut c = Choreographer::new(
                 vec![
+                    (entity(class), on_table(left.0, left.1, tool_size, yaw)),
                     (
-                        entity(tool, class),
-                        on_table(left.0, left.1, tool_size, yaw),
-                    ),
-                    (
-                        entity(food, food_class),
+                        entity(food_class),
                         on_table(right.0, right.1, food_size, std::f64::consts::FRAC_PI_2),
                     ),
                 ],
@@ -430,21 +430,17 @@ pub fn demonstration(action: &str, seed: u64, camera: Camera, fps: f64) -> Optio
         "hiding" | "uncover" => {
             // MANIAC's scenes: a ball is hidden under the bowl, an apple uncovered.
             let hidden = action == "uncover";
-            let (thing, thing_class) = if hidden {
-                ("apple_0", "apple")
-            } else {
-                ("ball_0", "ball")
-            };
+            let thing_class = if hidden { "apple" } else { "ball" };
             let (bowl_size, thing_size) = (model_size("bowl"), model_size(thing_class));
             let bowl_at = if hidden { right } else { left };
             let mut c = Choreographer::new(
                 vec![
                     (
-                        entity("bowl_0", "bowl"),
+                        entity("bowl"),
                         on_table(bowl_at.0, bowl_at.1, bowl_size, yaw),
                     ),
                     (
-                        entity(thing, thing_class),
+                        entity(thing_class),
                         on_table(right.0, right.1, thing_size, 0.0),
                     ),
                 ],
@@ -464,7 +460,7 @@ pub fn demonstration(action: &str, seed: u64, camera: Camera, fps: f64) -> Optio
             // The hand rests on the box and slides it along the table.
             let mut c = Choreographer::new(
                 vec![(
-                    entity("box_0", "small_box"),
+                    entity("small_box"),
                     on_table(left.0, left.1, small_box, 0.0),
                 )],
                 &bystanders,
@@ -482,7 +478,7 @@ pub fn demonstration(action: &str, seed: u64, camera: Camera, fps: f64) -> Optio
         "put on top" | "take down" => {
             // As in many MANIAC demonstrations: a cup put on top of a box, or taken down.
             let stacked = action == "take down";
-            let (moved, moved_class, base, base_class) = ("cup_0", "cup", "box_0", "big_box");
+            let (moved_class, base_class) = ("cup", "big_box");
             let (moved_size, base_size) = (model_size(moved_class), model_size(base_class));
             let base_at = on_table(right.0, right.1, base_size, yaw);
             let top = if stacked {
@@ -498,10 +494,7 @@ pub fn demonstration(action: &str, seed: u64, camera: Camera, fps: f64) -> Optio
                 on_table(left.0, left.1, moved_size, 0.0)
             };
             let mut c = Choreographer::new(
-                vec![
-                    (entity(moved, moved_class), top),
-                    (entity(base, base_class), base_at),
-                ],
+                vec![(entity(moved_class), top), (entity(base_class), base_at)],
                 &bystanders,
                 rest,
                 tempo,
@@ -524,18 +517,9 @@ pub fn demonstration(action: &str, seed: u64, camera: Camera, fps: f64) -> Optio
             );
             let mut c = Choreographer::new(
                 vec![
-                    (
-                        entity("spoon_0", "spoon"),
-                        on_table(left.0, left.1, spoon, yaw),
-                    ),
-                    (
-                        entity("bowl_0", "bowl"),
-                        on_table(right.0, right.1, bowl, 0.0),
-                    ),
-                    (
-                        entity("liquid_0", "liquid"),
-                        on_table(right.0, right.1, liquid, 0.0),
-                    ),
+                    (entity("spoon"), on_table(left.0, left.1, spoon, yaw)),
+                    (entity("bowl"), on_table(right.0, right.1, bowl, 0.0)),
+                    (entity("liquid"), on_table(right.0, right.1, liquid, 0.0)),
                 ],
                 &bystanders,
                 rest,
