@@ -177,6 +177,56 @@ fn constant_dope_network(
     .expect("write the test network");
 }
 
+/// Renders one demonstration (`manigraph synth`) into `dir`; returns its file stem.
+fn render_demonstration(
+    dir: &Path,
+    action: &str,
+    seed: u64,
+    size: [&str; 2],
+) -> std::path::PathBuf {
+    let status = Command::new(workspace_bin("manigraph"))
+        .args(["synth", "--actions", action, "--seed", &seed.to_string()])
+        .args(["--width", size[0], "--height", size[1]])
+        .arg("--out")
+        .arg(dir)
+        .arg("--python")
+        .arg(python())
+        .status()
+        .expect("manigraph synth");
+    assert!(status.success(), "synth {action} {seed} failed");
+    dir.join(format!("synth_{}_{seed}", action.replace(' ', "_")))
+}
+
+/// Runs `launch_scripts/pipeline.yaml` on the demonstration at `stem` with extra launch
+/// arguments; every node writes its stats under `stats`; returns the probe's report.
+fn run_network_pipeline(
+    stem: &Path,
+    arguments: &[String],
+    report: &Path,
+    stats: &Path,
+) -> serde_json::Value {
+    let recording = stem
+        .file_name()
+        .and_then(|n| n.to_str())
+        .expect("utf-8 recording id");
+    let status = Command::new(workspace_bin("manigraph_launch"))
+        .arg(workspace_root().join("launch_scripts/pipeline.yaml"))
+        .arg(format!("bag:={}", stem.with_extension("bag").display()))
+        .arg(format!(
+            "truth:={}",
+            stem.with_extension("truth.json").display()
+        ))
+        .arg(format!("recording:={recording}"))
+        .args(arguments)
+        .arg(format!("report:={}", report.display()))
+        .env("MANIGRAPH_STATS_DIR", stats)
+        .current_dir(workspace_root())
+        .status()
+        .expect("run the launcher");
+    assert!(status.success(), "the pipeline did not end cleanly");
+    json(report)
+}
+
 /// A hand_box config with the real MediaPipe networks from the shared data (the launch
 /// config's `../shared` paths assume the default layout).
 fn mediapipe_hand_config(dir: &Path) -> std::path::PathBuf {
@@ -204,38 +254,15 @@ fn trained_networks_find_the_objects_of_the_pushing_demonstration() {
         return;
     }
     let dir = tempfile::tempdir().expect("tempdir");
-    let status = Command::new(workspace_bin("manigraph"))
-        .args(["synth", "--actions", "pushing", "--seed", "7"])
-        .arg("--out")
-        .arg(dir.path())
-        .arg("--python")
-        .arg(python())
-        .status()
-        .expect("manigraph synth");
-    assert!(status.success());
-    let recording = "synth_pushing_7";
-    let stem = dir.path().join(recording);
-    let report = dir.path().join("report.json");
+    let stem = render_demonstration(dir.path(), "pushing", 7, ["640", "480"]);
     let stats = dir.path().join("stats");
-    let status = Command::new(workspace_bin("manigraph_launch"))
-        .arg(workspace_root().join("launch_scripts/pipeline.yaml"))
-        .arg(format!("bag:={}", stem.with_extension("bag").display()))
-        .arg(format!(
-            "truth:={}",
-            stem.with_extension("truth.json").display()
-        ))
-        .arg(format!("recording:={recording}"))
-        .arg(format!(
-            "hand_config:={}",
-            mediapipe_hand_config(dir.path()).display()
-        ))
-        .arg(format!("report:={}", report.display()))
-        .env("MANIGRAPH_STATS_DIR", &stats)
-        .current_dir(workspace_root())
-        .status()
-        .expect("run the launcher");
-    assert!(status.success(), "the pipeline did not end cleanly");
-    let report = json(&report);
+    let hand_config = mediapipe_hand_config(dir.path());
+    let report = run_network_pipeline(
+        &stem,
+        &[format!("hand_config:={}", hand_config.display())],
+        &dir.path().join("report.json"),
+        &stats,
+    );
     eprintln!(
         "{}",
         serde_json::to_string_pretty(&report["objects"]).unwrap_or_default()
@@ -294,27 +321,7 @@ fn pipeline_with_network_nodes_runs_end_to_end() {
         return;
     }
     let dir = tempfile::tempdir().expect("tempdir");
-    let status = Command::new(workspace_bin("manigraph"))
-        .args([
-            "synth",
-            "--actions",
-            "put on top",
-            "--seed",
-            "101",
-            "--width",
-            "320",
-            "--height",
-            "240",
-        ])
-        .arg("--out")
-        .arg(dir.path())
-        .arg("--python")
-        .arg(python())
-        .status()
-        .expect("manigraph synth");
-    assert!(status.success());
-    let recording = "synth_put_on_top_101";
-    let stem = dir.path().join(recording);
+    let stem = render_demonstration(dir.path(), "put on top", 101, ["320", "240"]);
     let truth =
         manigraph_synth::DemoTruth::load(&stem.with_extension("truth.json")).expect("truth");
     let big_box = truth
@@ -340,25 +347,16 @@ fn pipeline_with_network_nodes_runs_end_to_end() {
     )
     .expect("write dope config");
     let hand_config = mediapipe_hand_config(dir.path());
-    let report = dir.path().join("report.json");
     let stats = dir.path().join("stats");
-    let status = Command::new(workspace_bin("manigraph_launch"))
-        .arg(workspace_root().join("launch_scripts/pipeline.yaml"))
-        .arg(format!("bag:={}", stem.with_extension("bag").display()))
-        .arg(format!(
-            "truth:={}",
-            stem.with_extension("truth.json").display()
-        ))
-        .arg(format!("recording:={recording}"))
-        .arg(format!("dope_config:={}", dope_config.display()))
-        .arg(format!("hand_config:={}", hand_config.display()))
-        .arg(format!("report:={}", report.display()))
-        .env("MANIGRAPH_STATS_DIR", &stats)
-        .current_dir(workspace_root())
-        .status()
-        .expect("run the launcher");
-    assert!(status.success(), "the pipeline did not end cleanly");
-    let report = json(&report);
+    let report = run_network_pipeline(
+        &stem,
+        &[
+            format!("dope_config:={}", dope_config.display()),
+            format!("hand_config:={}", hand_config.display()),
+        ],
+        &dir.path().join("report.json"),
+        &stats,
+    );
     let graphs = number(&report, "graphs");
     let frames = truth.frames.len() as u64;
     eprintln!("{graphs} graphs of {frames} frames: {report}");
