@@ -109,20 +109,17 @@ fn synthetic_bags_through_the_node_graph_match_the_ground_truth() {
             number(&report, "expected_predictions"),
             "{action}: {report}"
         );
-        for node in [
-            "camera_driver",
-            "ground_truth_detections",
-            "sync_listener",
-            "scene_graph_builder",
-            "gnn_predictor",
-        ] {
-            let node_stats = json(&stats.join(format!("{node}.json")));
-            assert_eq!(
-                number(&node_stats, "errors"),
-                0,
-                "{action}: {node}: {node_stats}"
-            );
-        }
+        assert_no_node_errors(
+            &stats,
+            &[
+                "camera_driver",
+                "ground_truth_detections",
+                "sync_listener",
+                "scene_graph_builder",
+                "gnn_predictor",
+            ],
+            action,
+        );
         frames += truth_frames;
         graphs += action_graphs;
         matched += action_matched;
@@ -175,6 +172,19 @@ fn constant_dope_network(
     .expect("sizes")
     .save(path)
     .expect("write the test network");
+}
+
+/// Every node's stats file (written when it stopped) counts no error; prints each.
+fn assert_no_node_errors(stats: &Path, nodes: &[&str], run: &str) {
+    for node in nodes {
+        let node_stats = json(&stats.join(format!("{node}.json")));
+        eprintln!("{run}: {node_stats}");
+        assert_eq!(
+            number(&node_stats, "errors"),
+            0,
+            "{run}: {node}: {node_stats}"
+        );
+    }
 }
 
 /// Renders one demonstration (`manigraph synth`) into `dir`; returns its file stem.
@@ -281,17 +291,17 @@ fn trained_networks_find_the_objects_of_the_pushing_demonstration() {
         report["graph_rate_hz"],
         report["image_to_graph"]
     );
-    for node in [
-        "camera_driver",
-        "dope_pose",
-        "hand_box",
-        "sync_listener",
-        "scene_graph_builder",
-    ] {
-        let node_stats = json(&stats.join(format!("{node}.json")));
-        eprintln!("{node_stats}");
-        assert_eq!(number(&node_stats, "errors"), 0, "{node}: {node_stats}");
-    }
+    assert_no_node_errors(
+        &stats,
+        &[
+            "camera_driver",
+            "dope_pose",
+            "hand_box",
+            "sync_listener",
+            "scene_graph_builder",
+        ],
+        "pushing",
+    );
     // Measured (docs/results.md): in 99-100 % of the graphs, median 1.7 (box) and 2.4 cm
     // (cup) from the truth; held with a margin.
     const FOUND_PERCENT: u64 = 90;
@@ -361,18 +371,18 @@ fn pipeline_with_network_nodes_runs_end_to_end() {
     let frames = truth.frames.len() as u64;
     eprintln!("{graphs} graphs of {frames} frames: {report}");
     assert!(graphs * 100 >= frames * 90, "{report}");
-    for node in [
-        "camera_driver",
-        "dope_pose",
-        "hand_box",
-        "sync_listener",
-        "scene_graph_builder",
-        "gnn_predictor",
-    ] {
-        let node_stats = json(&stats.join(format!("{node}.json")));
-        eprintln!("{node_stats}");
-        assert_eq!(number(&node_stats, "errors"), 0, "{node}: {node_stats}");
-    }
+    assert_no_node_errors(
+        &stats,
+        &[
+            "camera_driver",
+            "dope_pose",
+            "hand_box",
+            "sync_listener",
+            "scene_graph_builder",
+            "gnn_predictor",
+        ],
+        "put on top",
+    );
     let dope = json(&stats.join("dope_pose.json"));
     // Images before the first camera info are skipped (counted as dropped), no others.
     assert_eq!(

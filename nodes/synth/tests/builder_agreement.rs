@@ -3,7 +3,7 @@
 //! skipped here (relations need no pixels); the occlusion counts only gate hidden objects.
 
 use manigraph_core::Schema;
-use manigraph_msgs::{CameraInfo, Time};
+use manigraph_msgs::Time;
 use manigraph_perception::builder::{BuilderConfig, HandTest, SceneGraphBuilder};
 use manigraph_synth::{
     ACTIONS, Agreement, Camera, DemoTruth, GroundTruthDetector, NoiseConfig, RenderedFrame,
@@ -39,16 +39,12 @@ fn builder_config(hand_test: HandTest) -> BuilderConfig {
 
 fn agreement(action: &str, seed: u64, noise: NoiseConfig, hand_test: HandTest) -> Agreement {
     let truth = truth_of(action, seed);
-    let camera = truth.camera.intrinsics();
+    let config = BuilderConfig {
+        camera: Some(truth.camera.intrinsics()),
+        ..builder_config(hand_test)
+    };
     let mut builder =
-        SceneGraphBuilder::new(builder_config(hand_test), Schema::maniac().expect("schema"))
-            .expect("builder");
-    builder.set_camera_info(&CameraInfo {
-        p: [
-            camera.fx, 0.0, camera.cx, 0.0, 0.0, camera.fy, camera.cy, 0.0, 0.0, 0.0, 1.0, 0.0,
-        ],
-        ..CameraInfo::default()
-    });
+        SceneGraphBuilder::new(config, Schema::maniac().expect("schema")).expect("builder");
     let frames = truth.frames.clone();
     let mut detector = GroundTruthDetector::new(truth, noise).expect("noise");
     let mut score = Agreement::default();

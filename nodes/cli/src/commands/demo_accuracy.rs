@@ -15,7 +15,7 @@ use manigraph_gnn_predictor::{Predictor, PredictorConfig};
 use manigraph_model::manifest::TrainedModel;
 use manigraph_model::metrics::{ClassificationReport, top_k};
 use manigraph_model::plot;
-use manigraph_msgs::{CameraInfo, SceneGraph as SceneGraphMsg, Time};
+use manigraph_msgs::{SceneGraph as SceneGraphMsg, Time};
 use manigraph_perception::builder::{BuilderConfig, SceneGraphBuilder};
 use manigraph_synth::{
     ACTIONS, Camera, DemoTruth, GroundTruthDetector, NoiseConfig, RenderedFrame, demonstration,
@@ -170,29 +170,12 @@ fn run_demo(
             }
         })
         .collect();
-    let intrinsics = demo.camera.intrinsics();
     let mut config = builder_config.clone();
     config.recording_id = demo.recording_id.clone();
+    config.camera = Some(demo.camera.intrinsics());
     let schema = model.manifest.schema.clone();
     let mut builder = SceneGraphBuilder::new(config, schema)
         .with_context(|| format!("{}: builder config", args.builder_config.display()))?;
-    builder.set_camera_info(&CameraInfo {
-        p: [
-            intrinsics.fx,
-            0.0,
-            intrinsics.cx,
-            0.0,
-            0.0,
-            intrinsics.fy,
-            intrinsics.cy,
-            0.0,
-            0.0,
-            0.0,
-            1.0,
-            0.0,
-        ],
-        ..CameraInfo::default()
-    });
     let label_id = model
         .manifest
         .labels
