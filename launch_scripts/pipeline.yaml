@@ -2,7 +2,9 @@ description: "RealSense bag -> camera_driver -> dope_pose + hand_box (ONNX netwo
 # Run from the repository root, inside the private network namespace:
 #   bash launch_scripts/pipeline.sh [bag:=FILE truth:=FILE recording:=ID dope_config:=FILE hand_config:=FILE]
 # Default: the built-in pushing demonstration, whose objects (a small box, a cup) have
-# trained DOPE-contract networks; the probe scores the graphs against its ground truth.
+# trained DOPE-contract networks; the hand is found by the trained OpenPose-contract hand
+# network (hand_config:=launch_scripts/config/hand_box_mediapipe.yaml runs the real
+# MediaPipe networks instead); the probe scores the graphs against its ground truth.
 environment:
   ROS_AUTOMATIC_DISCOVERY_RANGE: LOCALHOST
 grace_period_s: 5
@@ -11,7 +13,7 @@ arguments:
   truth: runs/synth/synth_pushing_0.truth.json
   recording: synth_pushing_0
   dope_config: launch_scripts/config/dope_pose_synthetic.yaml
-  hand_config: launch_scripts/config/hand_box_mediapipe.yaml
+  hand_config: launch_scripts/config/hand_box_synthetic.yaml
   builder_config: launch_scripts/config/builder_synthetic.yaml
   report: runs/pipeline_report.json
 nodes:

@@ -256,8 +256,9 @@ fn mediapipe_hand_config(dir: &Path) -> std::path::PathBuf {
 
 /// `launch_scripts/pipeline.yaml` as shipped: dope_pose runs the TRAINED DOPE-contract
 /// networks of `models/` (small box, cup) on a 640x480 pushing demonstration, hand_box the
-/// real MediaPipe networks. Checked: no node errors, and the trained networks put both
-/// objects into the graphs near their true positions (docs/results.md has the numbers).
+/// TRAINED OpenPose-contract hand network. Checked: no node errors, the networks put both
+/// objects and the hand into the graphs near their true positions, and the graphs'
+/// touching relations match the truth (docs/results.md has the numbers).
 #[test]
 fn trained_networks_find_the_objects_of_the_pushing_demonstration() {
     if !in_private_network("trained_networks_find_the_objects_of_the_pushing_demonstration") {
@@ -266,13 +267,7 @@ fn trained_networks_find_the_objects_of_the_pushing_demonstration() {
     let dir = tempfile::tempdir().expect("tempdir");
     let stem = render_demonstration(dir.path(), "pushing", 7, ["640", "480"]);
     let stats = dir.path().join("stats");
-    let hand_config = mediapipe_hand_config(dir.path());
-    let report = run_network_pipeline(
-        &stem,
-        &[format!("hand_config:={}", hand_config.display())],
-        &dir.path().join("report.json"),
-        &stats,
-    );
+    let report = run_network_pipeline(&stem, &[], &dir.path().join("report.json"), &stats);
     eprintln!(
         "{}",
         serde_json::to_string_pretty(&report["objects"]).unwrap_or_default()
@@ -285,8 +280,10 @@ fn trained_networks_find_the_objects_of_the_pushing_demonstration() {
         .filter(|f| f.touching.iter().flatten().any(|id| id == "hand_0"))
         .count();
     eprintln!(
-        "relations: {} ({hand_contact} of {} frames have a hand contact, and no network sees the cuboid hand yet); graphs at {} Hz, image -> graph {}",
+        "relations: {} (missing pairs {}, extra pairs {}; {hand_contact} of {} frames have a hand contact); graphs at {} Hz, image -> graph {}",
         report["relations"],
+        report["missing_pairs"],
+        report["extra_pairs"],
         truth.frames.len(),
         report["graph_rate_hz"],
         report["image_to_graph"]
@@ -302,12 +299,15 @@ fn trained_networks_find_the_objects_of_the_pushing_demonstration() {
         ],
         "pushing",
     );
-    // Measured (docs/results.md): in 99-100 % of the graphs, median 1.7 (box) and 2.4 cm
-    // (cup) from the truth; held with a margin.
-    const FOUND_PERCENT: u64 = 90;
-    const MEDIAN_ERROR_CM: f64 = 4.0;
+    // Measured (docs/results.md): the box in 216 and the cup in 202 of 216 graphs (instances
+    // matched to the truth within 10 cm), median 0.3 and 1.1 cm off; the hand in 158 of the
+    // 161 graphs where it is in view, 1.7 cm off; 214 of 216 graphs with exactly the true
+    // touching relations. Held with a margin.
+    const FOUND_PERCENT: u64 = 88;
+    const MEDIAN_ERROR_CM: f64 = 3.0;
+    const RELATIONS_PERCENT: u64 = 90;
     let objects = report["objects"].as_array().expect("objects");
-    for id in ["small_box_0", "cup_0"] {
+    for id in ["small_box_0", "cup_0", "hand_0"] {
         let score = objects
             .iter()
             .find(|o| o["instance_id"] == id)
@@ -315,15 +315,21 @@ fn trained_networks_find_the_objects_of_the_pushing_demonstration() {
         let found = number(score, "found");
         let frames = number(score, "frames");
         assert!(found * 100 >= frames * FOUND_PERCENT, "{id}: {score}");
+        assert_eq!(number(score, "found_while_hidden"), 0, "{id}: {score}");
         let median = score["position_error_cm_median"].as_f64().expect("error");
         assert!(median <= MEDIAN_ERROR_CM, "{id}: {score}");
     }
+    let relations = &report["relations"];
+    assert!(
+        number(relations, "matched") * 100 >= number(relations, "frames") * RELATIONS_PERCENT,
+        "relations: {relations}"
+    );
 }
 
 /// `launch_scripts/pipeline.yaml` with networks in the loop: dope_pose runs a DOPE-contract
 /// TEST network (constant maps of the demonstration's static box: test tensors, not a
-/// trained network) and hand_box the real MediaPipe networks (which find no palm on the
-/// generator's cuboid hand). Checked: every node runs without errors, dope_pose reports
+/// trained network) and hand_box the real MediaPipe networks (trained on real hands, not
+/// on the generator's; whatever they find is published). Checked: every node runs without errors, dope_pose reports
 /// the box in every frame it sees, and a graph comes out for >= 90 % of the frames.
 #[test]
 fn pipeline_with_network_nodes_runs_end_to_end() {

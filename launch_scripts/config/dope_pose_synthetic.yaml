@@ -16,3 +16,16 @@ dope:
     - class_name: big_box
       network: models/dope-big_box/model.onnx
       dimensions_cm: [11.0, 11.0, 6.0]
+  # RGB-D: each pose slid along its viewing ray onto the aligned depth (the colour-only
+  # poses of these networks are right across the ray but often centimetres off along it;
+  # held-out detection 0.77-0.80 -> 0.98-0.99, docs/results.md).
+  depth_refinement:
+    enabled: true
+  # With the articulated hand over an object the networks also fire weakly (0.1-0.4) on the
+  # hand and the object under it; real detections score 0.7-1.0 (held-out detection is the
+  # same at 0.5). Objects cannot share space: of two overlapping boxes the weaker goes.
+  min_score: 0.5
+  max_overlap: 0.3
+sync:
+  slop_s: 0.010
+  queue_size: 10

@@ -55,6 +55,14 @@ impl MapNetConfig {
         }
     }
 
+    /// The same backbone with OpenPose's hand head: 21 keypoint heatmaps + background.
+    pub fn openpose_hand_small() -> Self {
+        Self {
+            heads: vec![("heatmaps".into(), 22)],
+            ..Self::dope_small()
+        }
+    }
+
     /// Map cells per input pixel.
     pub fn stride(&self) -> i64 {
         self.backbone.iter().map(|l| l.stride).product()
@@ -199,6 +207,18 @@ pub fn normalise_rgb(rgb: &[u8], width: usize, height: usize) -> Vec<f32> {
     for (i, pixel) in rgb.chunks_exact(3).take(plane).enumerate() {
         for c in 0..3 {
             out[c * plane + i] = (f32::from(pixel[c]) / 255.0 - IMAGENET_MEAN[c]) / IMAGENET_STD[c];
+        }
+    }
+    out
+}
+
+/// rgb8 HWC bytes -> OpenPose's input: BGR planes, `x / 256 - 0.5` (as `hand_box` feeds it).
+pub fn normalise_openpose(rgb: &[u8], width: usize, height: usize) -> Vec<f32> {
+    let plane = width * height;
+    let mut out = vec![0.0f32; 3 * plane];
+    for (i, pixel) in rgb.chunks_exact(3).take(plane).enumerate() {
+        for c in 0..3 {
+            out[c * plane + i] = f32::from(pixel[2 - c]) / 256.0 - 0.5;
         }
     }
     out

@@ -10,7 +10,7 @@ use std::time::Instant;
 use indicatif::{ProgressBar, ProgressStyle};
 use manigraph_perception::dope::{DopeConfig, render_maps};
 use manigraph_perception::geometry::OrientedBox;
-use manigraph_synth::{object_model, symmetric_equivalents, training_sample};
+use manigraph_synth::{hand_training_sample, object_model, symmetric_equivalents, training_sample};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use tch::nn::{self, OptimizerConfig, VarStore};
@@ -20,7 +20,7 @@ use crate::error::{ModelError, Result};
 use crate::manifest::sha256_file;
 use crate::plot::{Series, training_curves};
 use crate::train::SplitMix64;
-use crate::vision::{MapNet, MapNetConfig, normalise_rgb};
+use crate::vision::{MapNet, MapNetConfig, normalise_openpose, normalise_rgb};
 
 pub const VISION_MANIFEST_FORMAT: &str = "manigraph-dope-model/1";
 
@@ -77,17 +77,22 @@ impl Default for DopeTrainConfig {
 impl DopeTrainConfig {
     /// Reads a YAML file (unknown keys rejected, errors name the file).
     pub fn from_yaml_file(path: &Path) -> Result<Self> {
-        let text = std::fs::read_to_string(path).map_err(|e| ModelError::io(path, e))?;
-        serde_yaml_ng::from_str(&text).map_err(|e| ModelError::Config {
-            path: path.to_owned(),
-            message: e.to_string(),
-        })
+        read_yaml(path)
     }
 }
 
-/// One epoch of the log.
+/// A typed YAML file; unknown keys and wrong types are errors naming the file.
+fn read_yaml<T: serde::de::DeserializeOwned>(path: &Path) -> Result<T> {
+    let text = std::fs::read_to_string(path).map_err(|e| ModelError::io(path, e))?;
+    serde_yaml_ng::from_str(&text).map_err(|e| ModelError::Config {
+        path: path.to_owned(),
+        message: e.to_string(),
+    })
+}
+
+/// One epoch of a map network's training log.
 #[derive(Debug, Clone, Serialize, Deserialize)]
-pub struct DopeEpochLog {
+pub struct MapEpochLog {
     pub epoch: usize,
     pub train_loss: f64,
     pub validation_loss: f64,
@@ -104,10 +109,17 @@ pub struct DopeManifest {
     pub input_width: u32,
     pub input_height: u32,
     pub normalisation: String,
+    pub training: DopeTrainConfig,
+    #[serde(flatten)]
+    pub trained: TrainedMapNetwork,
+}
+
+/// What every trained map network's manifest records (flattened into it).
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct TrainedMapNetwork {
     pub outputs: Vec<(String, i64)>,
     pub stride: i64,
     pub network: MapNetConfig,
-    pub training: DopeTrainConfig,
     pub parameters: i64,
     pub best_epoch: usize,
     pub validation_loss: f64,
@@ -220,7 +232,7 @@ type Best = (f64, usize, Vec<(String, Tensor)>);
 pub fn train_dope(
     config: &DopeTrainConfig,
     out: &Path,
-) -> Result<(DopeManifest, Vec<DopeEpochLog>)> {
+) -> Result<(DopeManifest, Vec<MapEpochLog>)> {
     let spec = object_model(&config.object).ok_or_else(|| {
         ModelError::Invalid(format!("unknown catalogue object {:?}", config.object))
     })?;
@@ -238,12 +250,7 @@ pub fn train_dope(
     }
     std::fs::create_dir_all(out).map_err(|e| ModelError::io(out, e))?;
     tch::manual_seed(config.seed as i64);
-    let style =
-        ProgressStyle::with_template("{msg:24} {bar:30} {pos}/{len} ({elapsed}, eta {eta})")
-            .map_err(|e| ModelError::Invalid(e.to_string()))?;
-    let progress = ProgressBar::new(config.train_samples + config.validation_samples)
-        .with_style(style.clone());
-    progress.set_message("rendering images");
+    let progress = rendering_progress(config.train_samples + config.validation_samples)?;
     let labellings = if config.symmetric_loss {
         symmetric_equivalents(&OrientedBox {
             center: [0.0; 3],
@@ -270,19 +277,338 @@ pub fn train_dope(
     )?;
     progress.finish();
 
+    let schedule = Schedule {
+        epochs: config.epochs,
+        batch_size: config.batch_size,
+        learning_rate: config.learning_rate,
+        seed: config.seed,
+    };
+    let naming = Naming {
+        name: format!("dope_{}", config.object),
+        doc: format!(
+            "DOPE-contract network for {:?} trained on manigraph synthetic images",
+            config.object
+        ),
+        title: format!("DOPE-contract network, {}", config.object),
+    };
+    let (trained, history) = train_map_network(
+        &config.network,
+        out,
+        (&train, &validation),
+        &schedule,
+        |outputs, targets| loss(outputs, targets, config),
+        &naming,
+    )?;
+    let manifest = DopeManifest {
+        format: VISION_MANIFEST_FORMAT.into(),
+        object: config.object.clone(),
+        dimensions_cm: spec.size.map(|s| s * 100.0),
+        input_width: config.width,
+        input_height: config.height,
+        normalisation:
+            "rgb / 255, ImageNet mean (0.485, 0.456, 0.406) and std (0.229, 0.224, 0.225), NCHW"
+                .into(),
+        training: config.clone(),
+        trained,
+    };
+    write_manifest(out, &manifest)?;
+    Ok((manifest, history))
+}
+
+pub const HAND_MANIFEST_FORMAT: &str = "manigraph-openpose-hand-model/1";
+
+/// `manigraph vision train-hand` configuration (YAML; unknown keys rejected): an
+/// OpenPose-contract hand keypoint network (22 heatmaps at stride 8 over a letterboxed
+/// square input) on images of the generator's articulated hand.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct HandTrainConfig {
+    /// Side of the square input (OpenPose: 368). Images are rendered at this width and 3/4
+    /// of it high (a 4:3 camera) and letterboxed, as `hand_box` letterboxes camera images.
+    pub input_size: usize,
+    pub train_samples: u64,
+    pub validation_samples: u64,
+    pub train_seed: u64,
+    pub validation_seed: u64,
+    pub epochs: usize,
+    pub batch_size: usize,
+    pub learning_rate: f64,
+    /// Weight of keypoint-heatmap pixels near a peak (1 + weight x target).
+    pub peak_weight: f64,
+    pub seed: u64,
+    pub network: MapNetConfig,
+}
+
+impl Default for HandTrainConfig {
+    fn default() -> Self {
+        Self {
+            input_size: 368,
+            train_samples: 3000,
+            validation_samples: 200,
+            train_seed: 0,
+            validation_seed: 1_000_000,
+            epochs: 12,
+            batch_size: 16,
+            learning_rate: 1e-3,
+            peak_weight: 20.0,
+            seed: 0,
+            network: MapNetConfig::openpose_hand_small(),
+        }
+    }
+}
+
+impl HandTrainConfig {
+    /// Reads a YAML file (unknown keys rejected, errors name the file).
+    pub fn from_yaml_file(path: &Path) -> Result<Self> {
+        read_yaml(path)
+    }
+
+    /// Rendered image size `(width, height)` and the letterbox's top padding (rows).
+    pub fn render_size(&self) -> (u32, u32, usize) {
+        let side = self.input_size;
+        let height = side * 3 / 4;
+        (side as u32, height as u32, (side - height) / 2)
+    }
+}
+
+/// What hand training wrote, for the manifest.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct HandManifest {
+    pub format: String,
+    pub input_size: usize,
+    pub preprocessing: String,
+    pub keypoint_layout: String,
+    pub training: HandTrainConfig,
+    #[serde(flatten)]
+    pub trained: TrainedMapNetwork,
+}
+
+/// OpenPose-layout training targets: a Gaussian (sigma one cell) per labelled keypoint,
+/// the background channel 1 - the largest keypoint value (OpenPose's convention).
+pub fn hand_heatmap_targets(
+    keypoints: &[Option<[f64; 2]>],
+    height: usize,
+    width: usize,
+    stride: f64,
+) -> Vec<f32> {
+    let plane = height * width;
+    let mut maps = vec![0.0f32; 22 * plane];
+    for (k, point) in keypoints.iter().enumerate().take(21) {
+        let Some([x, y]) = point else { continue };
+        for r in 0..height {
+            for c in 0..width {
+                let (cx, cy) = ((c as f64 + 0.5) * stride, (r as f64 + 0.5) * stride);
+                let d2 = ((cx - x).powi(2) + (cy - y).powi(2)) / (stride * stride);
+                maps[k * plane + r * width + c] = (-d2 / 2.0).exp() as f32;
+            }
+        }
+    }
+    for i in 0..plane {
+        let peak = (0..21).map(|k| maps[k * plane + i]).fold(0.0f32, f32::max);
+        maps[21 * plane + i] = 1.0 - peak;
+    }
+    maps
+}
+
+fn render_hand_samples(
+    config: &HandTrainConfig,
+    first_seed: u64,
+    count: u64,
+    progress: &ProgressBar,
+) -> Samples {
+    let side = config.input_size;
+    let (width, height, pad) = config.render_size();
+    let stride = config.network.stride() as usize;
+    let cells = side / stride;
+    let rendered: Vec<(Vec<f32>, Vec<f32>)> = (first_seed..first_seed + count)
+        .into_par_iter()
+        .map(|seed| {
+            let sample = hand_training_sample(seed, width, height);
+            let mut letterboxed = vec![0u8; side * side * 3];
+            letterboxed[pad * side * 3..(pad + height as usize) * side * 3]
+                .copy_from_slice(&sample.frame.color);
+            let image = normalise_openpose(&letterboxed, side, side);
+            let keypoints: Vec<Option<[f64; 2]>> = sample
+                .keypoints
+                .iter()
+                .map(|p| p.map(|[x, y]| [x, y + pad as f64]))
+                .collect();
+            let maps = hand_heatmap_targets(&keypoints, cells, cells, stride as f64);
+            progress.inc(1);
+            (image, maps)
+        })
+        .collect();
+    let n = rendered.len() as i64;
+    let (mut images, mut targets) = (Vec::new(), Vec::new());
+    for (image, maps) in rendered {
+        images.extend(image);
+        targets.extend(maps);
+    }
+    let (side, cells) = (side as i64, cells as i64);
+    Samples {
+        images: Tensor::from_slice(&images).view([n, 3, side, side]),
+        targets: Tensor::from_slice(&targets).view([n, 22, cells, cells]),
+    }
+}
+
+/// Weighted MSE over the heatmaps: keypoint pixels near a peak weigh 1 + `peak_weight`
+/// x target, the background channel 1.
+fn hand_loss(outputs: &[Tensor], targets: &Tensor, peak_weight: f64) -> Tensor {
+    let keypoints = targets.narrow(1, 0, 21);
+    let weight = Tensor::cat(
+        &[
+            keypoints * peak_weight + 1.0,
+            targets.narrow(1, 21, 1).ones_like(),
+        ],
+        1,
+    );
+    ((&outputs[0] - targets).square() * weight).mean(Kind::Float)
+}
+
+/// Trains the hand keypoint network and writes the model folder `out`.
+pub fn train_hand(
+    config: &HandTrainConfig,
+    out: &Path,
+) -> Result<(HandManifest, Vec<MapEpochLog>)> {
+    if config
+        .network
+        .heads
+        .iter()
+        .map(|(_, c)| *c)
+        .collect::<Vec<_>>()
+        != [22]
+    {
+        return Err(ModelError::Invalid(
+            "an OpenPose-contract hand network needs one head of 22 channels".into(),
+        ));
+    }
+    let stride = config.network.stride() as usize;
+    if stride == 0 || !config.input_size.is_multiple_of(stride) || config.input_size < 4 * stride {
+        return Err(ModelError::Invalid(format!(
+            "input_size {} must be a multiple of the stride {stride}",
+            config.input_size
+        )));
+    }
+    std::fs::create_dir_all(out).map_err(|e| ModelError::io(out, e))?;
+    tch::manual_seed(config.seed as i64);
+    let progress = rendering_progress(config.train_samples + config.validation_samples)?;
+    let train = render_hand_samples(config, config.train_seed, config.train_samples, &progress);
+    let validation = render_hand_samples(
+        config,
+        config.validation_seed,
+        config.validation_samples,
+        &progress,
+    );
+    progress.finish();
+    let schedule = Schedule {
+        epochs: config.epochs,
+        batch_size: config.batch_size,
+        learning_rate: config.learning_rate,
+        seed: config.seed,
+    };
+    let naming = Naming {
+        name: "openpose_hand".into(),
+        doc: "OpenPose-contract hand keypoint network trained on manigraph synthetic images".into(),
+        title: "OpenPose-contract hand network".into(),
+    };
+    let (trained, history) = train_map_network(
+        &config.network,
+        out,
+        (&train, &validation),
+        &schedule,
+        |outputs, targets| hand_loss(outputs, targets, config.peak_weight),
+        &naming,
+    )?;
+    let manifest = HandManifest {
+        format: HAND_MANIFEST_FORMAT.into(),
+        input_size: config.input_size,
+        preprocessing: "the image letterboxed into a centred square, BGR planes, x / 256 - 0.5"
+            .into(),
+        keypoint_layout: "OpenPose hand: 0 wrist, 1-4 thumb, 5-8 index, 9-12 middle, 13-16 ring, 17-20 little finger (base to tip), 21 background".into(),
+        training: config.clone(),
+        trained,
+    };
+    write_manifest(out, &manifest)?;
+    Ok((manifest, history))
+}
+
+fn progress_style() -> Result<ProgressStyle> {
+    ProgressStyle::with_template("{msg:24} {bar:30} {pos}/{len} ({elapsed}, eta {eta})")
+        .map_err(|e| ModelError::Invalid(e.to_string()))
+}
+
+/// The bar of the image rendering before training.
+fn rendering_progress(images: u64) -> Result<ProgressBar> {
+    let progress = ProgressBar::new(images).with_style(progress_style()?);
+    progress.set_message("rendering images");
+    Ok(progress)
+}
+
+/// How a trained network is named in its ONNX file and its training curve.
+struct Naming {
+    name: String,
+    doc: String,
+    title: String,
+}
+
+/// Builds the network, fits it ([`fit`]) and writes its files ([`save_network`]).
+fn train_map_network(
+    network: &MapNetConfig,
+    out: &Path,
+    (train, validation): (&Samples, &Samples),
+    schedule: &Schedule,
+    loss: impl Fn(&[Tensor], &Tensor) -> Tensor,
+    naming: &Naming,
+) -> Result<(TrainedMapNetwork, Vec<MapEpochLog>)> {
     let vs = VarStore::new(Device::Cpu);
-    let net = MapNet::new(&vs.root(), &config.network);
-    let mut optimizer = nn::Adam::default().build(&vs, config.learning_rate)?;
+    let net = MapNet::new(&vs.root(), network);
+    let (history, best_epoch, validation_loss) = fit(&vs, &net, train, validation, schedule, loss)?;
+    let saved = save_network(&vs, &net, out, naming, &history)?;
+    Ok((
+        TrainedMapNetwork {
+            outputs: network.heads.clone(),
+            stride: network.stride(),
+            network: network.clone(),
+            parameters: saved.parameters,
+            best_epoch,
+            validation_loss,
+            onnx_file: saved.onnx_file,
+            onnx_sha256: saved.onnx_sha256,
+            weights_file: saved.weights_file,
+        },
+        history,
+    ))
+}
+
+/// Optimiser settings shared by the map networks.
+struct Schedule {
+    epochs: usize,
+    batch_size: usize,
+    learning_rate: f64,
+    seed: u64,
+}
+
+/// Adam over shuffled batches, validation after every epoch, the variables restored to the
+/// epoch with the lowest validation loss. Returns the log, the best epoch and its loss.
+fn fit(
+    vs: &VarStore,
+    net: &MapNet,
+    train: &Samples,
+    validation: &Samples,
+    schedule: &Schedule,
+    loss: impl Fn(&[Tensor], &Tensor) -> Tensor,
+) -> Result<(Vec<MapEpochLog>, usize, f64)> {
+    let mut optimizer = nn::Adam::default().build(vs, schedule.learning_rate)?;
     let n = train.images.size()[0];
-    let batch = config.batch_size.max(1) as i64;
+    let batch = schedule.batch_size.max(1) as i64;
     let mut order: Vec<i64> = (0..n).collect();
-    let mut shuffler = SplitMix64::new(config.seed);
+    let mut shuffler = SplitMix64::new(schedule.seed);
     let mut history = Vec::new();
     let mut best: Option<Best> = None;
-    let epochs = ProgressBar::new((config.epochs as u64) * (n as u64).div_ceil(batch as u64))
-        .with_style(style);
+    let epochs = ProgressBar::new((schedule.epochs as u64) * (n as u64).div_ceil(batch as u64))
+        .with_style(progress_style()?);
     epochs.set_message("training");
-    for epoch in 1..=config.epochs {
+    for epoch in 1..=schedule.epochs {
         let started = Instant::now();
         shuffler.shuffle(&mut order);
         let (mut total, mut batches) = (0.0f64, 0.0f64);
@@ -291,7 +617,7 @@ pub fn train_dope(
             let images = train.images.index_select(0, &index);
             let targets = train.targets.index_select(0, &index);
             let outputs = net.forward(&images);
-            let l = loss(&outputs, &targets, config);
+            let l = loss(&outputs, &targets);
             optimizer.backward_step(&l);
             total += l.double_value(&[]);
             batches += 1.0;
@@ -305,15 +631,14 @@ pub fn train_dope(
             while start < m {
                 let len = batch.min(m - start);
                 let outputs = net.forward(&validation.images.narrow(0, start, len));
-                sum += loss(&outputs, &validation.targets.narrow(0, start, len), config)
-                    .double_value(&[])
+                sum += loss(&outputs, &validation.targets.narrow(0, start, len)).double_value(&[])
                     * len as f64;
                 count += len as f64;
                 start += len;
             }
             sum / count.max(1.0)
         });
-        let log = DopeEpochLog {
+        let log = MapEpochLog {
             epoch,
             train_loss: total / batches.max(1.0),
             validation_loss,
@@ -350,44 +675,35 @@ pub fn train_dope(
             }
         }
     });
+    Ok((history, best_epoch, validation_loss))
+}
+
+/// Files a trained map network leaves besides its manifest.
+struct SavedNetwork {
+    parameters: i64,
+    onnx_file: String,
+    onnx_sha256: String,
+    weights_file: String,
+}
+
+/// Writes the weights, the ONNX export, the log (CSV) and the curve (PNG) into `out`.
+fn save_network(
+    vs: &VarStore,
+    net: &MapNet,
+    out: &Path,
+    naming: &Naming,
+    history: &[MapEpochLog],
+) -> Result<SavedNetwork> {
     let weights_file = "weights.safetensors";
     vs.save(out.join(weights_file))?;
-    let doc = format!(
-        "DOPE-contract network for {:?} trained on manigraph synthetic images",
-        config.object
-    );
     let onnx_file = "model.onnx";
     let onnx_path = out.join(onnx_file);
-    net.to_onnx(&format!("dope_{}", config.object), &doc)
+    net.to_onnx(&naming.name, &naming.doc)
         .and_then(|m| m.save(&onnx_path))
         .map_err(|e| ModelError::Invalid(e.to_string()))?;
     let parameters = vs.variables().values().map(|t| t.numel() as i64).sum();
-    let manifest = DopeManifest {
-        format: VISION_MANIFEST_FORMAT.into(),
-        object: config.object.clone(),
-        dimensions_cm: spec.size.map(|s| s * 100.0),
-        input_width: config.width,
-        input_height: config.height,
-        normalisation:
-            "rgb / 255, ImageNet mean (0.485, 0.456, 0.406) and std (0.229, 0.224, 0.225), NCHW"
-                .into(),
-        outputs: config.network.heads.clone(),
-        stride: config.network.stride(),
-        network: config.network.clone(),
-        training: config.clone(),
-        parameters,
-        best_epoch,
-        validation_loss,
-        onnx_file: onnx_file.into(),
-        onnx_sha256: sha256_file(&onnx_path)?,
-        weights_file: weights_file.into(),
-    };
-    let manifest_path = out.join("manifest.json");
-    let text =
-        serde_json::to_string_pretty(&manifest).map_err(|e| ModelError::Invalid(e.to_string()))?;
-    std::fs::write(&manifest_path, text).map_err(|e| ModelError::io(&manifest_path, e))?;
     let mut csv = String::from("epoch,train_loss,validation_loss,seconds\n");
-    for h in &history {
+    for h in history {
         csv.push_str(&format!(
             "{},{:.6},{:.6},{:.1}\n",
             h.epoch, h.train_loss, h.validation_loss, h.seconds
@@ -399,7 +715,7 @@ pub fn train_dope(
     let validation_losses: Vec<f64> = history.iter().map(|h| h.validation_loss).collect();
     training_curves(
         &out.join("training_curve.png"),
-        &format!("DOPE-contract network, {}", config.object),
+        &naming.title,
         &[
             Series {
                 name: "train loss",
@@ -412,7 +728,19 @@ pub fn train_dope(
         ],
         &[],
     )?;
-    Ok((manifest, history))
+    Ok(SavedNetwork {
+        parameters,
+        onnx_sha256: sha256_file(&onnx_path)?,
+        onnx_file: onnx_file.into(),
+        weights_file: weights_file.into(),
+    })
+}
+
+fn write_manifest(out: &Path, manifest: &impl Serialize) -> Result<()> {
+    let manifest_path = out.join("manifest.json");
+    let text =
+        serde_json::to_string_pretty(manifest).map_err(|e| ModelError::Invalid(e.to_string()))?;
+    std::fs::write(&manifest_path, text).map_err(|e| ModelError::io(&manifest_path, e))
 }
 
 #[cfg(test)]

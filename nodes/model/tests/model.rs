@@ -239,8 +239,17 @@ fn every_shipped_config_parses() {
             .and_then(|p| p.file_name())
             .is_some_and(|n| n == "vision")
         {
-            manigraph_model::vision_train::DopeTrainConfig::from_yaml_file(&f)
-                .unwrap_or_else(|e| panic!("{e}"));
+            // hand_*.yaml train the hand keypoint network, the others DOPE networks.
+            if f.file_name()
+                .and_then(|n| n.to_str())
+                .is_some_and(|n| n.starts_with("hand_"))
+            {
+                manigraph_model::vision_train::HandTrainConfig::from_yaml_file(&f)
+                    .unwrap_or_else(|e| panic!("{e}"));
+            } else {
+                manigraph_model::vision_train::DopeTrainConfig::from_yaml_file(&f)
+                    .unwrap_or_else(|e| panic!("{e}"));
+            }
         } else {
             TrainConfig::from_yaml_file(&f).unwrap_or_else(|e| panic!("{e}"));
         }

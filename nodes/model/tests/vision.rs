@@ -4,14 +4,25 @@
 
 use manigraph_model::tch::{Device, Kind, Tensor, nn::VarStore};
 use manigraph_model::vision::{MapNet, MapNetConfig};
-use manigraph_model::vision_train::{DopeTrainConfig, train_dope};
+use manigraph_model::vision_train::{
+    DopeTrainConfig, HandTrainConfig, hand_heatmap_targets, train_dope, train_hand,
+};
 use manigraph_perception::onnx::{OnnxRuntime, runtime_library};
 
 #[test]
 fn onnx_export_equals_tch() {
+    assert_export_equals_tch(&MapNetConfig::dope_small(), &["belief", "affinity"]);
+}
+
+#[test]
+fn hand_network_onnx_export_equals_tch() {
+    assert_export_equals_tch(&MapNetConfig::openpose_hand_small(), &["heatmaps"]);
+}
+
+fn assert_export_equals_tch(config: &MapNetConfig, heads: &[&str]) {
     manigraph_model::tch::manual_seed(3);
     let vs = VarStore::new(Device::Cpu);
-    let net = MapNet::new(&vs.root(), &MapNetConfig::dope_small());
+    let net = MapNet::new(&vs.root(), config);
     let input = Tensor::randn([1, 3, 48, 64], (Kind::Float, Device::Cpu));
     let ours = net.forward(&input);
     let dir = tempfile::tempdir().expect("tempdir");
@@ -25,7 +36,8 @@ fn onnx_export_equals_tch() {
     let mut network = runtime.network(&path).expect("loads");
     let values = Vec::<f32>::try_from(input.flatten(0, -1)).expect("floats");
     let outputs = network.run(&[1, 3, 48, 64], &values).expect("runs");
-    for (name, tch_out) in ["belief", "affinity"].iter().zip(&ours) {
+    assert_eq!(outputs.len(), heads.len());
+    for (name, tch_out) in heads.iter().zip(&ours) {
         let ort_out = outputs
             .iter()
             .find(|o| o.name == *name)
@@ -81,9 +93,70 @@ fn tiny_training_lowers_the_loss_and_writes_the_model() {
     ] {
         assert!(dir.path().join(file).is_file(), "{file} missing");
     }
-    assert_eq!(manifest.stride, 8);
+    assert_eq!(manifest.trained.stride, 8);
     let expected_cm = [7.0, 7.0, 6.0];
     for (got, want) in manifest.dimensions_cm.iter().zip(expected_cm) {
         assert!((got - want).abs() < 1e-9, "{:?}", manifest.dimensions_cm);
     }
+}
+
+#[test]
+fn tiny_hand_training_lowers_the_loss_and_writes_the_model() {
+    let config = HandTrainConfig {
+        input_size: 96,
+        train_samples: 24,
+        validation_samples: 8,
+        epochs: 4,
+        batch_size: 8,
+        learning_rate: 3e-3,
+        ..HandTrainConfig::default()
+    };
+    let dir = tempfile::tempdir().expect("tempdir");
+    let (manifest, history) = train_hand(&config, dir.path()).expect("trains");
+    assert_eq!(history.len(), 4);
+    assert!(history[3].train_loss < history[0].train_loss, "{history:?}");
+    for file in [
+        "manifest.json",
+        "model.onnx",
+        "weights.safetensors",
+        "training_curve.png",
+    ] {
+        assert!(dir.path().join(file).is_file(), "{file} missing");
+    }
+    assert_eq!(manifest.trained.outputs, vec![("heatmaps".to_owned(), 22)]);
+    assert_eq!(manifest.trained.stride, 8);
+    // A config whose input the stride does not divide is refused, naming the size.
+    let odd = HandTrainConfig {
+        input_size: 100,
+        ..config
+    };
+    let error = train_hand(&odd, dir.path()).expect_err("refused");
+    assert!(error.to_string().contains("100"), "{error}");
+}
+
+#[test]
+fn hand_targets_peak_at_the_keypoints_with_openpose_background() {
+    let mut keypoints = vec![None; 21];
+    keypoints[0] = Some([20.0, 12.0]);
+    keypoints[8] = Some([4.0, 36.0]);
+    let (h, w) = (6, 4);
+    let maps = hand_heatmap_targets(&keypoints, h, w, 8.0);
+    let plane = h * w;
+    assert_eq!(maps.len(), 22 * plane);
+    // Keypoint 0 at pixel (20, 12): cell (row 1, col 2) holds the peak (its centre
+    // (20, 12) exactly).
+    let wrist = &maps[..plane];
+    let best = (0..plane)
+        .max_by(|&a, &b| wrist[a].total_cmp(&wrist[b]))
+        .expect("cells");
+    assert_eq!((best / w, best % w), (1, 2));
+    assert!((wrist[best] - 1.0).abs() < 1e-6);
+    // Unlabelled keypoints stay empty; the background is 1 - the largest keypoint value.
+    assert!(maps[plane..2 * plane].iter().all(|&v| v == 0.0));
+    let background = &maps[21 * plane..];
+    assert!(background[best].abs() < 1e-6);
+    assert!(
+        (background[5 * w + 3] - 1.0).abs() < 0.05,
+        "far from both keypoints"
+    );
 }

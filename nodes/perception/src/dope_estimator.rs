@@ -13,8 +13,10 @@ use manigraph_msgs::{
 };
 use serde::{Deserialize, Serialize};
 
+use crate::depth_refine::{DepthRefineConfig, refine_along_ray};
 use crate::dope::{DopeConfig, Maps, detect_cuboids, solve_pose};
-use crate::geometry::Intrinsics;
+use crate::geometry::{Intrinsics, OrientedBox};
+use crate::hand::DepthImage;
 use crate::onnx::{OnnxError, OnnxNetwork, OnnxRuntime};
 
 /// YCB object dimensions (cm, x / y / z) from DOPE's configuration.
@@ -50,6 +52,16 @@ pub struct DopeEstimatorConfig {
     /// Images are resized to this height first (DOPE's ROS node: 400).
     pub input_height: u32,
     pub postprocess: DopeConfig,
+    /// Slide each pose along its viewing ray onto the aligned depth (RGB-D); off: the
+    /// colour-only DOPE pose.
+    pub depth_refinement: DepthRefineConfig,
+    /// Detections scoring below this (the centroid's belief) are dropped (0: DOPE's
+    /// behaviour, every detection the post-processing finds).
+    pub min_score: f32,
+    /// Two objects cannot share space: when two detected boxes (any classes) overlap by
+    /// more than this share of the smaller one's volume (axis-aligned bounds in the camera
+    /// frame), the lower-scoring one is dropped. Unset: no suppression.
+    pub max_overlap: Option<f64>,
 }
 
 impl Default for DopeEstimatorConfig {
@@ -58,8 +70,70 @@ impl Default for DopeEstimatorConfig {
             models: Vec::new(),
             input_height: 400,
             postprocess: DopeConfig::default(),
+            depth_refinement: DepthRefineConfig::default(),
+            min_score: 0.0,
+            max_overlap: None,
         }
     }
+}
+
+/// Axis-aligned bounds `[min, max]` of a box's corners.
+fn bounds(object: &OrientedBox) -> [[f64; 3]; 2] {
+    let mut lo = [f64::INFINITY; 3];
+    let mut hi = [f64::NEG_INFINITY; 3];
+    for p in object.cuboid_points() {
+        for i in 0..3 {
+            lo[i] = lo[i].min(p[i]);
+            hi[i] = hi[i].max(p[i]);
+        }
+    }
+    [lo, hi]
+}
+
+/// Intersection volume of two boxes' bounds over the smaller bounds' volume.
+pub fn overlap_of_smaller(a: &OrientedBox, b: &OrientedBox) -> f64 {
+    let ([alo, ahi], [blo, bhi]) = (bounds(a), bounds(b));
+    let volume =
+        |lo: [f64; 3], hi: [f64; 3]| (0..3).map(|i| (hi[i] - lo[i]).max(0.0)).product::<f64>();
+    let inter_lo = [0, 1, 2].map(|i| alo[i].max(blo[i]));
+    let inter_hi = [0, 1, 2].map(|i| ahi[i].min(bhi[i]));
+    let smaller = volume(alo, ahi).min(volume(blo, bhi));
+    if smaller <= 0.0 {
+        0.0
+    } else {
+        volume(inter_lo, inter_hi) / smaller
+    }
+}
+
+/// Drops, of every two detections overlapping by more than `max_overlap`, the lower-scoring
+/// one (greedy from the best score; the survivors keep their order).
+fn suppress_overlaps(objects: Vec<ObjectPose>, max_overlap: f64) -> Vec<ObjectPose> {
+    let boxed: Vec<Option<OrientedBox>> = objects
+        .iter()
+        .map(|o| OrientedBox::from_pose(&o.pose, &o.dimensions))
+        .collect();
+    let mut order: Vec<usize> = (0..objects.len()).collect();
+    order.sort_by(|&a, &b| objects[b].score.total_cmp(&objects[a].score));
+    let mut kept: Vec<usize> = Vec::new();
+    for i in order {
+        let clashes = kept.iter().any(|&k| match (&boxed[i], &boxed[k]) {
+            (Some(a), Some(b)) => overlap_of_smaller(a, b) > max_overlap,
+            _ => false,
+        });
+        if !clashes {
+            kept.push(i);
+        }
+    }
+    kept.sort_unstable();
+    let mut keep = vec![false; objects.len()];
+    for k in kept {
+        keep[k] = true;
+    }
+    objects
+        .into_iter()
+        .zip(keep)
+        .filter_map(|(o, k)| k.then_some(o))
+        .collect()
 }
 
 #[derive(Debug, thiserror::Error)]
@@ -212,6 +286,18 @@ impl DopeEstimator {
         image: &Image,
         camera: &Intrinsics,
     ) -> Result<ObjectPoseArray, DopeEstimatorError> {
+        self.process_with_depth(image, camera, None)
+    }
+
+    /// As [`Self::process`], each pose refined on `depth` (aligned to `image`) when
+    /// `depth_refinement.enabled`; a pose the depth cannot confirm stays as found.
+    pub fn process_with_depth(
+        &mut self,
+        image: &Image,
+        camera: &Intrinsics,
+        depth: Option<&DepthImage<'_>>,
+    ) -> Result<ObjectPoseArray, DopeEstimatorError> {
+        let refine = self.config.depth_refinement.clone();
         let input = preprocess(image, self.config.input_height)?;
         let mut objects = Vec::new();
         for model in &mut self.models {
@@ -247,7 +333,11 @@ impl DopeEstimator {
                 class: class.clone(),
                 message: e.to_string(),
             })?;
-            for (k, mut detection) in detections.into_iter().enumerate() {
+            let mut k = 0;
+            for mut detection in detections {
+                if detection.score < self.config.min_score {
+                    continue;
+                }
                 // Undo the resize: network pixels -> image pixels.
                 for point in detection.points.iter_mut().flatten() {
                     *point = [point[0] / input.scale, point[1] / input.scale];
@@ -256,7 +346,17 @@ impl DopeEstimator {
                     continue;
                 };
                 let q = pose.quaternion();
-                let [x, y, z] = pose.translation;
+                let [mut x, mut y, mut z] = pose.translation;
+                if let (true, Some(depth)) = (refine.enabled, depth) {
+                    let found = OrientedBox {
+                        center: [x, y, z],
+                        rotation: q,
+                        size: model.size_m,
+                    };
+                    if let Some(r) = refine_along_ray(&found, depth, camera, &refine) {
+                        [x, y, z] = r.refined.center;
+                    }
+                }
                 objects.push(ObjectPose {
                     class_name: class.clone(),
                     instance_id: format!("{class}_{k}"),
@@ -284,7 +384,11 @@ impl DopeEstimator {
                         .collect(),
                     score: detection.score,
                 });
+                k += 1;
             }
+        }
+        if let Some(max_overlap) = self.config.max_overlap {
+            objects = suppress_overlaps(objects, max_overlap);
         }
         Ok(ObjectPoseArray {
             header: image.header.clone(),
@@ -337,5 +441,62 @@ pub fn empty_result(header: Header) -> ObjectPoseArray {
     ObjectPoseArray {
         header,
         objects: Vec::new(),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn pose(class: &str, x: f64, size: f64, score: f32) -> ObjectPose {
+        ObjectPose {
+            class_name: class.into(),
+            instance_id: format!("{class}_0"),
+            pose: Pose {
+                position: Point { x, y: 0.0, z: 0.6 },
+                orientation: Quaternion {
+                    x: 0.0,
+                    y: 0.0,
+                    z: 0.0,
+                    w: 1.0,
+                },
+            },
+            dimensions: Vector3 {
+                x: size,
+                y: size,
+                z: size,
+            },
+            projected_cuboid: Vec::new(),
+            score,
+        }
+    }
+
+    #[test]
+    fn overlapping_detections_keep_the_best_scoring_one() {
+        let a = OrientedBox::from_pose(
+            &pose("a", 0.0, 0.1, 1.0).pose,
+            &pose("a", 0.0, 0.1, 1.0).dimensions,
+        )
+        .expect("valid");
+        let b = OrientedBox {
+            center: [0.05, 0.0, 0.6],
+            ..a
+        };
+        // Half of each 10 cm cube lies in the other.
+        assert!((overlap_of_smaller(&a, &b) - 0.5).abs() < 1e-9);
+        let kept = suppress_overlaps(
+            vec![
+                pose("box", 0.0, 0.07, 0.9),
+                pose("cup", 0.01, 0.09, 0.3),
+                pose("cup", 0.3, 0.09, 0.2),
+            ],
+            0.3,
+        );
+        let kept: Vec<(&str, f32)> = kept
+            .iter()
+            .map(|o| (o.class_name.as_str(), o.score))
+            .collect();
+        // The phantom cup inside the box goes; the cup elsewhere stays, order kept.
+        assert_eq!(kept, vec![("box", 0.9), ("cup", 0.2)]);
     }
 }

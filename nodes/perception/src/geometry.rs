@@ -1,5 +1,5 @@
 //! Oriented boxes in the camera frame (OpenCV: x right, y down, z forward), their DOPE
-//! cuboid corners and pinhole projection.
+//! cuboid corners, ray entry and pinhole projection.
 
 use manigraph_msgs::{Pose, Vector3};
 
@@ -80,6 +80,33 @@ impl OrientedBox {
             rotation: [q.x / norm, q.y / norm, q.z / norm, q.w / norm],
             size: [size.x, size.y, size.z],
         })
+    }
+
+    /// How far along the ray from the camera centre through `direction` the ray enters the
+    /// box (in units of `direction`: with `direction.z = 1`, the camera-frame depth of the
+    /// hit); `None` when it misses or the box is behind.
+    pub fn ray_entry(&self, direction: [f64; 3]) -> Option<f64> {
+        let [x, y, z, w] = self.rotation;
+        let inverse = [-x, -y, -z, w];
+        let d = rotate(inverse, direction);
+        let o = rotate(inverse, self.center.map(|c| -c));
+        let (mut near, mut far) = (f64::NEG_INFINITY, f64::INFINITY);
+        for i in 0..3 {
+            let half = self.size[i] / 2.0;
+            if d[i].abs() < 1e-12 {
+                if o[i].abs() > half {
+                    return None;
+                }
+                continue;
+            }
+            let (t0, t1) = ((-half - o[i]) / d[i], (half - o[i]) / d[i]);
+            near = near.max(t0.min(t1));
+            far = far.min(t0.max(t1));
+            if near > far {
+                return None;
+            }
+        }
+        (near > 0.0).then_some(near)
     }
 
     /// The 8 corners in DOPE's order (0 = +x -y +z front-top-right, 1 front-top-left,

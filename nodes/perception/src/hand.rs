@@ -132,6 +132,29 @@ pub struct DepthImage<'a> {
     pub height: usize,
 }
 
+/// Depth values of a 16UC1 image (little- or big-endian as it says).
+pub fn depth_values(image: &manigraph_msgs::Image) -> Option<Vec<u16>> {
+    let (w, h) = (image.width as usize, image.height as usize);
+    if image.encoding != "16UC1"
+        || (image.step as usize) < 2 * w
+        || image.data.len() < image.step as usize * h
+    {
+        return None;
+    }
+    let mut out = Vec::with_capacity(w * h);
+    for row in image.data.chunks_exact(image.step as usize).take(h) {
+        for pair in row[..2 * w].chunks_exact(2) {
+            let bytes = [pair[0], pair[1]];
+            out.push(if image.is_bigendian != 0 {
+                u16::from_be_bytes(bytes)
+            } else {
+                u16::from_le_bytes(bytes)
+            });
+        }
+    }
+    Some(out)
+}
+
 /// Mean valid depth inside `image_box` (metres), and the camera-frame point of the box
 /// centre at that depth. `None` when no pixel in the box has a reading.
 pub fn hand_position(
@@ -160,6 +183,54 @@ pub fn hand_position(
     }
     let z = sum as f64 / count as f64 / 1000.0;
     Some(camera.back_project((x0 + x1) / 2.0, (y0 + y1) / 2.0, z))
+}
+
+/// The median depth read at the keypoints (each the nearest reading in a 3 x 3 window:
+/// a keypoint on a finger's edge may see the table beside it) back-projected at the box
+/// centre, then moved `surface_to_center_m` further along the viewing ray (depth sees the
+/// hand's surface; the hand's centre lies behind it). `None` without readings.
+pub fn keypoint_hand_position(
+    depth: &DepthImage<'_>,
+    keypoints: &[Option<Keypoint>],
+    image_box: [f64; 4],
+    camera: &Intrinsics,
+    surface_to_center_m: f64,
+) -> Option<[f64; 3]> {
+    if depth.data.len() != depth.width * depth.height || depth.width == 0 {
+        return None;
+    }
+    let mut readings: Vec<u16> = keypoints
+        .iter()
+        .flatten()
+        .filter_map(|k| {
+            let (col, row) = (k.x.floor() as i64, k.y.floor() as i64);
+            let mut nearest: Option<u16> = None;
+            for r in row - 1..=row + 1 {
+                for c in col - 1..=col + 1 {
+                    if r < 0 || c < 0 || r >= depth.height as i64 || c >= depth.width as i64 {
+                        continue;
+                    }
+                    let d = depth.data[r as usize * depth.width + c as usize];
+                    if d > 0 && nearest.is_none_or(|n| d < n) {
+                        nearest = Some(d);
+                    }
+                }
+            }
+            nearest
+        })
+        .collect();
+    if readings.is_empty() {
+        return None;
+    }
+    readings.sort_unstable();
+    let z = f64::from(readings[readings.len() / 2]) / 1000.0;
+    let [x0, y0, x1, y1] = image_box;
+    let surface = camera.back_project((x0 + x1) / 2.0, (y0 + y1) / 2.0, z);
+    let norm = surface.iter().map(|v| v * v).sum::<f64>().sqrt();
+    if norm <= 0.0 {
+        return Some(surface);
+    }
+    Some(surface.map(|v| v + v / norm * surface_to_center_m))
 }
 
 /// OpenPose-layout heatmaps (22 channels, the last one background left at 0) with a
@@ -256,6 +327,49 @@ mod tests {
             ),
             None
         );
+    }
+
+    #[test]
+    fn keypoint_depth_ignores_the_background_between_fingers() {
+        let camera = Intrinsics {
+            fx: 500.0,
+            fy: 500.0,
+            cx: 50.0,
+            cy: 50.0,
+        };
+        // Table at 900 mm; two thin "fingers" at 600 mm, keypoints on their edges.
+        let (w, h) = (100usize, 100usize);
+        let mut depth = vec![900u16; w * h];
+        for r in 30..70 {
+            for c in [40usize, 41, 60, 61] {
+                depth[r * w + c] = 600;
+            }
+        }
+        let image = DepthImage {
+            data: &depth,
+            width: w,
+            height: h,
+        };
+        let keypoints: Vec<Option<Keypoint>> = (0..8)
+            .map(|i| {
+                Some(Keypoint {
+                    x: if i % 2 == 0 { 42.2 } else { 59.5 },
+                    y: 32.0 + 5.0 * i as f64,
+                    score: 1.0,
+                })
+            })
+            .collect();
+        let image_box = [30.0, 30.0, 70.0, 70.0];
+        let p =
+            keypoint_hand_position(&image, &keypoints, image_box, &camera, 0.0).expect("readings");
+        assert!((p[2] - 0.6).abs() < 1e-9, "{p:?}");
+        // The box mean mixes in the table.
+        let mean = hand_position(&image, image_box, &camera).expect("readings");
+        assert!(mean[2] > 0.85);
+        // Moved 1 cm along the ray through the box centre (the optical axis here).
+        let behind =
+            keypoint_hand_position(&image, &keypoints, image_box, &camera, 0.01).expect("readings");
+        assert!((behind[2] - 0.61).abs() < 1e-9 && behind[0].abs() < 1e-9);
     }
 
     #[test]

@@ -15,6 +15,7 @@ use serde::{Deserialize, Serialize};
 use crate::geometry::Intrinsics;
 use crate::hand::{
     DepthImage, Heatmaps, KEYPOINTS, Keypoint, hand_position, heatmap_keypoints, keypoint_box,
+    keypoint_hand_position,
 };
 use crate::onnx::{OnnxError, OnnxNetwork, OnnxRuntime};
 
@@ -75,6 +76,21 @@ pub struct HandBoxConfig {
     pub min_keypoints: usize,
     /// Pixels added around the keypoints.
     pub padding_px: f64,
+    /// Where the hand's depth is read.
+    pub depth_from: HandDepthSource,
+    /// With `depth_from: keypoints`: how far behind the seen surface the reported hand
+    /// centre lies, along the viewing ray (metres; about half the hand's thickness).
+    pub surface_to_center_m: f64,
+}
+
+/// How `hand_box` reads the hand's depth.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum HandDepthSource {
+    /// The mean valid depth inside the box (includes the background seen between fingers).
+    BoxMean,
+    /// The median depth at the keypoints (the hand's own surface).
+    Keypoints,
 }
 
 impl Default for HandBoxConfig {
@@ -82,6 +98,8 @@ impl Default for HandBoxConfig {
         Self {
             min_keypoints: 5,
             padding_px: 8.0,
+            depth_from: HandDepthSource::Keypoints,
+            surface_to_center_m: 0.0,
         }
     }
 }
@@ -544,7 +562,12 @@ pub fn hand_detection(
         image_size,
     );
     let position = match (found, depth, camera) {
-        (Some(b), Some(d), Some(c)) => hand_position(d, b, c),
+        (Some(b), Some(d), Some(c)) => match config.depth_from {
+            HandDepthSource::BoxMean => hand_position(d, b, c),
+            HandDepthSource::Keypoints => {
+                keypoint_hand_position(d, keypoints, b, c, config.surface_to_center_m)
+            }
+        },
         _ => None,
     };
     let scores: Vec<f32> = keypoints.iter().flatten().map(|k| k.score).collect();

@@ -6,6 +6,7 @@
 
 pub mod compare;
 pub mod detections;
+pub mod hand_model;
 pub mod probe;
 pub mod render;
 pub mod scene;
@@ -20,6 +21,8 @@ pub use probe::{PipelineProbe, ProbeReport};
 pub use render::{RenderStyle, RenderedFrame, render_frame, render_styled};
 pub use scene::{Camera, Entity, OBJECT_MODELS, ObjectModel, SceneState, object_model};
 pub use script::{ACTIONS, Demonstration, demonstration};
-pub use training::{TrainingSample, symmetric_equivalents, training_sample};
+pub use training::{
+    HandSample, TrainingSample, hand_training_sample, symmetric_equivalents, training_sample,
+};
 pub use truth::{DemoTruth, FrameTruth, TruthError, frame_truth};
 pub use writer::{BagWriterError, write_realsense_bag};

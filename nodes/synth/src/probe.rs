@@ -1,5 +1,5 @@
 //! What a pipeline run produced, seen from outside: scene graphs scored against the
-//! ground truth, keyframes, predictions (one is due per window of W keyframes), and the
+//! ground truth (instances matched to the true ones by position), keyframes, predictions (one is due per window of W keyframes), and the
 //! latency from a colour image's arrival to the arrival of the graph and the prediction
 //! with its capture stamp.
 
@@ -9,8 +9,12 @@ use std::time::Instant;
 use manigraph_msgs::{ActionPrediction, SceneGraph};
 use serde::Serialize;
 
-use crate::compare::{Agreement, graph_matches};
+use crate::compare::{Agreement, match_by_position, relation_differences};
 use crate::truth::DemoTruth;
+
+/// Graph instances are matched to true ones within this distance (detectors number
+/// same-class instances their own way).
+const MATCH_DISTANCE_M: f64 = 0.10;
 
 /// Percentiles of a set of latencies (microseconds).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
@@ -51,6 +55,10 @@ pub struct ProbeReport {
     pub graphs: usize,
     /// Graphs whose touching relations equal the truth of their frame.
     pub relations: Agreement,
+    /// Over the graphs: how often each true touching pair was missing, and each pair the
+    /// truth does not have was there.
+    pub missing_pairs: BTreeMap<String, usize>,
+    pub extra_pairs: BTreeMap<String, usize>,
     /// Graphs with no truth frame at their stamp.
     pub graphs_without_truth: usize,
     pub keyframes: usize,
@@ -69,10 +77,12 @@ pub struct ProbeReport {
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct ObjectScore {
     pub instance_id: String,
-    /// Graphs with a truth frame.
+    /// Graphs with a truth frame in which the instance is visible (at least one pixel).
     pub frames: usize,
     /// Of those, graphs that contain this instance.
     pub found: usize,
+    /// Graphs that contain the instance while it is out of view or hidden.
+    pub found_while_hidden: usize,
     /// Distance of its graph position from the truth (cm), over the graphs that have it.
     pub position_error_cm_median: Option<f64>,
     pub position_error_cm_p90: Option<f64>,
@@ -81,6 +91,7 @@ pub struct ObjectScore {
 #[derive(Debug, Clone, Default)]
 struct ObjectTally {
     frames: usize,
+    found_while_hidden: usize,
     errors_cm: Vec<f64>,
 }
 
@@ -95,6 +106,8 @@ pub struct PipelineProbe {
     images: usize,
     graphs: usize,
     relations: Agreement,
+    missing_pairs: BTreeMap<String, usize>,
+    extra_pairs: BTreeMap<String, usize>,
     graphs_without_truth: usize,
     keyframes: usize,
     predictions: Vec<PredictionSeen>,
@@ -118,6 +131,8 @@ impl PipelineProbe {
             images: 0,
             graphs: 0,
             relations: Agreement::default(),
+            missing_pairs: BTreeMap::new(),
+            extra_pairs: BTreeMap::new(),
             graphs_without_truth: 0,
             keyframes: 0,
             predictions: Vec::new(),
@@ -148,18 +163,30 @@ impl PipelineProbe {
         if let Some(truth) = &self.truth {
             match truth.frame_at(stamp) {
                 Some(frame) => {
-                    self.relations.add(graph_matches(graph, frame));
+                    let (missing, extra) = relation_differences(graph, frame, MATCH_DISTANCE_M);
+                    self.relations.add(missing.is_empty() && extra.is_empty());
+                    for pair in missing {
+                        *self.missing_pairs.entry(pair.join("-")).or_default() += 1;
+                    }
+                    for pair in extra {
+                        *self.extra_pairs.entry(pair.join("-")).or_default() += 1;
+                    }
+                    let names = match_by_position(graph, frame, MATCH_DISTANCE_M);
                     for true_box in frame.objects.iter().chain([&frame.hand]) {
                         let tally = self
                             .objects
                             .entry(true_box.instance_id.clone())
                             .or_default();
-                        tally.frames += 1;
-                        if let Some(seen) = graph
+                        let seen = graph
                             .objects
                             .iter()
-                            .find(|o| o.instance_id == true_box.instance_id)
-                        {
+                            .find(|o| names.get(&o.instance_id) == Some(&true_box.instance_id));
+                        if true_box.visible_pixels == 0 {
+                            tally.found_while_hidden += usize::from(seen.is_some());
+                            continue;
+                        }
+                        tally.frames += 1;
+                        if let Some(seen) = seen {
                             let p = &seen.pose.position;
                             let [x, y, z] = true_box.position;
                             tally
@@ -208,6 +235,8 @@ impl PipelineProbe {
             images: self.images,
             graphs: self.graphs,
             relations: self.relations,
+            missing_pairs: self.missing_pairs.clone(),
+            extra_pairs: self.extra_pairs.clone(),
             graphs_without_truth: self.graphs_without_truth,
             keyframes: self.keyframes,
             window: self.window,
@@ -226,6 +255,7 @@ impl PipelineProbe {
                         instance_id: id.clone(),
                         frames: tally.frames,
                         found: errors.len(),
+                        found_while_hidden: tally.found_while_hidden,
                         position_error_cm_median: quantile(&errors, 0.5),
                         position_error_cm_p90: quantile(&errors, 0.9),
                     }

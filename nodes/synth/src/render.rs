@@ -5,6 +5,7 @@
 use manigraph_perception::geometry::OrientedBox;
 use nalgebra::{UnitQuaternion, Vector3};
 
+use crate::hand_model::camera_parts;
 use crate::scene::{Camera, Entity, SceneState, camera_box};
 
 /// Half extents of the table top (world x, y; metres) around its centre.
@@ -56,6 +57,11 @@ pub struct RenderedFrame {
 }
 
 struct CastBox {
+    /// The entity it belongs to (the hand has several boxes).
+    owner: usize,
+    /// Pixel rectangle `[u0, v0, u1, v1]` (inclusive) that holds its projection: pixels
+    /// outside skip the slab test.
+    pixels: [usize; 4],
     /// Camera -> box rotation (the transpose of the box's rotation).
     to_local: UnitQuaternion<f64>,
     from_local: UnitQuaternion<f64>,
@@ -65,12 +71,14 @@ struct CastBox {
 }
 
 impl CastBox {
-    fn new(b: &OrientedBox, entity: &Entity) -> Self {
+    fn new(b: &OrientedBox, entity: &Entity, owner: usize, camera: &Camera) -> Self {
         let [x, y, z, w] = b.rotation;
         let from_local = UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(w, x, y, z));
         let to_local = from_local.inverse();
         let centre = Vector3::from(b.center);
         Self {
+            owner,
+            pixels: pixel_bounds(b, &from_local, camera),
             origin_local: to_local * (-centre),
             to_local,
             from_local,
@@ -119,6 +127,45 @@ impl CastBox {
     }
 }
 
+/// The pixel rectangle around a box's projected corners (the whole image when a corner is
+/// behind the camera), one pixel of slack for rounding.
+fn pixel_bounds(b: &OrientedBox, rotation: &UnitQuaternion<f64>, camera: &Camera) -> [usize; 4] {
+    let whole = [0, 0, camera.width as usize, camera.height as usize];
+    let (mut u0, mut v0, mut u1, mut v1) = (
+        f64::INFINITY,
+        f64::INFINITY,
+        f64::NEG_INFINITY,
+        f64::NEG_INFINITY,
+    );
+    for corner in 0..8 {
+        let sign = |bit: usize| if corner & bit == 0 { -0.5 } else { 0.5 };
+        let local = Vector3::new(
+            sign(1) * b.size[0],
+            sign(2) * b.size[1],
+            sign(4) * b.size[2],
+        );
+        let p = Vector3::from(b.center) + rotation * local;
+        if p.z <= 1e-6 {
+            return whole;
+        }
+        let (u, v) = (
+            camera.fx * p.x / p.z + camera.cx,
+            camera.fy * p.y / p.z + camera.cy,
+        );
+        u0 = u0.min(u);
+        v0 = v0.min(v);
+        u1 = u1.max(u);
+        v1 = v1.max(v);
+    }
+    let clip = |value: f64, limit: u32| value.clamp(0.0, f64::from(limit)) as usize;
+    [
+        clip(u0.floor() - 1.0, camera.width),
+        clip(v0.floor() - 1.0, camera.height),
+        clip(u1.ceil() + 1.0, camera.width),
+        clip(v1.ceil() + 1.0, camera.height),
+    ]
+}
+
 fn shade(color: [f64; 3], normal: &Vector3<f64>, light: &Vector3<f64>, ambient: f64) -> [u8; 3] {
     let lambert = normal.dot(light).max(0.0);
     let k = ambient + (1.0 - ambient) * lambert;
@@ -137,11 +184,23 @@ pub fn render_styled(
     state: &SceneState,
     style: &RenderStyle,
 ) -> RenderedFrame {
-    let boxes: Vec<CastBox> = entities
-        .iter()
-        .zip(&state.placements)
-        .map(|(entity, placement)| CastBox::new(&camera_box(camera, entity, placement), entity))
-        .collect();
+    let mut boxes = Vec::with_capacity(entities.len() + 16);
+    for (owner, (entity, placement)) in entities.iter().zip(&state.placements).enumerate() {
+        // The articulated hand replaces the hand's cuboid (always the last entity).
+        match &state.hand_pose {
+            Some(pose) if owner + 1 == entities.len() && entity.class_name == "hand" => {
+                for part in camera_parts(camera, placement, pose) {
+                    boxes.push(CastBox::new(&part, entity, owner, camera));
+                }
+            }
+            _ => boxes.push(CastBox::new(
+                &camera_box(camera, entity, placement),
+                entity,
+                owner,
+                camera,
+            )),
+        }
+    }
     let rotation = camera.rotation();
     let to_world = rotation.inverse();
     let eye = Vector3::from(camera.eye);
@@ -160,11 +219,19 @@ pub fn render_styled(
                 1.0,
             );
             let mut best: Option<(f64, [u8; 3], Option<usize>)> = None;
-            for (i, b) in boxes.iter().enumerate() {
+            for b in &boxes {
+                let [u0, v0, u1, v1] = b.pixels;
+                if u < u0 || u > u1 || v < v0 || v > v1 {
+                    continue;
+                }
                 if let Some((t, normal)) = b.hit(&direction)
                     && best.is_none_or(|(bt, _, _)| t < bt)
                 {
-                    best = Some((t, shade(b.color, &normal, &light, style.ambient), Some(i)));
+                    best = Some((
+                        t,
+                        shade(b.color, &normal, &light, style.ambient),
+                        Some(b.owner),
+                    ));
                 }
             }
             // The table top (world z = 0): depth along the ray equals camera z since the
@@ -240,6 +307,7 @@ mod tests {
                 position: [0.0, 0.0, 0.05],
                 yaw: 0.3,
             }],
+            hand_pose: None,
         };
         let frame = render_frame(&camera, &[entity], &state);
         let centre = 24 * 64 + 32;
@@ -249,5 +317,42 @@ mod tests {
         // The table around the box: 500 mm.
         assert_eq!(frame.depth_mm[2 * 64 + 2] / 10, 50);
         assert!(frame.visible_pixels[0] > 50);
+    }
+
+    #[test]
+    fn the_articulated_hand_draws_fingers_inside_its_cuboid() {
+        let camera = Camera::default_for(320, 240);
+        let hand = Entity {
+            instance_id: "hand_0".into(),
+            class_name: "hand".into(),
+            size: crate::script::HAND_SIZE,
+            color: [224, 172, 140],
+        };
+        let placement = Placement {
+            position: [0.0, 0.05, 0.1],
+            yaw: 0.4,
+        };
+        let cuboid = SceneState {
+            placements: vec![placement],
+            hand_pose: None,
+        };
+        let articulated = SceneState {
+            hand_pose: Some(crate::hand_model::HandPose::RELAXED),
+            ..cuboid.clone()
+        };
+        let solid = render_frame(&camera, std::slice::from_ref(&hand), &cuboid);
+        let fingers = render_frame(&camera, std::slice::from_ref(&hand), &articulated);
+        // Fewer hand pixels (gaps between the fingers, shorter fingertips) but most of them.
+        let (a, b) = (fingers.visible_pixels[0], solid.visible_pixels[0]);
+        assert!(a < b && a * 2 > b, "articulated {a} vs cuboid {b}");
+        // The table shows through between the fingers: some pixels of the cuboid's
+        // silhouette read the table's depth in the articulated frame.
+        let through = solid
+            .depth_mm
+            .iter()
+            .zip(&fingers.depth_mm)
+            .filter(|(s, f)| **f > **s + 50)
+            .count();
+        assert!(through > 0);
     }
 }

@@ -6,6 +6,8 @@ use manigraph_perception::geometry::{Intrinsics, OrientedBox};
 use nalgebra::{Matrix3, Rotation3, UnitQuaternion, Vector3};
 use serde::{Deserialize, Serialize};
 
+use crate::hand_model::HandPose;
+
 /// A pinhole camera (no distortion) at `eye` looking at `target`, world z up.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -186,6 +188,9 @@ pub struct Placement {
 #[derive(Debug, Clone, PartialEq)]
 pub struct SceneState {
     pub placements: Vec<Placement>,
+    /// The hand's articulation: drawn as palm and fingers when set, as its cuboid when not
+    /// (the DOPE training images' occluder).
+    pub hand_pose: Option<HandPose>,
 }
 
 /// An entity's box in the camera frame.

@@ -4,6 +4,7 @@
 
 use nalgebra::Vector3;
 
+use crate::hand_model::HandPose;
 use crate::scene::{Camera, Entity, Placement, SceneState, object_model};
 
 /// The MANIAC action labels, in the order of the MANIAC vocabulary.
@@ -72,6 +73,8 @@ pub struct Demonstration {
     pub entities: Vec<Entity>,
     tracks: Vec<Track>,
     frames: usize,
+    /// Phases of the hand's slow finger motions (from the seed).
+    hand_phases: [f64; 3],
 }
 
 impl Demonstration {
@@ -89,6 +92,20 @@ impl Demonstration {
         let t = index as f64 / self.fps;
         SceneState {
             placements: self.tracks.iter().map(|track| track.at(t)).collect(),
+            hand_pose: Some(self.hand_pose(t)),
+        }
+    }
+
+    /// The hand's articulation at `t` seconds: fingers flex, fan and the thumb swings
+    /// slowly and independently (curl kept moderate so resting fingertips stay clear of
+    /// the object under the palm).
+    pub fn hand_pose(&self, t: f64) -> HandPose {
+        let wave = |period: f64, phase: f64| (std::f64::consts::TAU * t / period + phase).sin();
+        let [a, b, c] = self.hand_phases;
+        HandPose {
+            curl: 0.3 + 0.2 * wave(2.3, a),
+            spread: 0.45 + 0.35 * wave(3.1, b),
+            thumb: 0.5 + 0.35 * wave(2.7, c),
         }
     }
 }
@@ -325,6 +342,8 @@ impl Choreographer {
 
     fn finish(self, action: &str, seed: u64, fps: f64, camera: Camera) -> Demonstration {
         let frames = (self.t * fps).ceil() as usize + 1;
+        let mut rng = SeededRandom::new(seed ^ 0x4A4D_0F1E);
+        let hand_phases = [(); 3].map(|_| rng.jitter(std::f64::consts::PI));
         Demonstration {
             action: action.into(),
             seed,
@@ -334,6 +353,7 @@ impl Choreographer {
             entities: self.entities,
             tracks: self.tracks,
             frames,
+            hand_phases,
         }
     }
 }

@@ -13,6 +13,7 @@
 use manigraph_perception::geometry::OrientedBox;
 use nalgebra::{Quaternion, UnitQuaternion, Vector3};
 
+use crate::hand_model::{HAND_KEYPOINTS, HandPose, camera_keypoints, project_keypoints};
 use crate::render::{RenderStyle, RenderedFrame, render_styled};
 use crate::scene::{
     Camera, Entity, OBJECT_MODELS, Placement, SceneState, TRAINING_DISTRACTORS, camera_box,
@@ -71,28 +72,8 @@ fn jitter_color(rng: &mut SeededRandom, base: [u8; 3], amount: f64) -> [u8; 3] {
 pub fn training_sample(model: &str, seed: u64, width: u32, height: u32) -> Option<TrainingSample> {
     let spec = object_model(model)?;
     let mut rng = SeededRandom::new(seed ^ 0xD0_0E_5A_11);
-    let mut camera = Camera::default_for(width, height);
-    for axis in 0..3 {
-        camera.eye[axis] += rng.jitter(0.05);
-        camera.target[axis] += rng.jitter(0.04);
-    }
-    let style = RenderStyle {
-        light: [rng.jitter(0.7), rng.jitter(0.7), 1.0],
-        ambient: 0.2 + 0.3 * rng.unit(),
-        table_color: [
-            90.0 + 120.0 * rng.unit(),
-            70.0 + 110.0 * rng.unit(),
-            50.0 + 100.0 * rng.unit(),
-        ],
-        table_grain: 0.12 * rng.unit(),
-        background: [
-            (255.0 * rng.unit()) as u8,
-            (255.0 * rng.unit()) as u8,
-            (255.0 * rng.unit()) as u8,
-        ],
-        pixel_noise: 4.0 * rng.unit(),
-        noise_seed: rng.next_u64(),
-    };
+    let camera = jittered_camera(&mut rng, width, height);
+    let style = random_style(&mut rng);
     let mut entities = vec![Entity {
         instance_id: format!("{model}_0"),
         class_name: model.into(),
@@ -157,7 +138,10 @@ pub fn training_sample(model: &str, seed: u64, width: u32, height: u32) -> Optio
             yaw: rng.jitter(std::f64::consts::PI),
         });
     }
-    let state = SceneState { placements };
+    let state = SceneState {
+        placements,
+        hand_pose: None,
+    };
     let frame = render_styled(&camera, &entities, &state, &style);
     let object = camera_box(&camera, &entities[0], &state.placements[0]);
     let visible_pixels = frame.visible_pixels[0];
@@ -167,6 +151,163 @@ pub fn training_sample(model: &str, seed: u64, width: u32, height: u32) -> Optio
         object,
         visible_pixels,
     })
+}
+
+/// The default camera moved by up to 5 cm and aimed up to 4 cm off (camera pose jitter).
+fn jittered_camera(rng: &mut SeededRandom, width: u32, height: u32) -> Camera {
+    let mut camera = Camera::default_for(width, height);
+    for axis in 0..3 {
+        camera.eye[axis] += rng.jitter(0.05);
+        camera.target[axis] += rng.jitter(0.04);
+    }
+    camera
+}
+
+/// Random light, table colour and grain, background and pixel noise.
+fn random_style(rng: &mut SeededRandom) -> RenderStyle {
+    RenderStyle {
+        light: [rng.jitter(0.7), rng.jitter(0.7), 1.0],
+        ambient: 0.2 + 0.3 * rng.unit(),
+        table_color: [
+            90.0 + 120.0 * rng.unit(),
+            70.0 + 110.0 * rng.unit(),
+            50.0 + 100.0 * rng.unit(),
+        ],
+        table_grain: 0.12 * rng.unit(),
+        background: [
+            (255.0 * rng.unit()) as u8,
+            (255.0 * rng.unit()) as u8,
+            (255.0 * rng.unit()) as u8,
+        ],
+        pixel_noise: 4.0 * rng.unit(),
+        noise_seed: rng.next_u64(),
+    }
+}
+
+/// One training image for the hand keypoint network.
+#[derive(Debug, Clone)]
+pub struct HandSample {
+    pub frame: RenderedFrame,
+    pub camera: Camera,
+    /// The 21 keypoints (OpenPose order) in image pixels; `None` outside the image or
+    /// when the hand is (nearly) hidden or absent.
+    pub keypoints: [Option<[f64; 2]>; HAND_KEYPOINTS],
+    /// Camera-frame centre of the hand's cuboid (what `hand_box` estimates), when present.
+    pub hand_center: Option<[f64; 3]>,
+    /// Pixels where the hand is the nearest surface.
+    pub visible_pixels: u32,
+}
+
+/// Fewer visible hand pixels than this: no keypoints are labelled.
+pub const MIN_HAND_PIXELS: u32 = 30;
+
+/// The hand-keypoint image of `seed`: the articulated hand at a random place, yaw, height
+/// and pose over the table (resting on an object in a third of the images, absent in one
+/// in ten), 0-3 catalogue objects, random skin tone, colours, light and camera jitter.
+pub fn hand_training_sample(seed: u64, width: u32, height: u32) -> HandSample {
+    let mut rng = SeededRandom::new(seed ^ 0x4A_4E_D5_00);
+    let camera = jittered_camera(&mut rng, width, height);
+    let style = random_style(&mut rng);
+    let mut entities = Vec::new();
+    let mut placements = Vec::new();
+    let hand_xy = [rng.jitter(0.3), 0.05 + rng.jitter(0.22)];
+    let mut hand_z = HAND_SIZE[2] / 2.0 + 0.02 + 0.18 * rng.unit();
+    if rng.unit() < 0.35 {
+        // An object under the palm, the hand resting on it.
+        let model = &OBJECT_MODELS[(rng.next_u64() % OBJECT_MODELS.len() as u64) as usize];
+        entities.push(Entity {
+            instance_id: format!("{}_0", model.name),
+            class_name: model.name.into(),
+            size: model.size,
+            color: jitter_color(&mut rng, model.color, 40.0),
+        });
+        placements.push(Placement {
+            position: [
+                hand_xy[0] + rng.jitter(0.03),
+                hand_xy[1] + rng.jitter(0.03),
+                model.size[2] / 2.0,
+            ],
+            yaw: rng.jitter(std::f64::consts::PI),
+        });
+        hand_z = model.size[2] + HAND_SIZE[2] / 2.0 + 0.003 + 0.03 * rng.unit();
+    }
+    for k in 0..(rng.unit() * 4.0) as usize {
+        let model = &OBJECT_MODELS[(rng.next_u64() % OBJECT_MODELS.len() as u64) as usize];
+        let position = [
+            rng.jitter(0.35),
+            0.08 + rng.jitter(0.22),
+            model.size[2] / 2.0,
+        ];
+        if (position[0] - hand_xy[0]).hypot(position[1] - hand_xy[1]) < 0.12 {
+            continue;
+        }
+        entities.push(Entity {
+            instance_id: format!("{}_{}", model.name, k + 1),
+            class_name: model.name.into(),
+            size: model.size,
+            color: jitter_color(&mut rng, model.color, 40.0),
+        });
+        placements.push(Placement {
+            position,
+            yaw: rng.jitter(std::f64::consts::PI),
+        });
+    }
+    let present = rng.unit() >= 0.1;
+    // Skin tones from pale to dark, then a little jitter per channel.
+    let tone = rng.unit();
+    let skin = [
+        235.0 - 150.0 * tone,
+        190.0 - 130.0 * tone,
+        160.0 - 115.0 * tone,
+    ]
+    .map(|c: f64| c.round() as u8);
+    let hand_placement = Placement {
+        position: [hand_xy[0], hand_xy[1], hand_z],
+        yaw: rng.jitter(std::f64::consts::PI),
+    };
+    let pose = HandPose {
+        curl: rng.unit(),
+        spread: rng.unit(),
+        thumb: rng.unit(),
+    };
+    if present {
+        entities.push(Entity {
+            instance_id: "hand_0".into(),
+            class_name: "hand".into(),
+            size: HAND_SIZE,
+            color: jitter_color(&mut rng, skin, 20.0),
+        });
+        placements.push(hand_placement);
+    }
+    let state = SceneState {
+        placements,
+        hand_pose: present.then_some(pose),
+    };
+    let frame = render_styled(&camera, &entities, &state, &style);
+    let visible_pixels = if present {
+        frame.visible_pixels[entities.len() - 1]
+    } else {
+        0
+    };
+    let labelled = present && visible_pixels >= MIN_HAND_PIXELS;
+    let (w, h) = (f64::from(width), f64::from(height));
+    let keypoints = if labelled {
+        project_keypoints(&camera, &camera_keypoints(&camera, &hand_placement, &pose))
+            .map(|p| p.filter(|[x, y]| (0.0..w).contains(x) && (0.0..h).contains(y)))
+    } else {
+        [None; HAND_KEYPOINTS]
+    };
+    let hand_center = present.then(|| {
+        let c = camera.to_camera(&Vector3::from(hand_placement.position));
+        [c.x, c.y, c.z]
+    });
+    HandSample {
+        frame,
+        camera,
+        keypoints,
+        hand_center,
+        visible_pixels,
+    }
 }
 
 #[cfg(test)]
@@ -192,5 +333,34 @@ mod tests {
         let other = training_sample("small_box", 8, 160, 120).expect("known model");
         assert_ne!(a.frame.color, other.frame.color);
         assert!(training_sample("teapot", 1, 16, 12).is_none());
+    }
+
+    #[test]
+    fn hand_samples_label_keypoints_only_where_the_hand_is_seen() {
+        let a = hand_training_sample(3, 184, 138);
+        assert_eq!(a.frame, hand_training_sample(3, 184, 138).frame);
+        let (mut labelled, mut absent) = (0, 0);
+        for seed in 0..60 {
+            let s = hand_training_sample(seed, 184, 138);
+            let found = s.keypoints.iter().flatten().count();
+            if s.hand_center.is_none() {
+                absent += 1;
+                assert_eq!(found, 0);
+            }
+            if s.visible_pixels < MIN_HAND_PIXELS {
+                assert_eq!(found, 0, "seed {seed}: hidden hand labelled");
+            }
+            if found > 0 {
+                labelled += 1;
+                for [x, y] in s.keypoints.iter().flatten() {
+                    assert!((0.0..184.0).contains(x) && (0.0..138.0).contains(y));
+                }
+            }
+        }
+        assert!(labelled >= 40, "most images show the hand: {labelled}/60");
+        assert!(
+            (1..=15).contains(&absent),
+            "some images have no hand: {absent}"
+        );
     }
 }

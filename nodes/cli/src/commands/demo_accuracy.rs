@@ -3,8 +3,9 @@
 //! (detections -> `SceneGraphBuilder` -> `Predictor`), and every `/action_prediction` it
 //! would publish is scored against the demonstrated action; per demonstration the majority
 //! of its predictions is scored too. The detections come from the ground-truth test source
-//! (`GroundTruthDetector`, noise from its YAML); the DDS pipeline publishes the same
-//! predictions (tests/synthetic_pipeline.rs).
+//! (`GroundTruthDetector`, noise from its YAML), the hand optionally from a hand network on
+//! the rendered frames (`--hand-config`); the DDS pipeline publishes the same predictions
+//! (tests/synthetic_pipeline.rs).
 
 use std::path::{Path, PathBuf};
 
@@ -15,8 +16,13 @@ use manigraph_gnn_predictor::{Predictor, PredictorConfig};
 use manigraph_model::manifest::TrainedModel;
 use manigraph_model::metrics::{ClassificationReport, top_k};
 use manigraph_model::plot;
-use manigraph_msgs::{SceneGraph as SceneGraphMsg, Time};
+use manigraph_msgs::{HandDetection, Image, SceneGraph as SceneGraphMsg, Time};
 use manigraph_perception::builder::{BuilderConfig, SceneGraphBuilder};
+use manigraph_perception::hand::DepthImage;
+use manigraph_perception::hand_backends::{
+    HandBackend, HandBackendConfig, HandBoxConfig, hand_detection,
+};
+use manigraph_perception::onnx::{OnnxRuntime, runtime_library};
 use manigraph_synth::{
     ACTIONS, Camera, DemoTruth, GroundTruthDetector, NoiseConfig, RenderedFrame, demonstration,
     frame_truth, render_frame,
@@ -54,6 +60,11 @@ pub struct DemoAccuracyArgs {
     pub height: u32,
     #[arg(long, default_value_t = 30.0)]
     pub fps: f64,
+    /// A hand_box node YAML (`hand:` back-end, `box:` tail): the hand detections come from
+    /// its network run on the rendered frames instead of the ground truth (objects stay
+    /// ground truth: most catalogue objects have no trained pose network yet).
+    #[arg(long)]
+    pub hand_config: Option<PathBuf>,
     /// Metrics JSON (per window and per demonstration, with every prediction).
     #[arg(long)]
     pub json: Option<PathBuf>,
@@ -79,7 +90,7 @@ struct DemoOutcome {
 }
 
 /// The named section of a node's YAML, strictly typed (unknown keys rejected).
-fn section<T: DeserializeOwned + Default>(path: &Path, key: &str) -> anyhow::Result<T> {
+pub(crate) fn section<T: DeserializeOwned + Default>(path: &Path, key: &str) -> anyhow::Result<T> {
     let text =
         std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
     let document: serde_yaml_ng::Value =
@@ -136,12 +147,63 @@ struct Scored {
     windows: Vec<(usize, Vec<f32>)>,
 }
 
+/// The hand network of `--hand-config`, run on rendered frames.
+struct HandNetwork {
+    backend: HandBackend,
+    tail: HandBoxConfig,
+}
+
+impl HandNetwork {
+    fn load(path: &Path, runtime: &OnnxRuntime) -> anyhow::Result<Self> {
+        let backend: Option<HandBackendConfig> = section(path, "hand")?;
+        let backend =
+            backend.with_context(|| format!("{}: no `hand:` back-end", path.display()))?;
+        Ok(Self {
+            backend: HandBackend::new(&backend, runtime)
+                .with_context(|| format!("{}: hand network", path.display()))?,
+            tail: section(path, "box")?,
+        })
+    }
+
+    /// The hand detection of one rendered frame, stamped as `like`.
+    fn detect(
+        &mut self,
+        frame: &RenderedFrame,
+        camera: &Camera,
+        like: &HandDetection,
+    ) -> anyhow::Result<HandDetection> {
+        let image = Image {
+            header: like.header.clone(),
+            height: frame.height,
+            width: frame.width,
+            encoding: "rgb8".into(),
+            is_bigendian: 0,
+            step: frame.width * 3,
+            data: frame.color.clone(),
+        };
+        let keypoints = self.backend.keypoints(&image)?;
+        let depth = DepthImage {
+            data: &frame.depth_mm,
+            width: frame.width as usize,
+            height: frame.height as usize,
+        };
+        Ok(hand_detection(
+            &image,
+            &keypoints,
+            Some(&depth),
+            Some(&camera.intrinsics()),
+            &self.tail,
+        ))
+    }
+}
+
 fn run_demo(
     args: &DemoAccuracyArgs,
     action: &str,
     seed: u64,
     builder_config: &BuilderConfig,
     noise: &NoiseConfig,
+    runtime: Option<&OnnxRuntime>,
 ) -> anyhow::Result<Scored> {
     // One model per demonstration: the predictor owns it (and a tch model is not Clone).
     let model = TrainedModel::load(&args.model)
@@ -191,13 +253,21 @@ fn run_demo(
         ..noise.clone()
     };
     let mut detector = GroundTruthDetector::new(truth, noise).context("detections config")?;
+    let mut hand_network = match (&args.hand_config, runtime) {
+        (Some(path), Some(runtime)) => Some(HandNetwork::load(path, runtime)?),
+        _ => None,
+    };
     let (mut keyframes, mut predictions, mut windows) = (0, Vec::new(), Vec::new());
     let mut keyframe_graphs = Vec::new();
     for frame in &frames {
         let stamp = Time::from_nanos(frame.stamp_ns);
-        let Some(detections) = detector.process(&stamp, "camera_color_optical_frame")? else {
+        let Some(mut detections) = detector.process(&stamp, "camera_color_optical_frame")? else {
             continue;
         };
+        if let Some(network) = &mut hand_network {
+            let rendered = render_frame(&demo.camera, &demo.entities, &demo.state(frame.index));
+            detections.hand = network.detect(&rendered, &demo.camera, &detections.hand)?;
+        }
         let built = builder.process(&detections.objects, Some(&detections.hand));
         if built.graph.keyframe {
             keyframes += 1;
@@ -242,6 +312,10 @@ pub fn run_demo_accuracy(args: &DemoAccuracyArgs) -> anyhow::Result<()> {
         .with_context(|| format!("loading the model {}", args.model.display()))?;
     let builder_config: BuilderConfig = section(&args.builder_config, "builder")?;
     let noise: NoiseConfig = section(&args.detections_config, "detections")?;
+    let runtime = match &args.hand_config {
+        Some(_) => Some(OnnxRuntime::load(&runtime_library()).context("ONNX Runtime")?),
+        None => None,
+    };
     let jobs: Vec<(&str, u64)> = ACTIONS
         .iter()
         .flat_map(|a| (0..args.count).map(move |k| (*a, args.seed + k)))
@@ -253,7 +327,14 @@ pub fn run_demo_accuracy(args: &DemoAccuracyArgs) -> anyhow::Result<()> {
     let scored: Vec<Scored> = jobs
         .par_iter()
         .map(|(action, seed)| {
-            let result = run_demo(args, action, *seed, &builder_config, &noise);
+            let result = run_demo(
+                args,
+                action,
+                *seed,
+                &builder_config,
+                &noise,
+                runtime.as_ref(),
+            );
             progress.inc(1);
             result
         })
@@ -329,7 +410,13 @@ pub fn run_demo_accuracy(args: &DemoAccuracyArgs) -> anyhow::Result<()> {
             "model_id": model.manifest.model_id,
             "builder_config": args.builder_config,
             "detections_config": args.detections_config,
-            "detections_source": "ground truth + noise (test source, not a network)",
+            "detections_source": match &args.hand_config {
+                None => "ground truth + noise (test source, not a network)".to_owned(),
+                Some(path) => format!(
+                    "objects: ground truth + noise (test source); hand: the network of {}",
+                    path.display()
+                ),
+            },
             "seeds": [args.seed, args.seed + args.count - 1],
             "accuracy": report.accuracy,
             "demonstration_accuracy": demonstration_accuracy,

@@ -7,6 +7,7 @@ pub mod demo_accuracy;
 pub mod model;
 pub mod synth;
 pub mod vision;
+pub mod vision_hand;
 
 /// Offline tools of manigraph: scene-graph datasets (and, later, training and evaluation).
 #[derive(Debug, Parser)]

@@ -11,6 +11,7 @@ use manigraph_model::vision_train::{DopeManifest, DopeTrainConfig, train_dope};
 use manigraph_msgs::{Header, Image};
 use manigraph_perception::dope_estimator::{DopeEstimator, DopeEstimatorConfig, DopeModelSpec};
 use manigraph_perception::geometry::OrientedBox;
+use manigraph_perception::hand::DepthImage;
 use manigraph_perception::onnx::{OnnxRuntime, runtime_library};
 use manigraph_synth::training::yaw_half_range;
 use manigraph_synth::{Camera, symmetric_equivalents, training_sample};
@@ -19,13 +20,18 @@ use nalgebra::{Quaternion, UnitQuaternion};
 #[derive(Debug, Subcommand)]
 pub enum VisionCommand {
     /// Train a DOPE-contract network (YAML config; writes weights, model.onnx, manifest).
-    TrainDope(TrainDopeArgs),
+    TrainDope(TrainNetworkArgs),
     /// Detection rate, corner reprojection, translation and rotation errors on held-out seeds.
     EvaluateDope(EvaluateDopeArgs),
+    /// Train the OpenPose-contract hand keypoint network (YAML config).
+    TrainHand(TrainNetworkArgs),
+    /// Hand detection rate, keypoint (px) and 3D position (cm) errors on held-out seeds.
+    EvaluateHand(super::vision_hand::EvaluateHandArgs),
 }
 
+/// Arguments of both training commands.
 #[derive(Debug, Args)]
-pub struct TrainDopeArgs {
+pub struct TrainNetworkArgs {
     #[arg(long)]
     pub config: Option<PathBuf>,
     #[arg(long)]
@@ -48,6 +54,17 @@ pub struct EvaluateDopeArgs {
     pub count: u64,
     #[arg(long, default_value_t = 5_000_000)]
     pub seed: u64,
+    /// A `dope_pose` node config whose `dope:` settings (post-processing, depth refinement,
+    /// minimum score) are used, with this model as its only network.
+    #[arg(long)]
+    pub node_config: Option<PathBuf>,
+    /// Refine each pose on the image's aligned depth (RGB-D; `dope.depth_refinement` with
+    /// its defaults unless the node config sets them) instead of the colour-only pose.
+    #[arg(long)]
+    pub depth_refinement: bool,
+    /// Overrides `dope.min_score`.
+    #[arg(long)]
+    pub min_score: Option<f32>,
     #[arg(long)]
     pub json: Option<PathBuf>,
 }
@@ -56,10 +73,12 @@ pub fn run(command: VisionCommand) -> anyhow::Result<()> {
     match command {
         VisionCommand::TrainDope(args) => train(&args),
         VisionCommand::EvaluateDope(args) => evaluate(&args),
+        VisionCommand::TrainHand(args) => super::vision_hand::train(&args),
+        VisionCommand::EvaluateHand(args) => super::vision_hand::evaluate(&args),
     }
 }
 
-fn train(args: &TrainDopeArgs) -> anyhow::Result<()> {
+fn train(args: &TrainNetworkArgs) -> anyhow::Result<()> {
     let mut config = match &args.config {
         Some(path) => DopeTrainConfig::from_yaml_file(path)?,
         None => DopeTrainConfig::default(),
@@ -74,10 +93,10 @@ fn train(args: &TrainDopeArgs) -> anyhow::Result<()> {
     println!(
         "trained {} ({} parameters): best epoch {} of {}, validation loss {:.5}; wrote {}",
         manifest.object,
-        manifest.parameters,
-        manifest.best_epoch,
+        manifest.trained.parameters,
+        manifest.trained.best_epoch,
         history.len(),
-        manifest.validation_loss,
+        manifest.trained.validation_loss,
         args.out.display()
     );
     Ok(())
@@ -97,7 +116,7 @@ fn unit(q: [f64; 4]) -> UnitQuaternion<f64> {
     UnitQuaternion::from_quaternion(Quaternion::new(q[3], q[0], q[1], q[2]))
 }
 
-fn median(values: &mut [f64]) -> f64 {
+pub(crate) fn median(values: &mut [f64]) -> f64 {
     if values.is_empty() {
         return f64::NAN;
     }
@@ -121,22 +140,29 @@ fn evaluate(args: &EvaluateDopeArgs) -> anyhow::Result<()> {
         );
     }
     let runtime = OnnxRuntime::load(&runtime_library())?;
-    let mut estimator = DopeEstimator::new(
-        DopeEstimatorConfig {
-            models: vec![DopeModelSpec {
-                class_name: manifest.object.clone(),
-                network: args.model.join(&manifest.onnx_file),
-                dimensions_cm: Some(manifest.dimensions_cm),
-            }],
-            input_height: manifest.input_height,
-            ..DopeEstimatorConfig::default()
-        },
-        &runtime,
-    )?;
+    let mut settings = match &args.node_config {
+        Some(path) => super::demo_accuracy::section(path, "dope")?,
+        None => DopeEstimatorConfig::default(),
+    };
+    settings.models = vec![DopeModelSpec {
+        class_name: manifest.object.clone(),
+        network: args.model.join(&manifest.trained.onnx_file),
+        dimensions_cm: Some(manifest.dimensions_cm),
+    }];
+    settings.input_height = manifest.input_height;
+    settings.depth_refinement.enabled |= args.depth_refinement;
+    if let Some(score) = args.min_score {
+        settings.min_score = score;
+    }
+    let refined = settings.depth_refinement.enabled;
+    let min_score = settings.min_score;
+    let mut estimator = DopeEstimator::new(settings, &runtime)?;
     let (mut visible, mut detected, mut false_alarms) = (0usize, 0usize, 0usize);
     // Why a visible object was missed: no pose at all, or a pose more than 5 cm off.
     let (mut missed_no_pose, mut missed_far) = (0usize, 0usize);
     let mut far_errors_cm = Vec::new();
+    // Of those misses: the error along the viewing ray (depth) and across it.
+    let (mut far_along_ray_cm, mut far_across_ray_cm) = (Vec::new(), Vec::new());
     // (visible, detected) per third of the canonical yaw range, centre first.
     let mut by_yaw = [(0usize, 0usize); 3];
     let (mut reprojection, mut translation, mut rotation, mut times) =
@@ -163,7 +189,12 @@ fn evaluate(args: &EvaluateDopeArgs) -> anyhow::Result<()> {
         };
         let camera = sample.camera.intrinsics();
         let started = std::time::Instant::now();
-        let poses = estimator.process(&image, &camera)?;
+        let depth = DepthImage {
+            data: &sample.frame.depth_mm,
+            width: sample.frame.width as usize,
+            height: sample.frame.height as usize,
+        };
+        let poses = estimator.process_with_depth(&image, &camera, Some(&depth))?;
         times.push(started.elapsed().as_secs_f64() * 1000.0);
         if sample.visible_pixels < 20 {
             false_alarms += usize::from(!poses.objects.is_empty());
@@ -193,6 +224,19 @@ fn evaluate(args: &EvaluateDopeArgs) -> anyhow::Result<()> {
         if error_m > 0.05 {
             missed_far += 1;
             far_errors_cm.push(error_m * 100.0);
+            let norm = truth
+                .center
+                .iter()
+                .map(|v| v * v)
+                .sum::<f64>()
+                .sqrt()
+                .max(1e-9);
+            let along = ((p.x - truth.center[0]) * truth.center[0]
+                + (p.y - truth.center[1]) * truth.center[1]
+                + (p.z - truth.center[2]) * truth.center[2])
+                / norm;
+            far_along_ray_cm.push(along.abs() * 100.0);
+            far_across_ray_cm.push((error_m * error_m - along * along).max(0.0).sqrt() * 100.0);
             continue;
         }
         detected += 1;
@@ -234,6 +278,9 @@ fn evaluate(args: &EvaluateDopeArgs) -> anyhow::Result<()> {
     let report = serde_json::json!({
         "model": args.model.display().to_string(),
         "object": manifest.object,
+        "node_config": args.node_config.as_ref().map(|p| p.display().to_string()),
+        "depth_refinement": refined,
+        "min_score": min_score,
         "seeds": [args.seed, args.seed + args.count],
         "images": args.count,
         "visible": visible,
@@ -241,6 +288,8 @@ fn evaluate(args: &EvaluateDopeArgs) -> anyhow::Result<()> {
         "missed_without_pose": missed_no_pose,
         "missed_more_than_5cm_off": missed_far,
         "missed_error_cm_median": median(&mut far_errors_cm.clone()),
+        "missed_error_along_ray_cm_median": median(&mut far_along_ray_cm),
+        "missed_error_across_ray_cm_median": median(&mut far_across_ray_cm),
         "detection_rate_by_yaw": {
             "note": "the object's yaw folded into its symmetry period, in thirds of the half period from the centre (0) to where two corner labellings meet",
             "centre_third": by_yaw[0].1 as f64 / by_yaw[0].0.max(1) as f64,

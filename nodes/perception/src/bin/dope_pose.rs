@@ -1,7 +1,9 @@
 //! `dope_pose`: DOPE-contract networks (ONNX through `ort`) on every colour image ->
 //! `/object_poses` (poses, boxes, projected cuboids) and `/object_markers` (cuboids).
-//! Camera from `/camera/color/camera_info`. `main` only sets up; `run` loops over typed
-//! events. A frame that fails (bad image, network error) is logged and skipped.
+//! Camera from `/camera/color/camera_info`. With `dope.depth_refinement.enabled` each colour
+//! image is paired with its aligned depth by capture stamp and the poses are refined on it.
+//! `main` only sets up; `run` loops over typed events. A frame that fails (bad image,
+//! network error) is logged and skipped.
 
 use std::path::PathBuf;
 use std::pin::pin;
@@ -15,8 +17,12 @@ use manigraph_perception::dope_estimator::{
     DopeEstimator, DopeEstimatorConfig, intrinsics_of, object_markers,
 };
 use manigraph_perception::geometry::Intrinsics;
+use manigraph_perception::hand::{DepthImage, depth_values};
 use manigraph_perception::onnx::{OnnxRuntime, runtime_library};
-use manigraph_runtime::registry::{CAMERA_INFO, COLOR_IMAGE, OBJECT_MARKERS, OBJECT_POSES};
+use manigraph_perception::sync::{ApproximateSync, SyncConfig};
+use manigraph_runtime::registry::{
+    CAMERA_INFO, COLOR_IMAGE, DEPTH_IMAGE, OBJECT_MARKERS, OBJECT_POSES,
+};
 use manigraph_runtime::{
     Health, Input, RosNode, RosSettings, Shutdown, StopReason, load_config, next_input,
 };
@@ -27,7 +33,7 @@ const NODE_NAME: &str = "dope_pose";
 #[derive(Parser)]
 #[command(about = "Object poses from DOPE-contract ONNX networks")]
 struct Cli {
-    /// YAML config (`ros:`, `dope:`, `camera:`).
+    /// YAML config (`ros:`, `dope:`, `sync:`, `camera:`).
     #[arg(long)]
     config: Option<PathBuf>,
 }
@@ -37,12 +43,19 @@ struct Cli {
 struct NodeConfig {
     ros: RosSettings,
     dope: DopeEstimatorConfig,
+    /// Pairing of colour and depth by capture stamp (with depth refinement).
+    sync: SyncConfig,
     /// Fixed intrinsics; unset: from the camera info topic.
     camera: Option<Intrinsics>,
 }
 
+enum Part {
+    Color(Image),
+    Depth(Image),
+}
+
 enum Incoming {
-    Image(Box<Image>),
+    Part(usize, i64, Part),
     Camera(Box<CameraInfo>),
 }
 
@@ -63,11 +76,20 @@ fn run(cli: Cli) -> anyhow::Result<StopReason> {
     for model in &config.dope.models {
         tracing::info!(class = %model.class_name, network = %model.network.display(), "DOPE network loaded");
     }
+    let with_depth = config.dope.depth_refinement.enabled;
+    // Colour alone, or colour + aligned depth paired by capture stamp.
+    let mut sync: ApproximateSync<Part> =
+        ApproximateSync::new(if with_depth { 2 } else { 1 }, config.sync);
     let shutdown = Shutdown::install().context("installing signal handlers")?;
     let mut node = RosNode::new(NODE_NAME, &config.ros)?;
     let poses_out = node.publisher(OBJECT_POSES)?;
     let markers_out = node.publisher(OBJECT_MARKERS)?;
     let images_in = node.subscription(COLOR_IMAGE)?;
+    let depth_in = if with_depth {
+        Some(node.subscription(DEPTH_IMAGE)?)
+    } else {
+        None
+    };
     let camera_in = node.subscription(CAMERA_INFO)?;
     let mut health = Health::new(NODE_NAME, config.ros.health_period());
     let mut camera = config.camera;
@@ -75,22 +97,37 @@ fn run(cli: Cli) -> anyhow::Result<StopReason> {
 
     let stop = smol::block_on(async {
         let mut images = pin!(images_in.async_stream());
+        let mut depths = depth_in.as_ref().map(|d| Box::pin(d.async_stream()));
         let mut cameras = pin!(camera_in.async_stream());
         loop {
+            let depth_input = async {
+                match depths.as_mut() {
+                    Some(stream) => {
+                        next_input(&mut stream.as_mut(), DEPTH_IMAGE.name, |m: Image| {
+                            Incoming::Part(1, m.header.stamp.to_nanos(), Part::Depth(m))
+                        })
+                        .await
+                    }
+                    None => std::future::pending().await,
+                }
+            };
             let inputs = smol::future::or(
-                next_input(&mut images, COLOR_IMAGE.name, |m| {
-                    Incoming::Image(Box::new(m))
+                next_input(&mut images, COLOR_IMAGE.name, |m: Image| {
+                    Incoming::Part(0, m.header.stamp.to_nanos(), Part::Color(m))
                 }),
-                next_input(&mut cameras, CAMERA_INFO.name, |m| {
-                    Incoming::Camera(Box::new(m))
-                }),
+                smol::future::or(
+                    depth_input,
+                    next_input(&mut cameras, CAMERA_INFO.name, |m| {
+                        Incoming::Camera(Box::new(m))
+                    }),
+                ),
             );
             let step = smol::future::or(async { Step::Stop(shutdown.wait().await) }, async {
                 Step::Input(inputs.await)
             })
             .await;
             let received = Instant::now();
-            let image = match step {
+            let sets = match step {
                 Step::Stop(reason) => return reason,
                 Step::Input(Input::Closed) => return StopReason::InputsClosed,
                 Step::Input(Input::Undecodable { topic, reason }) => {
@@ -104,39 +141,67 @@ fn run(cli: Cli) -> anyhow::Result<StopReason> {
                     }
                     continue;
                 }
-                Step::Input(Input::Message(Incoming::Image(image))) => image,
-            };
-            health.received += 1;
-            let Some(intrinsics) = camera else {
-                if !warned_no_camera {
-                    tracing::warn!("no {} yet: images skipped", CAMERA_INFO.name);
-                    warned_no_camera = true;
-                }
-                health.dropped += 1;
-                continue;
-            };
-            match estimator.process(&image, &intrinsics) {
-                Ok(poses) => {
-                    let markers = object_markers(&poses);
-                    match poses_out.async_publish(poses).await {
-                        Ok(()) => health.published += 1,
-                        Err(e) => {
-                            health.errors += 1;
-                            tracing::warn!("publishing object poses failed: {e:?}");
-                        }
+                Step::Input(Input::Message(Incoming::Part(stream, stamp, part))) => {
+                    if stream == 0 {
+                        health.received += 1;
                     }
-                    let _ = markers_out.async_publish(markers).await;
+                    sync.push(stream, stamp, part)
                 }
-                Err(e) => {
-                    health.errors += 1;
-                    tracing::error!(
-                        "frame at {}.{:09}: {e}",
-                        image.header.stamp.sec,
-                        image.header.stamp.nanosec
-                    );
+            };
+            for set in sets {
+                let (mut image, mut depth) = (None, None);
+                for (_, part) in set {
+                    match part {
+                        Part::Color(m) => image = Some(m),
+                        Part::Depth(m) => depth = Some(m),
+                    }
                 }
+                let Some(image) = image else { continue };
+                let Some(intrinsics) = camera else {
+                    if !warned_no_camera {
+                        tracing::warn!("no {} yet: images skipped", CAMERA_INFO.name);
+                        warned_no_camera = true;
+                    }
+                    health.dropped += 1;
+                    continue;
+                };
+                let depth_values = depth.as_ref().and_then(depth_values);
+                if depth.is_some() && depth_values.is_none() {
+                    tracing::warn!("depth image is not 16UC1 of the stated size: poses unrefined");
+                }
+                let depth_view = depth
+                    .as_ref()
+                    .zip(depth_values.as_deref())
+                    .map(|(d, values)| DepthImage {
+                        data: values,
+                        width: d.width as usize,
+                        height: d.height as usize,
+                    });
+                match estimator.process_with_depth(&image, &intrinsics, depth_view.as_ref()) {
+                    Ok(poses) => {
+                        let markers = object_markers(&poses);
+                        match poses_out.async_publish(poses).await {
+                            Ok(()) => health.published += 1,
+                            Err(e) => {
+                                health.errors += 1;
+                                tracing::warn!("publishing object poses failed: {e:?}");
+                            }
+                        }
+                        let _ = markers_out.async_publish(markers).await;
+                    }
+                    Err(e) => {
+                        health.errors += 1;
+                        tracing::error!(
+                            "frame at {}.{:09}: {e}",
+                            image.header.stamp.sec,
+                            image.header.stamp.nanosec
+                        );
+                    }
+                }
+                health.record_latency(received.elapsed());
             }
-            health.record_latency(received.elapsed());
+            // Colour images the pairing gave up on count as dropped too.
+            health.dropped = health.dropped.max(sync.dropped[0]);
             health.maybe_log();
         }
     });

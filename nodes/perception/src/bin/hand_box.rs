@@ -13,7 +13,7 @@ use clap::Parser;
 use manigraph_msgs::{CameraInfo, Image};
 use manigraph_perception::dope_estimator::intrinsics_of;
 use manigraph_perception::geometry::Intrinsics;
-use manigraph_perception::hand::DepthImage;
+use manigraph_perception::hand::{DepthImage, depth_values};
 use manigraph_perception::hand_backends::{
     HandBackend, HandBackendConfig, HandBoxConfig, hand_detection,
 };
@@ -67,29 +67,6 @@ enum Step {
 fn main() -> ExitCode {
     manigraph_runtime::init_logging();
     manigraph_runtime::exit_code(NODE_NAME, run(Cli::parse()))
-}
-
-/// Depth values of a 16UC1 image (little- or big-endian as it says).
-fn depth_values(image: &Image) -> Option<Vec<u16>> {
-    let (w, h) = (image.width as usize, image.height as usize);
-    if image.encoding != "16UC1"
-        || (image.step as usize) < 2 * w
-        || image.data.len() < image.step as usize * h
-    {
-        return None;
-    }
-    let mut out = Vec::with_capacity(w * h);
-    for row in image.data.chunks_exact(image.step as usize).take(h) {
-        for pair in row[..2 * w].chunks_exact(2) {
-            let bytes = [pair[0], pair[1]];
-            out.push(if image.is_bigendian != 0 {
-                u16::from_be_bytes(bytes)
-            } else {
-                u16::from_le_bytes(bytes)
-            });
-        }
-    }
-    Some(out)
 }
 
 fn run(cli: Cli) -> anyhow::Result<StopReason> {
