@@ -280,13 +280,14 @@ fn trained_networks_find_the_objects_of_the_pushing_demonstration() {
         .filter(|f| f.touching.iter().flatten().any(|id| id == "hand_0"))
         .count();
     eprintln!(
-        "relations: {} (missing pairs {}, extra pairs {}; {hand_contact} of {} frames have a hand contact); graphs at {} Hz, image -> graph {}",
+        "relations: {} (missing pairs {}, extra pairs {}; {hand_contact} of {} frames have a hand contact); graphs at {} Hz, image -> graph {}, image -> prediction {}",
         report["relations"],
         report["missing_pairs"],
         report["extra_pairs"],
         truth.frames.len(),
         report["graph_rate_hz"],
-        report["image_to_graph"]
+        report["image_to_graph"],
+        report["image_to_prediction"]
     );
     assert_no_node_errors(
         &stats,

@@ -10,7 +10,9 @@ use std::time::Instant;
 use indicatif::{ProgressBar, ProgressStyle};
 use manigraph_perception::dope::{DopeConfig, render_maps};
 use manigraph_perception::geometry::OrientedBox;
-use manigraph_synth::{hand_training_sample, object_model, symmetric_equivalents, training_sample};
+use manigraph_synth::{
+    SceneOptions, hand_training_sample, object_model, symmetric_equivalents, training_sample_with,
+};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use tch::nn::{self, OptimizerConfig, VarStore};
@@ -48,6 +50,8 @@ pub struct DopeTrainConfig {
     /// coloured cuboid looks the same turned by 90 or 180 degrees): without it, images near
     /// the end of the canonical yaw range teach contradicting corner labels.
     pub symmetric_loss: bool,
+    /// Stacked objects and the articulated hand in the images (off: the first scenes).
+    pub scenes: SceneOptions,
     pub seed: u64,
     pub network: MapNetConfig,
 }
@@ -68,6 +72,7 @@ impl Default for DopeTrainConfig {
             peak_weight: 20.0,
             affinity_weight: 1.0,
             symmetric_loss: false,
+            scenes: SceneOptions::default(),
             seed: 0,
             network: MapNetConfig::dope_small(),
         }
@@ -153,7 +158,13 @@ fn render_samples(
     let rendered: Vec<Option<(Vec<f32>, Vec<f32>)>> = (first_seed..first_seed + count)
         .into_par_iter()
         .map(|seed| {
-            let sample = training_sample(&config.object, seed, config.width, config.height)?;
+            let sample = training_sample_with(
+                &config.object,
+                seed,
+                config.width,
+                config.height,
+                &config.scenes,
+            )?;
             let image = normalise_rgb(&sample.frame.color, w, h);
             let mut maps = Vec::with_capacity(labellings * 25 * mh * mw);
             for labelled in symmetric_equivalents(&sample.object)

@@ -22,7 +22,8 @@ pub use render::{RenderStyle, RenderedFrame, render_frame, render_styled};
 pub use scene::{Camera, Entity, OBJECT_MODELS, ObjectModel, SceneState, object_model};
 pub use script::{ACTIONS, Demonstration, demonstration};
 pub use training::{
-    HandSample, TrainingSample, hand_training_sample, symmetric_equivalents, training_sample,
+    HandSample, SceneOptions, TrainingSample, hand_training_sample, symmetric_equivalents,
+    training_sample, training_sample_with,
 };
 pub use truth::{DemoTruth, FrameTruth, TruthError, frame_truth};
 pub use writer::{BagWriterError, write_realsense_bag};

@@ -12,6 +12,7 @@
 
 use manigraph_perception::geometry::OrientedBox;
 use nalgebra::{Quaternion, UnitQuaternion, Vector3};
+use serde::{Deserialize, Serialize};
 
 use crate::hand_model::{HAND_KEYPOINTS, HandPose, camera_keypoints, project_keypoints};
 use crate::render::{RenderStyle, RenderedFrame, render_styled};
@@ -68,8 +69,32 @@ fn jitter_color(rng: &mut SeededRandom, base: [u8; 3], amount: f64) -> [u8; 3] {
     })
 }
 
+/// What else DOPE training scenes may show (all off: the scenes the first networks were
+/// trained on; every random draw for them comes after the others, so turning them on
+/// leaves the rest of each scene as it was).
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct SceneOptions {
+    /// Share of images where another object is stacked on the target, or the target on
+    /// another object (half each).
+    pub stacked_fraction: f64,
+    /// The hand over the object is the articulated hand (random pose), not its cuboid.
+    pub articulated_hand: bool,
+}
+
 /// The sample of `seed` for catalogue object `model`; `None` for an unknown model.
 pub fn training_sample(model: &str, seed: u64, width: u32, height: u32) -> Option<TrainingSample> {
+    training_sample_with(model, seed, width, height, &SceneOptions::default())
+}
+
+/// [`training_sample`] with more kinds of scene.
+pub fn training_sample_with(
+    model: &str,
+    seed: u64,
+    width: u32,
+    height: u32,
+    options: &SceneOptions,
+) -> Option<TrainingSample> {
     let spec = object_model(model)?;
     let mut rng = SeededRandom::new(seed ^ 0xD0_0E_5A_11);
     let camera = jittered_camera(&mut rng, width, height);
@@ -138,9 +163,54 @@ pub fn training_sample(model: &str, seed: u64, width: u32, height: u32) -> Optio
             yaw: rng.jitter(std::f64::consts::PI),
         });
     }
+    let hand_present = entities.last().is_some_and(|e| e.class_name == "hand");
+    if options.stacked_fraction > 0.0 && rng.unit() < options.stacked_fraction {
+        let other = &OBJECT_MODELS[(rng.next_u64() % TRAINING_DISTRACTORS as u64) as usize];
+        let offset = [rng.jitter(0.02), rng.jitter(0.02)];
+        let yaw = rng.jitter(std::f64::consts::PI);
+        let other_on_target = rng.unit() < 0.5;
+        let target = &mut placements[0];
+        let [x, y, _] = target.position;
+        let extra = if other_on_target {
+            let top = target.position[2] + spec.size[2] / 2.0;
+            Placement {
+                position: [x + offset[0], y + offset[1], top + other.size[2] / 2.0 + 0.002],
+                yaw,
+            }
+        } else {
+            // The target rests on the other object.
+            target.position[2] = other.size[2] + spec.size[2] / 2.0 + 0.002;
+            Placement {
+                position: [x + offset[0], y + offset[1], other.size[2] / 2.0],
+                yaw,
+            }
+        };
+        let stack_top = (target.position[2] + spec.size[2] / 2.0)
+            .max(extra.position[2] + other.size[2] / 2.0);
+        let at = entities.len() - usize::from(hand_present);
+        entities.insert(
+            at,
+            Entity {
+                instance_id: format!("{}_stacked", other.name),
+                class_name: other.name.into(),
+                size: other.size,
+                color: jitter_color(&mut rng, other.color, 40.0),
+            },
+        );
+        placements.insert(at, extra);
+        if hand_present && let Some(hand) = placements.last_mut() {
+            // The hand stays above the stack.
+            hand.position[2] = hand.position[2].max(stack_top + HAND_SIZE[2] / 2.0 + 0.003);
+        }
+    }
+    let hand_pose = (options.articulated_hand && hand_present).then(|| HandPose {
+        curl: rng.unit(),
+        spread: rng.unit(),
+        thumb: rng.unit(),
+    });
     let state = SceneState {
         placements,
-        hand_pose: None,
+        hand_pose,
     };
     let frame = render_styled(&camera, &entities, &state, &style);
     let object = camera_box(&camera, &entities[0], &state.placements[0]);
@@ -330,6 +400,22 @@ mod tests {
             visible >= 36,
             "the object is in view in most samples: {visible}/40"
         );
+        // The default options are the original scenes exactly.
+        let same = training_sample_with("small_box", 7, 160, 120, &SceneOptions::default())
+            .expect("known model");
+        assert_eq!(same.frame, a.frame);
+        let stacked = SceneOptions {
+            stacked_fraction: 1.0,
+            articulated_hand: true,
+        };
+        let mut raised = 0;
+        for seed in 0..10 {
+            let plain = training_sample("small_box", seed, 160, 120).expect("known model");
+            let s = training_sample_with("small_box", seed, 160, 120, &stacked).expect("known");
+            // Stacked: the box lies on another object (farther up) or has one on top.
+            raised += usize::from((s.object.center[1] - plain.object.center[1]).abs() > 0.01);
+        }
+        assert!((1..10).contains(&raised), "both kinds of stack: {raised}");
         let other = training_sample("small_box", 8, 160, 120).expect("known model");
         assert_ne!(a.frame.color, other.frame.color);
         assert!(training_sample("teapot", 1, 16, 12).is_none());

@@ -3,8 +3,9 @@
 //! (detections -> `SceneGraphBuilder` -> `Predictor`), and every `/action_prediction` it
 //! would publish is scored against the demonstrated action; per demonstration the majority
 //! of its predictions is scored too. The detections come from the ground-truth test source
-//! (`GroundTruthDetector`, noise from its YAML), the hand optionally from a hand network on
-//! the rendered frames (`--hand-config`); the DDS pipeline publishes the same predictions
+//! (`GroundTruthDetector`, noise from its YAML); optionally the hand from a hand network
+//! (`--hand-config`) and the objects that have pose networks from those (`--dope-config`),
+//! run on the rendered frames; the DDS pipeline publishes the same predictions
 //! (tests/synthetic_pipeline.rs).
 
 use std::path::{Path, PathBuf};
@@ -16,8 +17,9 @@ use manigraph_gnn_predictor::{Predictor, PredictorConfig};
 use manigraph_model::manifest::TrainedModel;
 use manigraph_model::metrics::{ClassificationReport, top_k};
 use manigraph_model::plot;
-use manigraph_msgs::{HandDetection, Image, SceneGraph as SceneGraphMsg, Time};
+use manigraph_msgs::{HandDetection, Header, Image, SceneGraph as SceneGraphMsg, Time};
 use manigraph_perception::builder::{BuilderConfig, SceneGraphBuilder};
+use manigraph_perception::dope_estimator::{DopeEstimator, DopeEstimatorConfig};
 use manigraph_perception::hand::DepthImage;
 use manigraph_perception::hand_backends::{
     HandBackend, HandBackendConfig, HandBoxConfig, hand_detection,
@@ -65,6 +67,11 @@ pub struct DemoAccuracyArgs {
     /// ground truth: most catalogue objects have no trained pose network yet).
     #[arg(long)]
     pub hand_config: Option<PathBuf>,
+    /// A dope_pose node YAML (`dope:`): objects of the classes it has networks for come
+    /// from those networks on the rendered frames (with its depth refinement), the other
+    /// objects from the ground truth.
+    #[arg(long)]
+    pub dope_config: Option<PathBuf>,
     /// Metrics JSON (per window and per demonstration, with every prediction).
     #[arg(long)]
     pub json: Option<PathBuf>,
@@ -147,6 +154,35 @@ struct Scored {
     windows: Vec<(usize, Vec<f32>)>,
 }
 
+/// Where the detections of a run come from, in words (for its JSON).
+fn detections_source(args: &DemoAccuracyArgs) -> String {
+    let objects = match &args.dope_config {
+        None => "ground truth + noise (test source)".to_owned(),
+        Some(path) => format!(
+            "the networks of {} for their classes, ground truth + noise for the others",
+            path.display()
+        ),
+    };
+    let hand = match &args.hand_config {
+        None => "ground truth + noise (test source)".to_owned(),
+        Some(path) => format!("the network of {}", path.display()),
+    };
+    format!("objects: {objects}; hand: {hand}")
+}
+
+/// A rendered frame as the camera driver would publish it.
+fn rgb_image(frame: &RenderedFrame, header: &Header) -> Image {
+    Image {
+        header: header.clone(),
+        height: frame.height,
+        width: frame.width,
+        encoding: "rgb8".into(),
+        is_bigendian: 0,
+        step: frame.width * 3,
+        data: frame.color.clone(),
+    }
+}
+
 /// The hand network of `--hand-config`, run on rendered frames.
 struct HandNetwork {
     backend: HandBackend,
@@ -172,15 +208,7 @@ impl HandNetwork {
         camera: &Camera,
         like: &HandDetection,
     ) -> anyhow::Result<HandDetection> {
-        let image = Image {
-            header: like.header.clone(),
-            height: frame.height,
-            width: frame.width,
-            encoding: "rgb8".into(),
-            is_bigendian: 0,
-            step: frame.width * 3,
-            data: frame.color.clone(),
-        };
+        let image = rgb_image(frame, &like.header);
         let keypoints = self.backend.keypoints(&image)?;
         let depth = DepthImage {
             data: &frame.depth_mm,
@@ -257,6 +285,20 @@ fn run_demo(
         (Some(path), Some(runtime)) => Some(HandNetwork::load(path, runtime)?),
         _ => None,
     };
+    let mut dope = match (&args.dope_config, runtime) {
+        (Some(path), Some(runtime)) => {
+            let settings: DopeEstimatorConfig = section(path, "dope")?;
+            let classes: Vec<String> = settings
+                .models
+                .iter()
+                .map(|m| m.class_name.clone())
+                .collect();
+            let estimator = DopeEstimator::new(settings, runtime)
+                .with_context(|| format!("{}: DOPE networks", path.display()))?;
+            Some((estimator, classes))
+        }
+        _ => None,
+    };
     let (mut keyframes, mut predictions, mut windows) = (0, Vec::new(), Vec::new());
     let mut keyframe_graphs = Vec::new();
     for frame in &frames {
@@ -264,9 +306,26 @@ fn run_demo(
         let Some(mut detections) = detector.process(&stamp, "camera_color_optical_frame")? else {
             continue;
         };
-        if let Some(network) = &mut hand_network {
-            let rendered = render_frame(&demo.camera, &demo.entities, &demo.state(frame.index));
-            detections.hand = network.detect(&rendered, &demo.camera, &detections.hand)?;
+        let rendered = (hand_network.is_some() || dope.is_some())
+            .then(|| render_frame(&demo.camera, &demo.entities, &demo.state(frame.index)));
+        if let (Some(network), Some(rendered)) = (&mut hand_network, &rendered) {
+            detections.hand = network.detect(rendered, &demo.camera, &detections.hand)?;
+        }
+        if let (Some((estimator, classes)), Some(rendered)) = (&mut dope, &rendered) {
+            let image = rgb_image(rendered, &detections.hand.header);
+            let depth = DepthImage {
+                data: &rendered.depth_mm,
+                width: rendered.width as usize,
+                height: rendered.height as usize,
+            };
+            let found =
+                estimator.process_with_depth(&image, &demo.camera.intrinsics(), Some(&depth))?;
+            // The classes with networks come from them, the rest stays ground truth.
+            detections
+                .objects
+                .objects
+                .retain(|o| !classes.contains(&o.class_name));
+            detections.objects.objects.extend(found.objects);
         }
         let built = builder.process(&detections.objects, Some(&detections.hand));
         if built.graph.keyframe {
@@ -312,9 +371,10 @@ pub fn run_demo_accuracy(args: &DemoAccuracyArgs) -> anyhow::Result<()> {
         .with_context(|| format!("loading the model {}", args.model.display()))?;
     let builder_config: BuilderConfig = section(&args.builder_config, "builder")?;
     let noise: NoiseConfig = section(&args.detections_config, "detections")?;
-    let runtime = match &args.hand_config {
-        Some(_) => Some(OnnxRuntime::load(&runtime_library()).context("ONNX Runtime")?),
-        None => None,
+    let runtime = if args.hand_config.is_some() || args.dope_config.is_some() {
+        Some(OnnxRuntime::load(&runtime_library()).context("ONNX Runtime")?)
+    } else {
+        None
     };
     let jobs: Vec<(&str, u64)> = ACTIONS
         .iter()
@@ -410,13 +470,7 @@ pub fn run_demo_accuracy(args: &DemoAccuracyArgs) -> anyhow::Result<()> {
             "model_id": model.manifest.model_id,
             "builder_config": args.builder_config,
             "detections_config": args.detections_config,
-            "detections_source": match &args.hand_config {
-                None => "ground truth + noise (test source, not a network)".to_owned(),
-                Some(path) => format!(
-                    "objects: ground truth + noise (test source); hand: the network of {}",
-                    path.display()
-                ),
-            },
+            "detections_source": detections_source(args),
             "seeds": [args.seed, args.seed + args.count - 1],
             "accuracy": report.accuracy,
             "demonstration_accuracy": demonstration_accuracy,

@@ -14,7 +14,7 @@ use manigraph_perception::geometry::OrientedBox;
 use manigraph_perception::hand::DepthImage;
 use manigraph_perception::onnx::{OnnxRuntime, runtime_library};
 use manigraph_synth::training::yaw_half_range;
-use manigraph_synth::{Camera, symmetric_equivalents, training_sample};
+use manigraph_synth::{Camera, SceneOptions, symmetric_equivalents, training_sample_with};
 use nalgebra::{Quaternion, UnitQuaternion};
 
 #[derive(Debug, Subcommand)]
@@ -65,6 +65,10 @@ pub struct EvaluateDopeArgs {
     /// Overrides `dope.min_score`.
     #[arg(long)]
     pub min_score: Option<f32>,
+    /// Score on the first networks' scenes (no stacks, the cuboid hand) even when the
+    /// model was trained with more (`training.scenes`): comparable across models.
+    #[arg(long)]
+    pub plain_scenes: bool,
     #[arg(long)]
     pub json: Option<PathBuf>,
 }
@@ -155,6 +159,11 @@ fn evaluate(args: &EvaluateDopeArgs) -> anyhow::Result<()> {
         settings.min_score = score;
     }
     let refined = settings.depth_refinement.enabled;
+    let scenes = if args.plain_scenes {
+        SceneOptions::default()
+    } else {
+        manifest.training.scenes
+    };
     let min_score = settings.min_score;
     let mut estimator = DopeEstimator::new(settings, &runtime)?;
     let (mut visible, mut detected, mut false_alarms) = (0usize, 0usize, 0usize);
@@ -170,11 +179,12 @@ fn evaluate(args: &EvaluateDopeArgs) -> anyhow::Result<()> {
     let progress = ProgressBar::new(args.count);
     for seed in args.seed..args.seed + args.count {
         progress.inc(1);
-        let Some(sample) = training_sample(
+        let Some(sample) = training_sample_with(
             &manifest.object,
             seed,
             manifest.input_width,
             manifest.input_height,
+            &scenes,
         ) else {
             bail!("unknown object {:?}", manifest.object);
         };
@@ -281,6 +291,7 @@ fn evaluate(args: &EvaluateDopeArgs) -> anyhow::Result<()> {
         "node_config": args.node_config.as_ref().map(|p| p.display().to_string()),
         "depth_refinement": refined,
         "min_score": min_score,
+        "scenes": scenes,
         "seeds": [args.seed, args.seed + args.count],
         "images": args.count,
         "visible": visible,
