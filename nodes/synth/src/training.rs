@@ -174,7 +174,11 @@ pub fn training_sample_with(
         let extra = if other_on_target {
             let top = target.position[2] + spec.size[2] / 2.0;
             Placement {
-                position: [x + offset[0], y + offset[1], top + other.size[2] / 2.0 + 0.002],
+                position: [
+                    x + offset[0],
+                    y + offset[1],
+                    top + other.size[2] / 2.0 + 0.002,
+                ],
                 yaw,
             }
         } else {
@@ -185,8 +189,8 @@ pub fn training_sample_with(
                 yaw,
             }
         };
-        let stack_top = (target.position[2] + spec.size[2] / 2.0)
-            .max(extra.position[2] + other.size[2] / 2.0);
+        let stack_top =
+            (target.position[2] + spec.size[2] / 2.0).max(extra.position[2] + other.size[2] / 2.0);
         let at = entities.len() - usize::from(hand_present);
         entities.insert(
             at,
