@@ -15,7 +15,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::depth_refine::{DepthRefineConfig, refine_along_ray};
 use crate::dope::{DopeConfig, Maps, detect_cuboids, solve_pose};
-use crate::geometry::{Intrinsics, OrientedBox};
+use crate::geometry::{Intrinsics, OrientedBox, rotate};
 use crate::hand::DepthImage;
 use crate::onnx::{OnnxError, OnnxNetwork, OnnxRuntime};
 
@@ -59,8 +59,8 @@ pub struct DopeEstimatorConfig {
     /// behaviour, every detection the post-processing finds).
     pub min_score: f32,
     /// Two objects cannot share space: when two detected boxes (any classes) overlap by
-    /// more than this share of the smaller one's volume (axis-aligned bounds in the camera
-    /// frame), the lower-scoring one is dropped. Unset: no suppression.
+    /// more than this share of the smaller one's volume, the lower-scoring one is dropped.
+    /// Unset: no suppression.
     pub max_overlap: Option<f64>,
 }
 
@@ -77,32 +77,45 @@ impl Default for DopeEstimatorConfig {
     }
 }
 
-/// Axis-aligned bounds `[min, max]` of a box's corners.
-fn bounds(object: &OrientedBox) -> [[f64; 3]; 2] {
-    let mut lo = [f64::INFINITY; 3];
-    let mut hi = [f64::NEG_INFINITY; 3];
-    for p in object.cuboid_points() {
-        for i in 0..3 {
-            lo[i] = lo[i].min(p[i]);
-            hi[i] = hi[i].max(p[i]);
+/// Points of a 5 x 5 x 5 grid spread through a box (cell centres), camera frame.
+fn interior_points(object: &OrientedBox) -> Vec<[f64; 3]> {
+    let steps = 5;
+    let mut points = Vec::with_capacity(steps * steps * steps);
+    let offset = |i: usize, size: f64| ((i as f64 + 0.5) / steps as f64 - 0.5) * size;
+    for i in 0..steps {
+        for j in 0..steps {
+            for k in 0..steps {
+                let local = [
+                    offset(i, object.size[0]),
+                    offset(j, object.size[1]),
+                    offset(k, object.size[2]),
+                ];
+                let r = rotate(object.rotation, local);
+                points.push([0, 1, 2].map(|a| r[a] + object.center[a]));
+            }
         }
     }
-    [lo, hi]
+    points
 }
 
-/// Intersection volume of two boxes' bounds over the smaller bounds' volume.
+/// Whether a camera-frame point lies inside a box.
+fn contains(object: &OrientedBox, p: [f64; 3]) -> bool {
+    let [x, y, z, w] = object.rotation;
+    let local = rotate([-x, -y, -z, w], [0, 1, 2].map(|a| p[a] - object.center[a]));
+    (0..3).all(|a| local[a].abs() <= object.size[a] / 2.0)
+}
+
+/// Share of the smaller box's volume inside the other (sampled on a grid; oriented boxes,
+/// so two boxes stacked on each other overlap by 0).
 pub fn overlap_of_smaller(a: &OrientedBox, b: &OrientedBox) -> f64 {
-    let ([alo, ahi], [blo, bhi]) = (bounds(a), bounds(b));
-    let volume =
-        |lo: [f64; 3], hi: [f64; 3]| (0..3).map(|i| (hi[i] - lo[i]).max(0.0)).product::<f64>();
-    let inter_lo = [0, 1, 2].map(|i| alo[i].max(blo[i]));
-    let inter_hi = [0, 1, 2].map(|i| ahi[i].min(bhi[i]));
-    let smaller = volume(alo, ahi).min(volume(blo, bhi));
-    if smaller <= 0.0 {
-        0.0
+    let volume = |o: &OrientedBox| o.size.iter().product::<f64>();
+    let (small, large) = if volume(a) <= volume(b) {
+        (a, b)
     } else {
-        volume(inter_lo, inter_hi) / smaller
-    }
+        (b, a)
+    };
+    let points = interior_points(small);
+    points.iter().filter(|p| contains(large, **p)).count() as f64 / points.len() as f64
 }
 
 /// Drops, of every two detections overlapping by more than `max_overlap`, the lower-scoring
@@ -482,8 +495,23 @@ mod tests {
             center: [0.05, 0.0, 0.6],
             ..a
         };
-        // Half of each 10 cm cube lies in the other.
-        assert!((overlap_of_smaller(&a, &b) - 0.5).abs() < 1e-9);
+        // Half of each 10 cm cube lies in the other (3 of the grid's 5 layers, 0.6, as
+        // sampled).
+        assert!((overlap_of_smaller(&a, &b) - 0.6).abs() < 1e-9);
+        // Stacked and turned: no overlap, though their axis-aligned bounds would overlap.
+        // Tilted 45 degrees about x (as the camera sees the table), the second cube 10.1 cm
+        // along the first one's own z axis (camera (0, -sin 45, cos 45)).
+        let half = std::f64::consts::FRAC_PI_8;
+        let tilted = OrientedBox {
+            rotation: [half.sin(), 0.0, 0.0, half.cos()],
+            ..a
+        };
+        let along = 0.101 * std::f64::consts::FRAC_1_SQRT_2;
+        let on_top = OrientedBox {
+            center: [0.0, -along, 0.6 + along],
+            ..tilted
+        };
+        assert_eq!(overlap_of_smaller(&tilted, &on_top), 0.0);
         let kept = suppress_overlaps(
             vec![
                 pose("box", 0.0, 0.07, 0.9),

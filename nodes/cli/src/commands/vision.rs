@@ -69,6 +69,12 @@ pub struct EvaluateDopeArgs {
     /// model was trained with more (`training.scenes`): comparable across models.
     #[arg(long)]
     pub plain_scenes: bool,
+    /// Overrides the share of stacked scenes (e.g. to score a model trained without them).
+    #[arg(long)]
+    pub stacked_fraction: Option<f64>,
+    /// The occluding hand is the articulated one.
+    #[arg(long)]
+    pub articulated_hand: bool,
     #[arg(long)]
     pub json: Option<PathBuf>,
 }
@@ -159,11 +165,15 @@ fn evaluate(args: &EvaluateDopeArgs) -> anyhow::Result<()> {
         settings.min_score = score;
     }
     let refined = settings.depth_refinement.enabled;
-    let scenes = if args.plain_scenes {
+    let mut scenes = if args.plain_scenes {
         SceneOptions::default()
     } else {
         manifest.training.scenes
     };
+    if let Some(fraction) = args.stacked_fraction {
+        scenes.stacked_fraction = fraction;
+    }
+    scenes.articulated_hand |= args.articulated_hand;
     let min_score = settings.min_score;
     let mut estimator = DopeEstimator::new(settings, &runtime)?;
     let (mut visible, mut detected, mut false_alarms) = (0usize, 0usize, 0usize);
