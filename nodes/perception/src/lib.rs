@@ -3,6 +3,7 @@
 //! detection and the scene-graph builder.
 
 pub mod builder;
+pub mod color_depth;
 pub mod depth_refine;
 pub mod dope;
 pub mod dope_estimator;

@@ -13,11 +13,11 @@ use std::time::Instant;
 use anyhow::Context as _;
 use clap::Parser;
 use manigraph_msgs::{CameraInfo, Image};
+use manigraph_perception::color_depth::{ColorDepth, ColorDepthPart};
 use manigraph_perception::dope_estimator::{
     DopeEstimator, DopeEstimatorConfig, intrinsics_of, object_markers,
 };
 use manigraph_perception::geometry::Intrinsics;
-use manigraph_perception::hand::{DepthImage, depth_values};
 use manigraph_perception::onnx::{OnnxRuntime, runtime_library};
 use manigraph_perception::sync::{ApproximateSync, SyncConfig};
 use manigraph_runtime::registry::{
@@ -49,13 +49,8 @@ struct NodeConfig {
     camera: Option<Intrinsics>,
 }
 
-enum Part {
-    Color(Image),
-    Depth(Image),
-}
-
 enum Incoming {
-    Part(usize, i64, Part),
+    Part(usize, i64, ColorDepthPart),
     Camera(Box<CameraInfo>),
 }
 
@@ -78,7 +73,7 @@ fn run(cli: Cli) -> anyhow::Result<StopReason> {
     }
     let with_depth = config.dope.depth_refinement.enabled;
     // Colour alone, or colour + aligned depth paired by capture stamp.
-    let mut sync: ApproximateSync<Part> =
+    let mut sync: ApproximateSync<ColorDepthPart> =
         ApproximateSync::new(if with_depth { 2 } else { 1 }, config.sync);
     let shutdown = Shutdown::install().context("installing signal handlers")?;
     let mut node = RosNode::new(NODE_NAME, &config.ros)?;
@@ -104,7 +99,7 @@ fn run(cli: Cli) -> anyhow::Result<StopReason> {
                 match depths.as_mut() {
                     Some(stream) => {
                         next_input(&mut stream.as_mut(), DEPTH_IMAGE.name, |m: Image| {
-                            Incoming::Part(1, m.header.stamp.to_nanos(), Part::Depth(m))
+                            Incoming::Part(1, m.header.stamp.to_nanos(), ColorDepthPart::Depth(m))
                         })
                         .await
                     }
@@ -113,7 +108,7 @@ fn run(cli: Cli) -> anyhow::Result<StopReason> {
             };
             let inputs = smol::future::or(
                 next_input(&mut images, COLOR_IMAGE.name, |m: Image| {
-                    Incoming::Part(0, m.header.stamp.to_nanos(), Part::Color(m))
+                    Incoming::Part(0, m.header.stamp.to_nanos(), ColorDepthPart::Color(m))
                 }),
                 smol::future::or(
                     depth_input,
@@ -149,14 +144,10 @@ fn run(cli: Cli) -> anyhow::Result<StopReason> {
                 }
             };
             for set in sets {
-                let (mut image, mut depth) = (None, None);
-                for (_, part) in set {
-                    match part {
-                        Part::Color(m) => image = Some(m),
-                        Part::Depth(m) => depth = Some(m),
-                    }
-                }
-                let Some(image) = image else { continue };
+                let Some(pair) = ColorDepth::from_set(set) else {
+                    continue;
+                };
+                let image = &pair.color;
                 let Some(intrinsics) = camera else {
                     if !warned_no_camera {
                         tracing::warn!("no {} yet: images skipped", CAMERA_INFO.name);
@@ -165,19 +156,11 @@ fn run(cli: Cli) -> anyhow::Result<StopReason> {
                     health.dropped += 1;
                     continue;
                 };
-                let depth_values = depth.as_ref().and_then(depth_values);
-                if depth.is_some() && depth_values.is_none() {
+                if pair.depth_unreadable {
                     tracing::warn!("depth image is not 16UC1 of the stated size: poses unrefined");
                 }
-                let depth_view = depth
-                    .as_ref()
-                    .zip(depth_values.as_deref())
-                    .map(|(d, values)| DepthImage {
-                        data: values,
-                        width: d.width as usize,
-                        height: d.height as usize,
-                    });
-                match estimator.process_with_depth(&image, &intrinsics, depth_view.as_ref()) {
+                let depth_view = pair.depth();
+                match estimator.process_with_depth(image, &intrinsics, depth_view.as_ref()) {
                     Ok(poses) => {
                         let markers = object_markers(&poses);
                         match poses_out.async_publish(poses).await {

@@ -11,9 +11,9 @@ use std::time::Instant;
 use anyhow::Context as _;
 use clap::Parser;
 use manigraph_msgs::{CameraInfo, Image};
+use manigraph_perception::color_depth::{ColorDepth, ColorDepthPart};
 use manigraph_perception::dope_estimator::intrinsics_of;
 use manigraph_perception::geometry::Intrinsics;
-use manigraph_perception::hand::{DepthImage, depth_values};
 use manigraph_perception::hand_backends::{
     HandBackend, HandBackendConfig, HandBoxConfig, hand_detection,
 };
@@ -49,13 +49,8 @@ struct NodeConfig {
     camera: Option<Intrinsics>,
 }
 
-enum Part {
-    Color(Image),
-    Depth(Image),
-}
-
 enum Incoming {
-    Part(usize, i64, Part),
+    Part(usize, i64, ColorDepthPart),
     Camera(Box<CameraInfo>),
 }
 
@@ -78,7 +73,7 @@ fn run(cli: Cli) -> anyhow::Result<StopReason> {
     let runtime = OnnxRuntime::load(&runtime_library())?;
     let mut backend = HandBackend::new(&backend_config, &runtime)?;
     tracing::info!(backend = ?backend_config, "hand back-end loaded");
-    let mut sync: ApproximateSync<Part> = ApproximateSync::new(2, config.sync);
+    let mut sync: ApproximateSync<ColorDepthPart> = ApproximateSync::new(2, config.sync);
     let shutdown = Shutdown::install().context("installing signal handlers")?;
     let mut node = RosNode::new(NODE_NAME, &config.ros)?;
     let hands_out = node.publisher(HAND_DETECTION)?;
@@ -95,11 +90,11 @@ fn run(cli: Cli) -> anyhow::Result<StopReason> {
         loop {
             let inputs = smol::future::or(
                 next_input(&mut colors, COLOR_IMAGE.name, |m: Image| {
-                    Incoming::Part(0, m.header.stamp.to_nanos(), Part::Color(m))
+                    Incoming::Part(0, m.header.stamp.to_nanos(), ColorDepthPart::Color(m))
                 }),
                 smol::future::or(
                     next_input(&mut depths, DEPTH_IMAGE.name, |m: Image| {
-                        Incoming::Part(1, m.header.stamp.to_nanos(), Part::Depth(m))
+                        Incoming::Part(1, m.header.stamp.to_nanos(), ColorDepthPart::Depth(m))
                     }),
                     next_input(&mut cameras, CAMERA_INFO.name, |m| {
                         Incoming::Camera(Box::new(m))
@@ -131,32 +126,20 @@ fn run(cli: Cli) -> anyhow::Result<StopReason> {
                 }
             };
             for set in sets {
-                let (mut color, mut depth) = (None, None);
-                for (_, part) in set {
-                    match part {
-                        Part::Color(m) => color = Some(m),
-                        Part::Depth(m) => depth = Some(m),
-                    }
-                }
-                let Some(color) = color else { continue };
-                let depth_values = depth.as_ref().and_then(depth_values);
-                if depth.is_some() && depth_values.is_none() {
+                let Some(pair) = ColorDepth::from_set(set) else {
+                    continue;
+                };
+                let color = &pair.color;
+                if pair.depth_unreadable {
                     tracing::warn!(
                         "depth image is not 16UC1 of the stated size: position left out"
                     );
                 }
-                let depth_view = depth
-                    .as_ref()
-                    .zip(depth_values.as_deref())
-                    .map(|(d, values)| DepthImage {
-                        data: values,
-                        width: d.width as usize,
-                        height: d.height as usize,
-                    });
-                match backend.keypoints(&color) {
+                let depth_view = pair.depth();
+                match backend.keypoints(color) {
                     Ok(keypoints) => {
                         let detection = hand_detection(
-                            &color,
+                            color,
                             &keypoints,
                             depth_view.as_ref(),
                             camera.as_ref(),
