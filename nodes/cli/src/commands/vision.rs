@@ -7,7 +7,7 @@ use std::path::PathBuf;
 use anyhow::{Context as _, bail};
 use clap::{Args, Subcommand};
 use indicatif::ProgressBar;
-use manigraph_model::vision_train::{DopeManifest, DopeTrainConfig, train_dope};
+use manigraph_model::vision_train::{DopeManifest, DopeTrainConfig, TrainedMapNetwork, train_dope};
 use manigraph_msgs::{Header, Image};
 use manigraph_perception::dope_estimator::{DopeEstimator, DopeEstimatorConfig, DopeModelSpec};
 use manigraph_perception::geometry::OrientedBox;
@@ -88,6 +88,22 @@ pub fn run(command: VisionCommand) -> anyhow::Result<()> {
     }
 }
 
+/// One line on what a training run wrote.
+pub(crate) fn report_trained(
+    what: &str,
+    trained: &TrainedMapNetwork,
+    epochs: usize,
+    out: &std::path::Path,
+) {
+    println!(
+        "trained {what} ({} parameters): best epoch {} of {epochs}, validation loss {:.5}; wrote {}",
+        trained.parameters,
+        trained.best_epoch,
+        trained.validation_loss,
+        out.display()
+    );
+}
+
 fn train(args: &TrainNetworkArgs) -> anyhow::Result<()> {
     let mut config = match &args.config {
         Some(path) => DopeTrainConfig::from_yaml_file(path)?,
@@ -100,14 +116,11 @@ fn train(args: &TrainNetworkArgs) -> anyhow::Result<()> {
         config.epochs = e;
     }
     let (manifest, history) = train_dope(&config, &args.out)?;
-    println!(
-        "trained {} ({} parameters): best epoch {} of {}, validation loss {:.5}; wrote {}",
-        manifest.object,
-        manifest.trained.parameters,
-        manifest.trained.best_epoch,
+    report_trained(
+        &manifest.object,
+        &manifest.trained,
         history.len(),
-        manifest.trained.validation_loss,
-        args.out.display()
+        &args.out,
     );
     Ok(())
 }

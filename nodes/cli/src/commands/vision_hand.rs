@@ -17,7 +17,7 @@ use manigraph_perception::hand_backends::{
 use manigraph_perception::onnx::{OnnxRuntime, runtime_library};
 use manigraph_synth::hand_training_sample;
 
-use super::vision::{TrainNetworkArgs, median};
+use super::vision::{TrainNetworkArgs, median, report_trained};
 
 #[derive(Debug, Args)]
 pub struct EvaluateHandArgs {
@@ -142,13 +142,11 @@ pub fn train(args: &TrainNetworkArgs) -> anyhow::Result<()> {
         config.epochs = e;
     }
     let (manifest, history) = train_hand(&config, &args.out)?;
-    println!(
-        "trained the hand network ({} parameters): best epoch {} of {}, validation loss {:.5}; wrote {}",
-        manifest.trained.parameters,
-        manifest.trained.best_epoch,
+    report_trained(
+        "the hand network",
+        &manifest.trained,
         history.len(),
-        manifest.trained.validation_loss,
-        args.out.display()
+        &args.out,
     );
     Ok(())
 }
