@@ -6,7 +6,9 @@ set -euo pipefail
 source "$(dirname "${BASH_SOURCE[0]}")/common.sh"
 cd "$REPO_ROOT"
 runs="${1:-runs/maniac}"
-for variant in ours_action ours_e2e; do
+for variant in ours_action ours_e2e_counts; do
+  # Only the variants whose runs exist are published (rerun experiments.sh with VARIANTS=...).
+  [ -d "$runs/$variant" ] || continue
   for w in 1 2 4; do
     src="$runs/$variant/demo-bounded/w$w/seed0"
     name="maniac-${variant//_/-}-w$w"

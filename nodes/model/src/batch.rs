@@ -221,6 +221,65 @@ impl Batch {
             .collect();
         Tensor::from_slice(&mask).view([self.num_graphs, n])
     }
+
+    /// `[B * steps * classes]` nodes of each class at each step of each graph, each at
+    /// most `max_count` (the count decoder's target).
+    pub fn step_class_counts(&self, steps: i64, max_count: i64) -> Vec<i64> {
+        let (s, c) = (steps.max(1), self.num_classes);
+        let mut counts = vec![0i64; (self.num_graphs * s * c) as usize];
+        let host = &self.host;
+        for node in 0..host.num_nodes {
+            let step = host.node_step[node].clamp(0, s - 1);
+            let at = (host.batch[node] * s + step) * c + host.node_class[node];
+            counts[at as usize] += 1;
+        }
+        counts.iter_mut().for_each(|v| *v = (*v).min(max_count));
+        counts
+    }
+}
+
+/// Canonical slots spelled out from per-(step, class) counts: slot `i` of graph `g` (at
+/// `g * N + i`) holds the `rank`-th node of `class` at `step`, in (step, class) order, the
+/// order [`Batch::with_canonical_slots`] gives the targets. Empty slots have class `C`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SlotLayout {
+    pub step: Vec<i64>,
+    pub class: Vec<i64>,
+    pub rank: Vec<i64>,
+    /// 1 where the slot holds a node.
+    pub filled: Vec<f32>,
+}
+
+impl SlotLayout {
+    /// `counts` is `[B, steps, classes]` flat; at most `slots` nodes per graph are laid out.
+    pub fn from_counts(counts: &[i64], steps: i64, classes: i64, slots: i64) -> Self {
+        let per_graph = (steps * classes).max(1) as usize;
+        let graphs = counts.len() / per_graph;
+        let n = slots.max(0) as usize;
+        let mut layout = Self {
+            step: vec![0; graphs * n],
+            class: vec![classes; graphs * n],
+            rank: vec![0; graphs * n],
+            filled: vec![0.0; graphs * n],
+        };
+        for (g, graph_counts) in counts.chunks(per_graph).enumerate() {
+            let mut slot = 0usize;
+            'fill: for (k, &count) in graph_counts.iter().enumerate() {
+                for rank in 0..count.max(0) {
+                    if slot == n {
+                        break 'fill;
+                    }
+                    let at = g * n + slot;
+                    layout.step[at] = k as i64 / classes;
+                    layout.class[at] = k as i64 % classes;
+                    layout.rank[at] = rank;
+                    layout.filled[at] = 1.0;
+                    slot += 1;
+                }
+            }
+        }
+        layout
+    }
 }
 
 /// The edges that carry messages when the relation types in the bit mask `ignored` are

@@ -25,7 +25,13 @@ pub enum ActionHead {
 pub enum Readout {
     Mean,
     MeanMax,
+    /// Mean beside the sum scaled by [`SUM_READOUT_SCALE`]: the sum keeps how many nodes
+    /// of a kind there are, so an object appearing or vanishing changes it.
+    MeanSum,
 }
+
+/// The sum readout divided by 8 (MANIAC graphs hold 3-13 nodes), near the mean's scale.
+pub const SUM_READOUT_SCALE: f64 = 0.125;
 
 /// The reconstruction branch.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -38,6 +44,10 @@ pub enum Reconstruction {
     /// Ours: the same VAE encoder; the decoder emits N node slots (class or "absent") and,
     /// per ordered pair of slots, the edge's relation types (multi-label).
     Slots,
+    /// Ours, second version: the decoder predicts how many nodes of each class each step
+    /// has; the canonical (step, class) slots follow from those counts, and each pair
+    /// decoder sees its two slots' step, class and rank. Needs `canonical_slots`.
+    CountSlots,
 }
 
 /// What the loss optimises.
@@ -90,6 +100,13 @@ pub struct ModelConfig {
     /// instead of file order, so a permutation-invariant encoder can know the target
     /// (ours; the thesis used file order).
     pub canonical_slots: bool,
+    /// The VAE convolutions read the node encoder's output beside the first convolution's
+    /// (`[h0 | h1]`), so class and step reach the latent unmixed (ours; thesis: `h1` only).
+    pub vae_skip: bool,
+    /// Start value of the VAE log-variance convolution's bias (ours: -6, so the sampled code
+    /// starts nearly deterministic and training raises the variance where it is harmless;
+    /// PyTorch's default start, about 0, buries exact node counts in sampling noise).
+    pub initial_logvar: Option<f64>,
     /// Relation types that carry no message (ours: `noconnection`, so that MANIAC's
     /// complete graphs pass messages along touching and temporal edges only). The
     /// reconstruction targets still contain them.
@@ -122,6 +139,8 @@ impl Default for ModelConfig {
             max_nodes: 0,
             step_features: false,
             canonical_slots: false,
+            vae_skip: false,
+            initial_logvar: None,
             message_free_relations: Vec::new(),
             class_dropout: 0.0,
             unknown_unseen_classes: false,

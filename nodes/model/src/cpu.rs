@@ -14,7 +14,7 @@ use manigraph_core::{SceneGraph, Schema};
 use ndarray::{Array1, Array2};
 use tch::Tensor;
 
-use crate::config::Readout;
+use crate::config::{Readout, SUM_READOUT_SCALE};
 use crate::network::{Head, SceneGraphNet};
 use crate::recurrent::{Cell, Recurrent};
 
@@ -650,20 +650,28 @@ impl CpuActionModel {
                 readout,
             } => {
                 let node_step = &host.node_step;
+                // The mean, then max or scaled sum beside it (as `SceneGraphNet`).
+                let readout_of = |rows: &[usize]| {
+                    let mut v = mean_of(&mut rows.iter().copied());
+                    match readout {
+                        Readout::Mean => {}
+                        Readout::MeanMax => v.extend(max_of(&mut rows.iter().copied())),
+                        Readout::MeanSum => {
+                            let scale = rows.len() as f32 * SUM_READOUT_SCALE as f32;
+                            let sum: Vec<f32> = v.iter().map(|m| m * scale).collect();
+                            v.extend(sum);
+                        }
+                    }
+                    v
+                };
                 let per_step: Vec<Vec<f32>> = (0..steps as i64)
                     .map(|s| {
-                        let rows = || (0..n).filter(move |&i| node_step[i] == s);
-                        let mut v = mean_of(&mut rows());
-                        if *readout == Readout::MeanMax {
-                            v.extend(max_of(&mut rows()));
-                        }
-                        v
+                        let rows: Vec<usize> = (0..n).filter(|&i| node_step[i] == s).collect();
+                        readout_of(&rows)
                     })
                     .collect();
-                let mut whole = pooled.clone();
-                if *readout == Readout::MeanMax {
-                    whole.extend(max_of(&mut (0..n)));
-                }
+                let all: Vec<usize> = (0..n).collect();
+                let whole = readout_of(&all);
                 let mut joined = gru.last_hidden(&per_step);
                 joined.extend(whole);
                 let mut h = vec![0.0; hidden.outputs];

@@ -2,7 +2,7 @@
 
 use manigraph_core::Schema;
 use serde::{Deserialize, Serialize};
-use tch::Kind;
+use tch::{Kind, Tensor};
 
 use crate::batch::Batch;
 use crate::data::WindowSet;
@@ -75,10 +75,14 @@ impl ReconstructionAccumulator {
         let n = batch.max_nodes as usize;
         let probs = host_vec(&adjacency.sigmoid());
         let target = host_vec(&batch.adjacency_target());
-        let classes = out.slot_class_logits.as_ref().map(|c| {
-            let argmax: Vec<i64> =
-                Vec::<i64>::try_from(c.argmax(-1, false).flatten(0, -1)).unwrap_or_default();
-            (argmax, host_vec(&batch.slot_class_target()))
+        let decoded = out
+            .slot_classes
+            .as_ref()
+            .map(Tensor::shallow_clone)
+            .or_else(|| out.slot_class_logits.as_ref().map(|c| c.argmax(-1, false)));
+        let classes = decoded.map(|c| {
+            let classes: Vec<i64> = Vec::<i64>::try_from(c.flatten(0, -1)).unwrap_or_default();
+            (classes, host_vec(&batch.slot_class_target()))
         });
         let relations = out
             .relation_logits

@@ -59,7 +59,7 @@ pub fn reconstruction_loss(out: &Forward, batch: &Batch) -> Option<Tensor> {
         None,
         Reduction::Mean,
     );
-    if let (Some(classes), Some(relations)) = (&out.slot_class_logits, &out.relation_logits) {
+    if let Some(classes) = &out.slot_class_logits {
         let c1 = classes.size()[2];
         let class_target = batch.slot_class_target();
         loss += classes.view([-1, c1]).cross_entropy_loss::<Tensor>(
@@ -69,6 +69,23 @@ pub fn reconstruction_loss(out: &Forward, batch: &Batch) -> Option<Tensor> {
             -100,
             0.0,
         );
+    }
+    if let Some(counts) = &out.count_estimates {
+        let size = counts.size();
+        let target: Vec<f32> = batch
+            .step_class_counts(size[1], i64::MAX)
+            .iter()
+            .map(|&c| c as f32)
+            .collect();
+        let target = Tensor::from_slice(&target).view([size[0], size[1], size[2]]);
+        // Squared error summed over a graph's (step, class) entries: one wrong count
+        // misplaces every later slot, so each entry weighs as much as the adjacency.
+        loss += (counts - target)
+            .square()
+            .sum_dim_intlist([1i64, 2].as_slice(), false, Kind::Float)
+            .mean(Kind::Float);
+    }
+    if let Some(relations) = &out.relation_logits {
         // Relation types only matter where an edge exists.
         let relation_target = batch.relation_target();
         let mask = adjacency_target.unsqueeze(3).expand_as(&relation_target);

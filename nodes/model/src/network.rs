@@ -3,8 +3,8 @@
 use tch::nn::{self, Module};
 use tch::{Kind, Tensor};
 
-use crate::batch::Batch;
-use crate::config::{ActionHead, ModelConfig, Readout, Reconstruction};
+use crate::batch::{Batch, SlotLayout};
+use crate::config::{ActionHead, ModelConfig, Readout, Reconstruction, SUM_READOUT_SCALE};
 use crate::error::{ModelError, Result};
 use crate::layers::{Aggregation, EdgeNetwork, NnConv, max_pool, mean_pool};
 use crate::recurrent::{Cell, Recurrent};
@@ -64,6 +64,24 @@ enum Decoder {
         pair_out: nn::Linear,
         slot_width: i64,
     },
+    /// Per-(step, class) node counts; the slots follow from them (see `SlotLayout`).
+    CountSlots {
+        first: nn::Linear,
+        /// `S * C` node counts, read linearly off the latent: a count is a sum over nodes,
+        /// and a linear read-out of the sum-pooled code carries over to object sets never
+        /// seen together (a classifier over count values memorised training sets).
+        counts: nn::Linear,
+        /// The latent's share of every slot's vector.
+        context: nn::Linear,
+        step_embedding: nn::Embedding,
+        /// `C + 1` rows: the last is the empty slot.
+        class_embedding: nn::Embedding,
+        rank_embedding: nn::Embedding,
+        pair_source: nn::Linear,
+        pair_target: nn::Linear,
+        pair_out: nn::Linear,
+        max_count: i64,
+    },
 }
 
 #[derive(Debug)]
@@ -88,13 +106,18 @@ pub struct Forward {
     pub slot_class_logits: Option<Tensor>,
     /// `[B, N, N, R]` relation logits per ordered slot pair.
     pub relation_logits: Option<Tensor>,
+    /// `[B, S, C]` estimated nodes of each class at each step.
+    pub count_estimates: Option<Tensor>,
+    /// `[B, N]` the class decoded into each slot (`C` = empty), where the decoder decides
+    /// slot classes other than by `slot_class_logits`.
+    pub slot_classes: Option<Tensor>,
 }
 
 /// Width of one pooled graph vector of the temporal head.
 fn readout_width(config: &ModelConfig) -> i64 {
     match config.readout {
         Readout::Mean => config.hidden,
-        Readout::MeanMax => 2 * config.hidden,
+        Readout::MeanMax | Readout::MeanSum => 2 * config.hidden,
     }
 }
 
@@ -203,7 +226,36 @@ impl SceneGraphNet {
                         "reconstruction needs max_nodes > 0".into(),
                     ));
                 }
-                let decoder = if kind == Reconstruction::ThesisAdjacency {
+                let linear = |name: &str, inputs: i64, outputs: i64| {
+                    nn::linear(root / name, inputs, outputs, Default::default())
+                };
+                let decoder = if kind == Reconstruction::CountSlots {
+                    if !config.canonical_slots {
+                        return Err(ModelError::Invalid(
+                            "reconstruction: count-slots needs canonical_slots: true (its \
+                             slots are the canonical (step, class) order)"
+                                .into(),
+                        ));
+                    }
+                    let (width, steps, classes) = (64, shape.window, shape.num_classes);
+                    // At most every node of one step in one class.
+                    let max_count = (n + steps - 1) / steps;
+                    let embedding = |name: &str, rows: i64| {
+                        nn::embedding(root / name, rows, width, Default::default())
+                    };
+                    Decoder::CountSlots {
+                        first: linear("dec1", latent, 256),
+                        counts: linear("dec_counts", latent, steps * classes),
+                        context: linear("dec_context", 256, width),
+                        step_embedding: embedding("dec_step", steps),
+                        class_embedding: embedding("dec_class", classes + 1),
+                        rank_embedding: embedding("dec_rank", max_count + 1),
+                        pair_source: linear("dec_pair_s", width, width),
+                        pair_target: linear("dec_pair_t", width, width),
+                        pair_out: linear("dec_pair_out", width, shape.num_relations + 1),
+                        max_count,
+                    }
+                } else if kind == Reconstruction::ThesisAdjacency {
                     Decoder::Adjacency {
                         first: nn::linear(root / "dec1", latent, 64, Default::default()),
                         second: nn::linear(root / "dec2", 64, n * n, Default::default()),
@@ -240,15 +292,22 @@ impl SceneGraphNet {
                         slot_width: width,
                     }
                 };
+                let vae_in = if config.vae_skip { 3 * c } else { 2 * c };
+                let logvar = NnConv::new(root / "conv_logvar", vae_in, latent, Aggregation::Max);
+                if let (Some(start), Some(bias)) = (config.initial_logvar, &logvar.root.bs) {
+                    tch::no_grad(|| {
+                        let _ = bias.shallow_clone().fill_(start);
+                    });
+                }
                 Some(Vae {
                     edge_net: EdgeNetwork::new(
                         root / "edge_nn_vae",
                         shape.num_relations,
                         config.edge_hidden,
-                        2 * c * latent,
+                        vae_in * latent,
                     ),
-                    mu: NnConv::new(root / "conv_mu", 2 * c, latent, Aggregation::Max),
-                    logvar: NnConv::new(root / "conv_logvar", 2 * c, latent, Aggregation::Max),
+                    mu: NnConv::new(root / "conv_mu", vae_in, latent, Aggregation::Max),
+                    logvar,
                     decoder,
                 })
             }
@@ -341,10 +400,21 @@ impl SceneGraphNet {
                 let groups = batch.num_graphs * batch.num_steps;
                 let mut per_step = mean_pool(&h2, &batch.step_group, groups, &batch.nodes_per_step);
                 let mut whole = pooled.shallow_clone();
-                if self.config.readout == Readout::MeanMax {
-                    per_step =
-                        Tensor::cat(&[per_step, max_pool(&h2, &batch.step_group, groups)], 1);
-                    whole = Tensor::cat(&[whole, max_pool(&h2, &batch.batch, batch.num_graphs)], 1);
+                match self.config.readout {
+                    Readout::Mean => {}
+                    Readout::MeanMax => {
+                        per_step =
+                            Tensor::cat(&[per_step, max_pool(&h2, &batch.step_group, groups)], 1);
+                        whole =
+                            Tensor::cat(&[whole, max_pool(&h2, &batch.batch, batch.num_graphs)], 1);
+                    }
+                    Readout::MeanSum => {
+                        let scaled_sum = |sizes: &Tensor| &per_step * sizes * SUM_READOUT_SCALE;
+                        let step_sum = scaled_sum(&batch.nodes_per_step);
+                        let whole_sum = &whole * &batch.nodes_per_graph * SUM_READOUT_SCALE;
+                        per_step = Tensor::cat(&[&per_step, &step_sum], 1);
+                        whole = Tensor::cat(&[&whole, &whole_sum], 1);
+                    }
                 }
                 let per_step = per_step.view([batch.num_graphs, batch.num_steps, -1]);
                 let last = gru.last_hidden(&per_step, train);
@@ -366,19 +436,26 @@ impl SceneGraphNet {
             adjacency_logits: None,
             slot_class_logits: None,
             relation_logits: None,
+            count_estimates: None,
+            slot_classes: None,
         };
         if let Some(vae) = &self.vae {
+            let vae_input = if self.config.vae_skip {
+                Tensor::cat(&[&h0, &h1], 1)
+            } else {
+                h1.shallow_clone()
+            };
             let mu_nodes = vae
                 .mu
-                .forward(&h1, batch, &vae.edge_net, distinct_edge_types);
-            let logvar_nodes = vae
-                .logvar
-                .forward(&h1, batch, &vae.edge_net, distinct_edge_types);
+                .forward(&vae_input, batch, &vae.edge_net, distinct_edge_types);
+            let logvar_nodes =
+                vae.logvar
+                    .forward(&vae_input, batch, &vae.edge_net, distinct_edge_types);
             // The slot decoder must know how many nodes there are: pool by sum (scaled by
             // N) there; the thesis pooled by mean.
             let sizes = match vae.decoder {
                 Decoder::Adjacency { .. } => batch.nodes_per_graph.shallow_clone(),
-                Decoder::Slots { .. } => {
+                Decoder::Slots { .. } | Decoder::CountSlots { .. } => {
                     batch.nodes_per_graph.full_like(self.shape.max_nodes as f64)
                 }
             };
@@ -416,6 +493,53 @@ impl SceneGraphNet {
                     let r = self.shape.num_relations;
                     result.relation_logits = Some(logits.narrow(3, 0, r));
                     result.adjacency_logits = Some(logits.select(3, r));
+                }
+                Decoder::CountSlots {
+                    first,
+                    counts,
+                    context,
+                    step_embedding,
+                    class_embedding,
+                    rank_embedding,
+                    pair_source,
+                    pair_target,
+                    pair_out,
+                    max_count,
+                } => {
+                    let (steps, classes) = (self.shape.window, self.shape.num_classes);
+                    let hidden = first.forward(&z).relu();
+                    let count_estimates = counts.forward(&z).view([b, steps, classes]);
+                    // Training lays the slots out from the true counts (teacher forcing);
+                    // inference from the decoded ones.
+                    let slot_counts = if train {
+                        batch.step_class_counts(steps, i64::MAX)
+                    } else {
+                        let rounded = count_estimates
+                            .round()
+                            .clamp(0.0, *max_count as f64)
+                            .to_kind(Kind::Int64);
+                        Vec::<i64>::try_from(rounded.flatten(0, -1)).unwrap_or_default()
+                    };
+                    let layout = SlotLayout::from_counts(&slot_counts, steps, classes, n);
+                    let ids = |v: &[i64]| Tensor::from_slice(v).view([b, n]);
+                    let slot_vectors = (context.forward(&hidden).unsqueeze(1)
+                        + step_embedding.forward(&ids(&layout.step))
+                        + class_embedding.forward(&ids(&layout.class))
+                        + rank_embedding.forward(&ids(&layout.rank).clamp_max(*max_count)))
+                    .relu();
+                    let pair = (pair_source.forward(&slot_vectors).unsqueeze(2)
+                        + pair_target.forward(&slot_vectors).unsqueeze(1))
+                    .relu();
+                    let logits = pair_out.forward(&pair); // [B, N, N, R + 1]
+                    let filled = Tensor::from_slice(&layout.filled).view([b, n]);
+                    let both = filled.unsqueeze(2) * filled.unsqueeze(1);
+                    // A pair with an empty slot has no edge: a fixed, very negative logit.
+                    let exists =
+                        logits.select(3, self.shape.num_relations) * &both + (&both - 1.0) * 30.0;
+                    result.relation_logits = Some(logits.narrow(3, 0, self.shape.num_relations));
+                    result.adjacency_logits = Some(exists);
+                    result.slot_classes = Some(ids(&layout.class));
+                    result.count_estimates = Some(count_estimates);
                 }
             }
             result.mu = Some(mu);

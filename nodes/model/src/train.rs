@@ -56,6 +56,12 @@ pub struct EpochLog {
     pub validation_weighted_f1: f64,
     pub validation_macro_f1: f64,
     pub validation_auc: f64,
+    /// Share of validation graphs whose node count is decoded exactly, and of their slots
+    /// decoded with the right class (0 without a slot decoder).
+    #[serde(default)]
+    pub validation_nodes_exact: f64,
+    #[serde(default)]
+    pub validation_node_classes: f64,
     /// The score the checkpoint is chosen by (weighted F1, or AUC without an action head).
     pub selection_score: f64,
     pub seconds: f64,
@@ -263,6 +269,16 @@ pub fn train(
                 .as_ref()
                 .map_or(0.0, |c| c.macro_avg.f1),
             validation_auc: validation.reconstruction.as_ref().map_or(0.0, |r| r.auc),
+            validation_nodes_exact: validation
+                .reconstruction
+                .as_ref()
+                .and_then(|r| r.nodes_within.first())
+                .map_or(0.0, |x| x.1),
+            validation_node_classes: validation
+                .reconstruction
+                .as_ref()
+                .and_then(|r| r.node_class_accuracy)
+                .unwrap_or(0.0),
             selection_score: score,
             seconds: started.elapsed().as_secs_f64(),
         };
@@ -280,6 +296,8 @@ pub fn train(
                 validation_accuracy = log.validation_accuracy,
                 validation_weighted_f1 = log.validation_weighted_f1,
                 validation_auc = log.validation_auc,
+                validation_nodes_exact = log.validation_nodes_exact,
+                validation_node_classes = log.validation_node_classes,
                 "epoch"
             );
         }
@@ -334,11 +352,11 @@ pub fn train(
 pub fn write_history(dir: &Path, title: &str, history: &[EpochLog]) -> Result<()> {
     std::fs::create_dir_all(dir).map_err(|e| ModelError::io(dir, e))?;
     let mut csv = String::from(
-        "epoch,learning_rate,train_loss,train_action_loss,train_reconstruction_loss,train_kl,validation_accuracy,validation_weighted_f1,validation_macro_f1,validation_auc,selection_score,seconds\n",
+        "epoch,learning_rate,train_loss,train_action_loss,train_reconstruction_loss,train_kl,validation_accuracy,validation_weighted_f1,validation_macro_f1,validation_auc,validation_nodes_exact,validation_node_classes,selection_score,seconds\n",
     );
     for h in history {
         csv.push_str(&format!(
-            "{},{},{},{},{},{},{},{},{},{},{},{}\n",
+            "{},{},{},{},{},{},{},{},{},{},{},{},{},{}\n",
             h.epoch,
             h.learning_rate,
             h.train_loss,
@@ -349,6 +367,8 @@ pub fn write_history(dir: &Path, title: &str, history: &[EpochLog]) -> Result<()
             h.validation_weighted_f1,
             h.validation_macro_f1,
             h.validation_auc,
+            h.validation_nodes_exact,
+            h.validation_node_classes,
             h.selection_score,
             h.seconds
         ));

@@ -55,11 +55,44 @@ fn variants() -> Vec<(ModelConfig, Objective)> {
         head_dropout: 0.0,
         ..Default::default()
     };
+    let ours_counts = ModelConfig {
+        reconstruction: Reconstruction::CountSlots,
+        canonical_slots: true,
+        step_features: true,
+        vae_skip: true,
+        readout: manigraph_model::config::Readout::MeanSum,
+        ..ours.clone()
+    };
     vec![
         (ModelConfig::default(), Objective::Action),
         (thesis_e2e, Objective::EndToEnd),
         (ours, Objective::EndToEnd),
+        (ours_counts, Objective::EndToEnd),
     ]
+}
+
+#[test]
+fn count_slots_lay_out_the_canonical_targets() {
+    let (schema, data) = windows(4, 12);
+    let refs: Vec<_> = data.iter().map(|(g, l)| (g, Some(*l))).collect();
+    let n = 60;
+    let batch = manigraph_model::batch::Batch::new(&refs, &schema, n).with_canonical_slots();
+    let classes = schema.objects.len() as i64;
+    let counts = batch.step_class_counts(4, i64::MAX);
+    let layout = manigraph_model::batch::SlotLayout::from_counts(&counts, 4, classes, n);
+    let target: Vec<i64> = Vec::try_from(batch.slot_class_target().flatten(0, -1)).expect("ids");
+    assert_eq!(layout.class, target);
+    let filled: f32 = layout.filled.iter().sum();
+    assert_eq!(filled as i64, batch.graph_sizes.iter().sum::<i64>());
+    // Hand-made: one graph, 2 steps x 3 classes, counts [[2, 0, 1], [0, 1, 0]], 5 slots.
+    let small = manigraph_model::batch::SlotLayout::from_counts(&[2, 0, 1, 0, 1, 0], 2, 3, 5);
+    assert_eq!(small.class, vec![0, 0, 2, 1, 3]);
+    assert_eq!(small.step, vec![0, 0, 0, 1, 0]);
+    assert_eq!(small.rank, vec![0, 1, 0, 0, 0]);
+    assert_eq!(small.filled, vec![1.0, 1.0, 1.0, 1.0, 0.0]);
+    // More nodes than slots: the layout stops at the last slot.
+    let cut = manigraph_model::batch::SlotLayout::from_counts(&[3, 2], 1, 2, 4);
+    assert_eq!(cut.class, vec![0, 0, 0, 1]);
 }
 
 #[test]
@@ -157,16 +190,21 @@ fn distinct_edge_type_speedup_equals_the_per_edge_path() {
     }
 }
 
-#[test]
-fn save_then_load_gives_identical_outputs() {
-    manigraph_model::tch::manual_seed(5);
-    let (schema, data) = windows(2, 8);
-    let refs: Vec<_> = data.iter().map(|(g, l)| (g, Some(*l))).collect();
-    let batch = Batch::new(&refs, &schema, 26);
-    let (model, objective) = variants().remove(2);
+/// Builds the `index`-th variant, saves it with a manifest, loads it back; the eval outputs
+/// of both on `batch`, and the directory (kept alive by the guard).
+fn save_and_load(
+    index: usize,
+    schema: &manigraph_core::Schema,
+    batch: &Batch,
+) -> (
+    manigraph_model::network::Forward,
+    manigraph_model::network::Forward,
+    tempfile::TempDir,
+) {
+    let (model, objective) = variants().remove(index);
     let vs = nn::VarStore::new(Device::Cpu);
-    let net = SceneGraphNet::new(&vs.root(), &model, shape(&schema, 26), true).expect("network");
-    let before = net.forward_t(&batch, false);
+    let net = SceneGraphNet::new(&vs.root(), &model, shape(schema, 26), true).expect("network");
+    let before = net.forward_t(batch, false);
     let training = TrainConfig {
         objective,
         model: model.clone(),
@@ -195,11 +233,52 @@ fn save_then_load_gives_identical_outputs() {
     let mut trained = TrainedModel { vs, net, manifest };
     trained.save(tmp.path()).expect("save");
     let loaded = TrainedModel::load(tmp.path()).expect("load");
-    let after = loaded.net.forward_t(&batch, false);
-    let same = |a: &Option<Tensor>, b: &Option<Tensor>| {
-        let (a, b) = (a.as_ref().expect("output"), b.as_ref().expect("output"));
-        (a - b).abs().max().double_value(&[]) == 0.0
-    };
+    let after = loaded.net.forward_t(batch, false);
+    (before, after, tmp)
+}
+
+fn same(a: &Option<Tensor>, b: &Option<Tensor>) -> bool {
+    let (a, b) = (a.as_ref().expect("output"), b.as_ref().expect("output"));
+    (a - b).abs().max().double_value(&[]) == 0.0
+}
+
+#[test]
+fn count_decoder_round_trips_and_leaves_empty_slots_unlinked() {
+    manigraph_model::tch::manual_seed(6);
+    let (schema, data) = windows(2, 8);
+    let refs: Vec<_> = data.iter().map(|(g, l)| (g, Some(*l))).collect();
+    let batch = Batch::new(&refs, &schema, 26).with_canonical_slots();
+    let (before, after, _dir) = save_and_load(3, &schema, &batch);
+    assert!(same(&before.action_logits, &after.action_logits));
+    assert!(same(&before.adjacency_logits, &after.adjacency_logits));
+    assert!(same(&before.count_estimates, &after.count_estimates));
+    assert!(same(&before.slot_classes, &after.slot_classes));
+    // Every pair that involves a slot decoded empty gets the fixed "no edge" logit.
+    let classes: Vec<i64> =
+        Vec::try_from(before.slot_classes.expect("slots").flatten(0, -1)).expect("ids");
+    let logits: Vec<f32> =
+        Vec::try_from(before.adjacency_logits.expect("adjacency").flatten(0, -1)).expect("floats");
+    let (n, c) = (26usize, schema.objects.len() as i64);
+    assert_eq!(classes.len(), 8 * n);
+    for g in 0..8 {
+        for i in 0..n {
+            for j in 0..n {
+                let empty = classes[g * n + i] == c || classes[g * n + j] == c;
+                if empty {
+                    assert!(logits[(g * n + i) * n + j] <= -29.0);
+                }
+            }
+        }
+    }
+}
+
+#[test]
+fn save_then_load_gives_identical_outputs() {
+    manigraph_model::tch::manual_seed(5);
+    let (schema, data) = windows(2, 8);
+    let refs: Vec<_> = data.iter().map(|(g, l)| (g, Some(*l))).collect();
+    let batch = Batch::new(&refs, &schema, 26);
+    let (before, after, tmp) = save_and_load(2, &schema, &batch);
     assert!(same(&before.action_logits, &after.action_logits));
     assert!(same(&before.adjacency_logits, &after.adjacency_logits));
     assert!(same(&before.slot_class_logits, &after.slot_class_logits));
@@ -296,6 +375,12 @@ fn plain_rust_inference_equals_the_tch_forward() {
             share_edge_network: false,
             ..Default::default()
         },
+        ModelConfig {
+            head: ActionHead::TemporalGru,
+            readout: manigraph_model::config::Readout::MeanSum,
+            share_edge_network: false,
+            ..Default::default()
+        },
         ours_extras,
     ];
     for size in [1, 4] {
@@ -349,5 +434,46 @@ fn plain_rust_inference_equals_tch_for_the_committed_model() {
         worst < 1e-5,
         "max difference {worst} over {} windows",
         refs.len()
+    );
+}
+
+#[test]
+fn committed_count_decoder_model_reproduces_its_test_report() {
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../../models/maniac-ours-e2e-counts-w4");
+    let model = TrainedModel::load(&dir).expect("committed model");
+    let report: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("test.json")).expect("test.json"))
+            .expect("json");
+    let ds = ManiacDataset::load(&maniac_dir()).expect("MANIAC loads");
+    let seqs = ds.sequences(Split::Test);
+    let planned = plan_windows(&seqs, 4, WindowMode::DemoBounded);
+    let set = manigraph_model::data::WindowSet {
+        graphs: planned
+            .iter()
+            .map(|w| materialise(&seqs, w, ds.schema.temporal_relation))
+            .collect(),
+        labels: planned.iter().map(|w| w.label).collect(),
+    };
+    let evaluation =
+        manigraph_model::evaluate::evaluate(&model.net, &set, &model.manifest.schema, 64);
+    let close = |a: f64, key: &str| {
+        let b = report
+            .pointer(key)
+            .and_then(serde_json::Value::as_f64)
+            .expect(key);
+        assert!((a - b).abs() < 1e-6, "{key}: {a} now, {b} in test.json");
+    };
+    let classification = evaluation.classification.expect("action head");
+    close(classification.accuracy, "/accuracy");
+    let reconstruction = evaluation.reconstruction.expect("decoder");
+    close(reconstruction.auc, "/reconstruction/auc");
+    close(
+        reconstruction.nodes_within[0].1,
+        "/reconstruction/nodes_within/0",
+    );
+    close(
+        reconstruction.node_class_accuracy.expect("slots"),
+        "/reconstruction/node_class_accuracy",
     );
 }
