@@ -107,6 +107,10 @@ pub struct ModelConfig {
     /// starts nearly deterministic and training raises the variance where it is harmless;
     /// PyTorch's default start, about 0, buries exact node counts in sampling noise).
     pub initial_logvar: Option<f64>,
+    /// Extra latent dimensions holding a set code of the nodes: each node's input (class,
+    /// and step with `step_features`) through a small MLP, summed over the window, no
+    /// messages - what sum pooling counts without mixing in the neighbours (ours; 0 = off).
+    pub set_latent: i64,
     /// Relation types that carry no message (ours: `noconnection`, so that MANIAC's
     /// complete graphs pass messages along touching and temporal edges only). The
     /// reconstruction targets still contain them.
@@ -141,6 +145,7 @@ impl Default for ModelConfig {
             canonical_slots: false,
             vae_skip: false,
             initial_logvar: None,
+            set_latent: 0,
             message_free_relations: Vec::new(),
             class_dropout: 0.0,
             unknown_unseen_classes: false,

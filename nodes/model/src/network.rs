@@ -89,7 +89,16 @@ struct Vae {
     edge_net: EdgeNetwork,
     mu: NnConv,
     logvar: NnConv,
+    /// The set part of the code (`set_latent`): hidden layer, then mean and log-variance.
+    set_code: Option<SetCode>,
     decoder: Decoder,
+}
+
+#[derive(Debug)]
+struct SetCode {
+    hidden: nn::Linear,
+    mu: nn::Linear,
+    logvar: nn::Linear,
 }
 
 /// What one forward pass produces.
@@ -220,7 +229,8 @@ impl SceneGraphNet {
         let vae = match config.reconstruction {
             Reconstruction::None => None,
             kind => {
-                let (latent, n) = (config.latent, shape.max_nodes);
+                // The decoder reads the message-passing code and the optional set code.
+                let (latent, n) = (config.latent + config.set_latent.max(0), shape.max_nodes);
                 if n <= 0 {
                     return Err(ModelError::Invalid(
                         "reconstruction needs max_nodes > 0".into(),
@@ -293,21 +303,48 @@ impl SceneGraphNet {
                     }
                 };
                 let vae_in = if config.vae_skip { 3 * c } else { 2 * c };
-                let logvar = NnConv::new(root / "conv_logvar", vae_in, latent, Aggregation::Max);
-                if let (Some(start), Some(bias)) = (config.initial_logvar, &logvar.root.bs) {
-                    tch::no_grad(|| {
-                        let _ = bias.shallow_clone().fill_(start);
-                    });
-                }
+                let conv_latent = config.latent;
+                let start_logvar = |bias: &Option<Tensor>| {
+                    if let (Some(start), Some(bias)) = (config.initial_logvar, bias) {
+                        tch::no_grad(|| {
+                            let _ = bias.shallow_clone().fill_(start);
+                        });
+                    }
+                };
+                let logvar =
+                    NnConv::new(root / "conv_logvar", vae_in, conv_latent, Aggregation::Max);
+                start_logvar(&logvar.root.bs);
+                let node_inputs = shape.num_classes
+                    + if config.step_features {
+                        shape.window
+                    } else {
+                        0
+                    };
+                let set_code = (config.set_latent > 0).then(|| {
+                    let k = config.set_latent;
+                    let code = SetCode {
+                        hidden: nn::linear(
+                            root / "set_hidden",
+                            node_inputs,
+                            128,
+                            Default::default(),
+                        ),
+                        mu: nn::linear(root / "set_mu", 128, k, Default::default()),
+                        logvar: nn::linear(root / "set_logvar", 128, k, Default::default()),
+                    };
+                    start_logvar(&code.logvar.bs);
+                    code
+                });
                 Some(Vae {
                     edge_net: EdgeNetwork::new(
                         root / "edge_nn_vae",
                         shape.num_relations,
                         config.edge_hidden,
-                        vae_in * latent,
+                        vae_in * conv_latent,
                     ),
-                    mu: NnConv::new(root / "conv_mu", vae_in, latent, Aggregation::Max),
+                    mu: NnConv::new(root / "conv_mu", vae_in, conv_latent, Aggregation::Max),
                     logvar,
+                    set_code,
                     decoder,
                 })
             }
@@ -365,18 +402,17 @@ impl SceneGraphNet {
                 .bernoulli_float_(1.0 - self.config.class_dropout);
             classes = &classes * keep;
         }
-        let h0 = if self.config.step_features {
+        let node_input = if self.config.step_features {
             let steps = batch
                 .node_step
                 .clamp(0, self.shape.window - 1)
                 .one_hot(self.shape.window)
                 .to_kind(Kind::Float);
-            self.node_encoder
-                .forward(&Tensor::cat(&[&classes, &steps], 1))
-                .relu()
+            Tensor::cat(&[&classes, &steps], 1)
         } else {
-            self.node_encoder.forward(&classes).relu()
+            classes
         };
+        let h0 = self.node_encoder.forward(&node_input).relu();
         let h1 = self
             .conv1
             .forward(&h0, batch, &self.edge_net, distinct_edge_types)
@@ -459,8 +495,14 @@ impl SceneGraphNet {
                     batch.nodes_per_graph.full_like(self.shape.max_nodes as f64)
                 }
             };
-            let mu = mean_pool(&mu_nodes, &batch.batch, batch.num_graphs, &sizes);
-            let logvar = mean_pool(&logvar_nodes, &batch.batch, batch.num_graphs, &sizes);
+            let mut mu = mean_pool(&mu_nodes, &batch.batch, batch.num_graphs, &sizes);
+            let mut logvar = mean_pool(&logvar_nodes, &batch.batch, batch.num_graphs, &sizes);
+            if let Some(set) = &vae.set_code {
+                let hidden = set.hidden.forward(&node_input).relu();
+                let pool = |t: &Tensor| mean_pool(t, &batch.batch, batch.num_graphs, &sizes);
+                mu = Tensor::cat(&[&mu, &pool(&set.mu.forward(&hidden))], 1);
+                logvar = Tensor::cat(&[&logvar, &pool(&set.logvar.forward(&hidden))], 1);
+            }
             let z = if train {
                 &mu + (&logvar * 0.5).exp() * mu.randn_like()
             } else {

@@ -60,6 +60,8 @@ fn variants() -> Vec<(ModelConfig, Objective)> {
         canonical_slots: true,
         step_features: true,
         vae_skip: true,
+        initial_logvar: Some(-6.0),
+        set_latent: 8,
         readout: manigraph_model::config::Readout::MeanSum,
         ..ours.clone()
     };
