@@ -420,10 +420,7 @@ fn plain_rust_inference_equals_the_tch_forward() {
 }
 
 #[test]
-fn plain_rust_inference_equals_tch_for_the_committed_model() {
-    let dir =
-        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../models/maniac-ours-action-w4");
-    let model = TrainedModel::load(&dir).expect("committed model");
+fn plain_rust_inference_equals_tch_for_the_committed_models() {
     let ds = ManiacDataset::load(&maniac_dir()).expect("MANIAC loads");
     let seqs = ds.sequences(Split::Test);
     let windows: Vec<_> = plan_windows(&seqs, 4, WindowMode::DemoBounded)
@@ -431,12 +428,19 @@ fn plain_rust_inference_equals_tch_for_the_committed_model() {
         .map(|w| materialise(&seqs, w, ds.schema.temporal_relation))
         .collect();
     let refs: Vec<_> = windows.iter().collect();
-    let worst = cpu_vs_tch(&model.net, &model.manifest.schema, &refs);
-    assert!(
-        worst < 1e-5,
-        "max difference {worst} over {} windows",
-        refs.len()
-    );
+    // The predictor's default, and the step-feature variant (its step one-hot path).
+    for name in ["maniac-ours-action-w4", "maniac-ours-action-steps-w4"] {
+        let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("../../models")
+            .join(name);
+        let model = TrainedModel::load(&dir).expect("committed model");
+        let worst = cpu_vs_tch(&model.net, &model.manifest.schema, &refs);
+        assert!(
+            worst < 1e-5,
+            "{name}: max difference {worst} over {} windows",
+            refs.len()
+        );
+    }
 }
 
 #[test]
