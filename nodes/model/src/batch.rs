@@ -222,9 +222,9 @@ impl Batch {
         Tensor::from_slice(&mask).view([self.num_graphs, n])
     }
 
-    /// `[B * steps * classes]` nodes of each class at each step of each graph, each at
-    /// most `max_count` (the count decoder's target).
-    pub fn step_class_counts(&self, steps: i64, max_count: i64) -> Vec<i64> {
+    /// `[B * steps * classes]` nodes of each class at each step of each graph (the count
+    /// decoder's target and the slot layout of training).
+    pub fn step_class_counts(&self, steps: i64) -> Vec<i64> {
         let (s, c) = (steps.max(1), self.num_classes);
         let mut counts = vec![0i64; (self.num_graphs * s * c) as usize];
         let host = &self.host;
@@ -233,7 +233,6 @@ impl Batch {
             let at = (host.batch[node] * s + step) * c + host.node_class[node];
             counts[at as usize] += 1;
         }
-        counts.iter_mut().for_each(|v| *v = (*v).min(max_count));
         counts
     }
 }

@@ -73,7 +73,7 @@ pub fn reconstruction_loss(out: &Forward, batch: &Batch) -> Option<Tensor> {
     if let Some(counts) = &out.count_estimates {
         let size = counts.size();
         let target: Vec<f32> = batch
-            .step_class_counts(size[1], i64::MAX)
+            .step_class_counts(size[1])
             .iter()
             .map(|&c| c as f32)
             .collect();

@@ -554,7 +554,7 @@ impl SceneGraphNet {
                     // Training lays the slots out from the true counts (teacher forcing);
                     // inference from the decoded ones.
                     let slot_counts = if train {
-                        batch.step_class_counts(steps, i64::MAX)
+                        batch.step_class_counts(steps)
                     } else {
                         let rounded = count_estimates
                             .round()

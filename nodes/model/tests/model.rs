@@ -80,7 +80,7 @@ fn count_slots_lay_out_the_canonical_targets() {
     let n = 60;
     let batch = manigraph_model::batch::Batch::new(&refs, &schema, n).with_canonical_slots();
     let classes = schema.objects.len() as i64;
-    let counts = batch.step_class_counts(4, i64::MAX);
+    let counts = batch.step_class_counts(4);
     let layout = manigraph_model::batch::SlotLayout::from_counts(&counts, 4, classes, n);
     let target: Vec<i64> = Vec::try_from(batch.slot_class_target().flatten(0, -1)).expect("ids");
     assert_eq!(layout.class, target);
