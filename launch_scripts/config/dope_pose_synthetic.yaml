@@ -18,9 +18,12 @@ dope:
       dimensions_cm: [11.0, 11.0, 6.0]
   # RGB-D: each pose slid along its viewing ray onto the aligned depth (the colour-only
   # poses of these networks are right across the ray but often centimetres off along it;
-  # held-out detection 0.77-0.80 -> 0.98-0.99, docs/results.md).
+  # held-out detection 0.77-0.80 -> 0.98-0.99, docs/results.md). Then each pose is fitted
+  # to the depth in all six degrees of freedom (the slide fixes distance, not orientation:
+  # rotation 5-6 deg -> 1-2 deg median; fit settings chosen on seeds 6,000,000-6,000,299).
   depth_refinement:
     enabled: true
+    fit_pose: true
   # With the articulated hand over an object the networks also fire weakly (0.1-0.4) on the
   # hand and the object under it; real detections score 0.7-1.0 (held-out detection is the
   # same at 0.5). Objects cannot share space: of two overlapping boxes the weaker goes.

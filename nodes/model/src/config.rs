@@ -206,6 +206,11 @@ pub struct TrainConfig {
     pub drop_idle_hold: bool,
     /// The validation score that picks the checkpoint.
     pub selection: Selection,
+    /// Training only: pairs of actions that are each other played backwards (put on top /
+    /// take down, hiding / uncover); every training demonstration of one is also added
+    /// reversed in time with the other's label, so the network must read which way the
+    /// relations change rather than which objects take part (ours; empty = off).
+    pub time_reversed_pairs: Vec<[String; 2]>,
     pub model: ModelConfig,
 }
 
@@ -244,6 +249,7 @@ impl Default for TrainConfig {
             validation_take: 9,
             drop_idle_hold: true,
             selection: Selection::WeightedF1,
+            time_reversed_pairs: Vec::new(),
             model: ModelConfig::default(),
         }
     }

@@ -66,6 +66,54 @@ pub struct PreparedData {
     pub description: String,
 }
 
+/// `sequences` plus, for each sequence of an action in one of `pairs`, the same played
+/// backwards and labelled with the pair's other action (graphs without a label, or with a
+/// label outside the pairs, stay unlabelled in the reversed copy: no window ends there).
+pub fn add_time_reversed(
+    sequences: Vec<LabelledSequence>,
+    pairs: &[(ActionId, ActionId)],
+) -> Vec<LabelledSequence> {
+    let partner = |a: ActionId| {
+        pairs.iter().find_map(|&(x, y)| {
+            if a == x {
+                Some(y)
+            } else if a == y {
+                Some(x)
+            } else {
+                None
+            }
+        })
+    };
+    let reversed: Vec<LabelledSequence> = sequences
+        .iter()
+        .filter(|s| s.labels.iter().flatten().any(|&a| partner(a).is_some()))
+        .map(|s| LabelledSequence {
+            id: format!("{}:reversed", s.id),
+            graphs: s.graphs.iter().rev().cloned().collect(),
+            labels: s.labels.iter().rev().map(|l| l.and_then(partner)).collect(),
+        })
+        .collect();
+    sequences.into_iter().chain(reversed).collect()
+}
+
+/// The action ids of `config.time_reversed_pairs` (names resolved in `schema`).
+fn reversed_pairs(config: &TrainConfig, schema: &Schema) -> Result<Vec<(ActionId, ActionId)>> {
+    config
+        .time_reversed_pairs
+        .iter()
+        .map(|[a, b]| {
+            let id = |name: &str| {
+                schema
+                    .actions
+                    .resolve(name)
+                    .map(|i| i as ActionId)
+                    .map_err(|e| ModelError::Invalid(format!("time_reversed_pairs: {e}")))
+            };
+            Ok((id(a)?, id(b)?))
+        })
+        .collect()
+}
+
 /// Loads the dataset of `config` and cuts its windows.
 pub fn prepare(config: &TrainConfig) -> Result<PreparedData> {
     let root = config.resolved_root();
@@ -79,8 +127,20 @@ pub fn prepare(config: &TrainConfig) -> Result<PreparedData> {
             };
             let set =
                 |split| WindowSet::from_sequences(&sequences(split), size, mode, &ds.schema, &[]);
+            let pairs = reversed_pairs(config, &ds.schema)?;
+            let train = if pairs.is_empty() {
+                set(Split::Training)
+            } else {
+                WindowSet::from_sequences(
+                    &add_time_reversed(sequences(Split::Training), &pairs),
+                    size,
+                    mode,
+                    &ds.schema,
+                    &[],
+                )
+            };
             Ok(PreparedData {
-                train: set(Split::Training),
+                train,
                 validation: set(Split::Validation),
                 test: set(Split::Test),
                 description: format!("MANIAC fixed split, {size}-graph windows ({mode:?})"),
@@ -88,6 +148,12 @@ pub fn prepare(config: &TrainConfig) -> Result<PreparedData> {
             })
         }
         DatasetName::Bimacs => {
+            if !config.time_reversed_pairs.is_empty() {
+                return Err(ModelError::Invalid(
+                    "time_reversed_pairs: MANIAC only (Bimacs labels are per hand and frame)"
+                        .into(),
+                ));
+            }
             let ds = BimacsDataset::load(&root)?;
             let folds = ds.leave_one_subject_out(config.validation_take);
             let fold = match config.test_subject {
@@ -144,5 +210,31 @@ pub fn prepare(config: &TrainConfig) -> Result<PreparedData> {
                 schema: ds.schema,
             })
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn time_reversal_plays_paired_actions_backwards_with_the_partner_label() {
+        let sequence = |id: &str, label: ActionId, n: i64| LabelledSequence {
+            id: id.into(),
+            graphs: (0..n).map(|f| SceneGraph::new(id, f)).collect(),
+            labels: (0..n).map(|f| (f != 1).then_some(label)).collect(),
+        };
+        // Actions 4 (put on top) <-> 6 (take down); 0 (chopping) has no partner.
+        let out = add_time_reversed(
+            vec![sequence("put", 4, 3), sequence("chop", 0, 2)],
+            &[(4, 6)],
+        );
+        assert_eq!(out.len(), 3, "the chopping demonstration is not reversed");
+        let reversed = &out[2];
+        assert_eq!(reversed.id, "put:reversed");
+        let frames: Vec<i64> = reversed.graphs.iter().map(|g| g.frames[0]).collect();
+        assert_eq!(frames, [2, 1, 0]);
+        assert_eq!(reversed.labels, [Some(6), None, Some(6)]);
+        assert_eq!(out[0], sequence("put", 4, 3), "originals unchanged");
     }
 }

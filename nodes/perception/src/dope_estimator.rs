@@ -13,7 +13,7 @@ use manigraph_msgs::{
 };
 use serde::{Deserialize, Serialize};
 
-use crate::depth_refine::{DepthRefineConfig, refine_along_ray};
+use crate::depth_refine::{DepthRefineConfig, fit_to_depth, refine_along_ray};
 use crate::dope::{DopeConfig, Maps, detect_cuboids, solve_pose};
 use crate::geometry::{Intrinsics, OrientedBox, rotate};
 use crate::hand::DepthImage;
@@ -358,18 +358,23 @@ impl DopeEstimator {
                 let Some(pose) = solve_pose(&detection, model.size_m, camera) else {
                     continue;
                 };
-                let q = pose.quaternion();
-                let [mut x, mut y, mut z] = pose.translation;
+                let mut found = OrientedBox {
+                    center: pose.translation,
+                    rotation: pose.quaternion(),
+                    size: model.size_m,
+                };
                 if let (true, Some(depth)) = (refine.enabled, depth) {
-                    let found = OrientedBox {
-                        center: [x, y, z],
-                        rotation: q,
-                        size: model.size_m,
-                    };
                     if let Some(r) = refine_along_ray(&found, depth, camera, &refine) {
-                        [x, y, z] = r.refined.center;
+                        found = r.refined;
+                    }
+                    if refine.fit_pose
+                        && let Some(fitted) = fit_to_depth(&found, depth, camera, &refine)
+                    {
+                        found = fitted;
                     }
                 }
+                let q = found.rotation;
+                let [x, y, z] = found.center;
                 objects.push(ObjectPose {
                     class_name: class.clone(),
                     instance_id: format!("{class}_{k}"),

@@ -5,6 +5,7 @@
 //! Deterministic from a seed.
 
 pub mod compare;
+pub mod depth_noise;
 pub mod detections;
 pub mod hand_model;
 pub mod probe;
@@ -16,6 +17,7 @@ pub mod truth;
 pub mod writer;
 
 pub use compare::{Agreement, graph_matches, touching_pairs};
+pub use depth_noise::DepthNoise;
 pub use detections::{DetectionError, Detections, GroundTruthDetector, NoiseConfig};
 pub use probe::{PipelineProbe, ProbeReport};
 pub use render::{RenderStyle, RenderedFrame, render_frame, render_styled};

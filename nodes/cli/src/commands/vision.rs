@@ -14,7 +14,9 @@ use manigraph_perception::geometry::OrientedBox;
 use manigraph_perception::hand::DepthImage;
 use manigraph_perception::onnx::{OnnxRuntime, runtime_library};
 use manigraph_synth::training::yaw_half_range;
-use manigraph_synth::{Camera, SceneOptions, symmetric_equivalents, training_sample_with};
+use manigraph_synth::{
+    Camera, DepthNoise, SceneOptions, symmetric_equivalents, training_sample_with,
+};
 use nalgebra::{Quaternion, UnitQuaternion};
 
 #[derive(Debug, Subcommand)]
@@ -75,6 +77,13 @@ pub struct EvaluateDopeArgs {
     /// The occluding hand is the articulated one.
     #[arg(long)]
     pub articulated_hand: bool,
+    /// Give the depth a stereo sensor's errors (`DepthNoise`: distance-squared noise,
+    /// correlated in blocks, lost pixels at edges) instead of the generator's exact depth.
+    #[arg(long)]
+    pub depth_noise: bool,
+    /// Disparity error in pixels for `--depth-noise` (default: a D435's 0.08 px).
+    #[arg(long)]
+    pub depth_noise_subpixel: Option<f64>,
     #[arg(long)]
     pub json: Option<PathBuf>,
 }
@@ -188,6 +197,13 @@ fn evaluate(args: &EvaluateDopeArgs) -> anyhow::Result<()> {
     }
     scenes.articulated_hand |= args.articulated_hand;
     let min_score = settings.min_score;
+    let depth_noise = (args.depth_noise || args.depth_noise_subpixel.is_some()).then(|| {
+        let mut noise = DepthNoise::default();
+        if let Some(px) = args.depth_noise_subpixel {
+            noise.subpixel_rms_px = px;
+        }
+        noise
+    });
     let mut estimator = DopeEstimator::new(settings, &runtime)?;
     let (mut visible, mut detected, mut false_alarms) = (0usize, 0usize, 0usize);
     // Why a visible object was missed: no pose at all, or a pose more than 5 cm off.
@@ -221,9 +237,13 @@ fn evaluate(args: &EvaluateDopeArgs) -> anyhow::Result<()> {
             data: sample.frame.color.clone(),
         };
         let camera = sample.camera.intrinsics();
+        let depth_mm = match &depth_noise {
+            Some(noise) => noise.apply(&sample.frame.depth_mm, sample.frame.width as usize, seed),
+            None => sample.frame.depth_mm.clone(),
+        };
         let started = std::time::Instant::now();
         let depth = DepthImage {
-            data: &sample.frame.depth_mm,
+            data: &depth_mm,
             width: sample.frame.width as usize,
             height: sample.frame.height as usize,
         };
@@ -313,6 +333,7 @@ fn evaluate(args: &EvaluateDopeArgs) -> anyhow::Result<()> {
         "object": manifest.object,
         "node_config": args.node_config.as_ref().map(|p| p.display().to_string()),
         "depth_refinement": refined,
+        "depth_noise": depth_noise,
         "min_score": min_score,
         "scenes": scenes,
         "seeds": [args.seed, args.seed + args.count],
