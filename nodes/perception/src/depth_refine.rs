@@ -74,13 +74,26 @@ pub struct Refinement {
     pub shift_m: f64,
 }
 
-/// The measured / predicted depth ratios over the box's silhouette.
-fn depth_ratios(
+/// A depth reading on the sampling lattice: where it was sampled (u, v), its pixel and
+/// its value (millimetres, never 0).
+struct Reading {
+    u: f64,
+    v: f64,
+    col: usize,
+    row: usize,
+    millimetres: u16,
+}
+
+/// The depth readings on a `grid` x `grid` lattice over the box's silhouette rectangle,
+/// widened by `widen` times the rectangle's size on each side; pixels outside the image or
+/// without a return are skipped.
+fn readings_over_silhouette(
     object: &OrientedBox,
     depth: &DepthImage<'_>,
     camera: &Intrinsics,
     grid: usize,
-) -> Vec<f64> {
+    widen: f64,
+) -> Vec<Reading> {
     let corners: Vec<[f64; 2]> = object
         .cuboid_points()
         .iter()
@@ -89,19 +102,19 @@ fn depth_ratios(
     if corners.len() < 9 {
         return Vec::new();
     }
-    let fold = |f: fn(f64, f64) -> f64, start: f64, axis: usize| {
-        corners.iter().map(|c| c[axis]).fold(start, f)
-    };
-    let (u0, u1) = (
-        fold(f64::min, f64::INFINITY, 0),
-        fold(f64::max, f64::NEG_INFINITY, 0),
+    let (mut u0, mut u1, mut v0, mut v1) = (
+        f64::INFINITY,
+        f64::NEG_INFINITY,
+        f64::INFINITY,
+        f64::NEG_INFINITY,
     );
-    let (v0, v1) = (
-        fold(f64::min, f64::INFINITY, 1),
-        fold(f64::max, f64::NEG_INFINITY, 1),
-    );
+    for [u, v] in &corners {
+        (u0, u1, v0, v1) = (u0.min(*u), u1.max(*u), v0.min(*v), v1.max(*v));
+    }
+    let (du, dv) = ((u1 - u0) * widen, (v1 - v0) * widen);
+    let (u0, u1, v0, v1) = (u0 - du, u1 + du, v0 - dv, v1 + dv);
     let grid = grid.max(2);
-    let mut ratios = Vec::with_capacity(grid * grid);
+    let mut readings = Vec::with_capacity(grid * grid);
     for i in 0..grid {
         for j in 0..grid {
             let u = u0 + (u1 - u0) * (i as f64 + 0.5) / grid as f64;
@@ -110,21 +123,41 @@ fn depth_ratios(
             if col < 0.0 || row < 0.0 || col >= depth.width as f64 || row >= depth.height as f64 {
                 continue;
             }
-            let measured = depth.data[row as usize * depth.width + col as usize];
-            if measured == 0 {
-                continue;
-            }
-            let direction = [
-                (u - camera.cx) / camera.fx,
-                (v - camera.cy) / camera.fy,
-                1.0,
-            ];
-            if let Some(predicted) = object.ray_entry(direction) {
-                ratios.push(f64::from(measured) / 1000.0 / predicted);
+            let (col, row) = (col as usize, row as usize);
+            let millimetres = depth.data[row * depth.width + col];
+            if millimetres != 0 {
+                readings.push(Reading {
+                    u,
+                    v,
+                    col,
+                    row,
+                    millimetres,
+                });
             }
         }
     }
-    ratios
+    readings
+}
+
+/// The measured / predicted depth ratios over the box's silhouette.
+fn depth_ratios(
+    object: &OrientedBox,
+    depth: &DepthImage<'_>,
+    camera: &Intrinsics,
+    grid: usize,
+) -> Vec<f64> {
+    readings_over_silhouette(object, depth, camera, grid, 0.0)
+        .iter()
+        .filter_map(|r| {
+            let direction = [
+                (r.u - camera.cx) / camera.fx,
+                (r.v - camera.cy) / camera.fy,
+                1.0,
+            ];
+            let predicted = object.ray_entry(direction)?;
+            Some(f64::from(r.millimetres) / 1000.0 / predicted)
+        })
+        .collect()
 }
 
 /// `object` slid along the ray through its centre to agree with `depth`; `None` when the
@@ -168,52 +201,22 @@ struct FitSample {
     point: [f64; 3],
 }
 
-/// The readings in the box's silhouette rectangle widened by half its size each way, and
-/// no farther than the box's diagonal behind or in front of its centre for the distance
-/// term (background far behind still counts where the box would cover it).
+/// The readings in the box's silhouette rectangle widened by half its size each way (the
+/// fit's cost keeps the distance term to readings near the box; background far behind
+/// still counts where the box would cover it).
 fn fit_samples(
     object: &OrientedBox,
     depth: &DepthImage<'_>,
     camera: &Intrinsics,
     grid: usize,
 ) -> Vec<FitSample> {
-    let corners: Vec<[f64; 2]> = object
-        .cuboid_points()
+    readings_over_silhouette(object, depth, camera, grid, 0.5)
         .iter()
-        .filter_map(|p| camera.project(*p))
-        .collect();
-    if corners.len() < 9 {
-        return Vec::new();
-    }
-    let (mut u0, mut u1, mut v0, mut v1) = (
-        f64::INFINITY,
-        f64::NEG_INFINITY,
-        f64::INFINITY,
-        f64::NEG_INFINITY,
-    );
-    for [u, v] in &corners {
-        (u0, u1, v0, v1) = (u0.min(*u), u1.max(*u), v0.min(*v), v1.max(*v));
-    }
-    let (du, dv) = ((u1 - u0) * 0.5, (v1 - v0) * 0.5);
-    let (u0, u1, v0, v1) = (u0 - du, u1 + du, v0 - dv, v1 + dv);
-    let grid = grid.max(2);
-    let mut samples = Vec::with_capacity(grid * grid);
-    for i in 0..grid {
-        for j in 0..grid {
-            let u = u0 + (u1 - u0) * (i as f64 + 0.5) / grid as f64;
-            let v = v0 + (v1 - v0) * (j as f64 + 0.5) / grid as f64;
-            let (col, row) = (u.floor(), v.floor());
-            if col < 0.0 || row < 0.0 || col >= depth.width as f64 || row >= depth.height as f64 {
-                continue;
-            }
-            let measured = depth.data[row as usize * depth.width + col as usize];
-            if measured == 0 {
-                continue;
-            }
+        .map(|r| {
             // The reading's own pixel centre, so the measured point lies on its ray.
-            let (u, v) = (col + 0.5, row + 0.5);
-            let measured_z = f64::from(measured) / 1000.0;
-            samples.push(FitSample {
+            let (u, v) = (r.col as f64 + 0.5, r.row as f64 + 0.5);
+            let measured_z = f64::from(r.millimetres) / 1000.0;
+            FitSample {
                 direction: [
                     (u - camera.cx) / camera.fx,
                     (v - camera.cy) / camera.fy,
@@ -221,10 +224,9 @@ fn fit_samples(
                 ],
                 measured_z,
                 point: camera.back_project(u, v, measured_z),
-            });
-        }
-    }
-    samples
+            }
+        })
+        .collect()
 }
 
 /// A box in its own frame, set up once per candidate pose: the fit scores hundreds of
