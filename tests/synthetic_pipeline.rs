@@ -300,9 +300,9 @@ fn trained_networks_find_the_objects_of_the_pushing_demonstration() {
         ],
         "pushing",
     );
-    // Measured (docs/results.md): the box in 216 and the cup in 202 of 216 graphs (instances
-    // matched to the truth within 10 cm), median 0.3 and 1.1 cm off; the hand in 158 of the
-    // 161 graphs where it is in view, 1.7 cm off; 214 of 216 graphs with exactly the true
+    // Measured (docs/results.md): the box in 215 and the cup in 201 of 215 graphs (instances
+    // matched to the truth within 10 cm), median 0.4 and 0.6 cm off; the hand in 158 of the
+    // 161 graphs where it is in view, 1.7 cm off; 213 of 215 graphs with exactly the true
     // touching relations. Held with a margin.
     const FOUND_PERCENT: u64 = 88;
     const MEDIAN_ERROR_CM: f64 = 3.0;

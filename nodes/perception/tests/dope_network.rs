@@ -166,3 +166,54 @@ fn dope_contract_network_through_ort_recovers_the_pose() {
     let error = estimator.process(&mono, &camera).expect_err("mono8");
     assert!(error.to_string().contains("mono8"), "{error}");
 }
+
+/// Every shipped `dope_pose` config for our trained networks
+/// (launch_scripts/config/dope_pose_synthetic*.yaml; dope_pose.yaml names the user's
+/// converted DOPE weights, not committed) parses, names committed networks whose manifests give the same object dimensions, and loads in `ort`.
+#[test]
+fn every_shipped_dope_pose_config_loads_its_committed_networks() {
+    let repo = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
+    let runtime = OnnxRuntime::load(&runtime_library()).expect("ONNX Runtime");
+    let mut checked = 0;
+    for entry in std::fs::read_dir(repo.join("launch_scripts/config")).expect("config folder") {
+        let path = entry.expect("entry").path();
+        let name = path
+            .file_name()
+            .and_then(|n| n.to_str())
+            .unwrap_or_default();
+        if !name.starts_with("dope_pose_synthetic") || !name.ends_with(".yaml") {
+            continue;
+        }
+        let text = std::fs::read_to_string(&path).expect("read");
+        let document: serde_yaml_ng::Value = serde_yaml_ng::from_str(&text).expect("YAML");
+        let mut config: DopeEstimatorConfig = serde_yaml_ng::from_value(document["dope"].clone())
+            .unwrap_or_else(|e| panic!("{name}: {e}"));
+        assert!(!config.models.is_empty(), "{name}: no networks");
+        for model in &mut config.models {
+            model.network = repo.join(&model.network);
+            let folder = model.network.parent().expect("model folder");
+            let manifest: serde_json::Value = serde_json::from_str(
+                &std::fs::read_to_string(folder.join("manifest.json")).expect("manifest"),
+            )
+            .expect("manifest JSON");
+            assert_eq!(manifest["object"], model.class_name.as_str(), "{name}");
+            let dimensions: Vec<f64> = manifest["dimensions_cm"]
+                .as_array()
+                .expect("dimensions")
+                .iter()
+                .filter_map(|v| v.as_f64())
+                .collect();
+            let configured = model.dimensions_cm.expect("dimensions in the config");
+            for (a, b) in dimensions.iter().zip(configured) {
+                assert!(
+                    (a - b).abs() < 1e-6,
+                    "{name}: {} {dimensions:?} vs {configured:?}",
+                    model.class_name
+                );
+            }
+        }
+        DopeEstimator::new(config, &runtime).unwrap_or_else(|e| panic!("{name}: {e}"));
+        checked += 1;
+    }
+    assert!(checked >= 2, "{checked} dope_pose configs");
+}

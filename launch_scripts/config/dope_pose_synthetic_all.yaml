@@ -1,0 +1,50 @@
+# dope_pose with every DOPE-contract network trained on the generator's objects (models/README.md;
+# held-out detection per object in docs/results.md). What the Table 12 analogue runs with
+# `--dope-config`; the default pipeline (dope_pose_synthetic.yaml) runs only the networks of
+# its demonstration's objects (each network costs ~4-6 ms per frame on this CPU).
+# Same post-processing as dope_pose_synthetic.yaml (RGB-D slide + pose fit, min_score,
+# max_overlap). Objects without a network (spoon, liquid, cleaver, carrot, sausage) stay
+# ground truth in evaluate-demos.
+ros:
+  health_period_s: 5
+dope:
+  input_height: 192
+  models:
+    - class_name: small_box
+      network: models/dope-small_box/model.onnx
+      dimensions_cm: [7.0, 7.0, 6.0]
+    - class_name: cup
+      network: models/dope-cup/model.onnx
+      dimensions_cm: [9.0, 9.0, 8.0]
+    - class_name: big_box
+      network: models/dope-big_box/model.onnx
+      dimensions_cm: [11.0, 11.0, 6.0]
+    - class_name: bowl
+      network: models/dope-bowl/model.onnx
+      dimensions_cm: [15.0, 15.0, 7.0]
+    - class_name: apple
+      network: models/dope-apple/model.onnx
+      dimensions_cm: [6.5, 6.5, 5.5]
+    - class_name: ball
+      network: models/dope-ball/model.onnx
+      dimensions_cm: [5.0, 5.0, 5.0]
+    - class_name: bread
+      network: models/dope-bread/model.onnx
+      dimensions_cm: [13.0, 10.0, 8.0]
+    - class_name: plate
+      network: models/dope-plate/model.onnx
+      dimensions_cm: [18.0, 18.0, 1.5]
+    - class_name: cucumber
+      network: models/dope-cucumber/model.onnx
+      dimensions_cm: [20.0, 4.5, 4.5]
+    - class_name: knife
+      network: models/dope-knife/model.onnx
+      dimensions_cm: [20.0, 2.0, 5.0]
+  depth_refinement:
+    enabled: true
+    fit_pose: true
+  min_score: 0.5
+  max_overlap: 0.3
+sync:
+  slop_s: 0.010
+  queue_size: 10
