@@ -47,11 +47,31 @@ impl OnnxRuntime {
                 "not found (run `bash scripts/setup.sh` or set ORT_DYLIB_PATH)".into(),
             ));
         }
+        // ort builds one environment per process and refuses a second ("only one
+        // environment is allowed per process"), even after the first is dropped: every
+        // load shares the first one (tests load in parallel threads).
+        static SHARED: std::sync::Mutex<Option<(PathBuf, ort::environment::Environment)>> =
+            std::sync::Mutex::new(None);
+        let mut shared = SHARED
+            .lock()
+            .unwrap_or_else(std::sync::PoisonError::into_inner);
+        if let Some((loaded, environment)) = shared.as_ref() {
+            if loaded != library {
+                return Err(error(format!(
+                    "this process already runs ONNX Runtime from {}",
+                    loaded.display()
+                )));
+            }
+            return Ok(Self {
+                environment: environment.clone(),
+            });
+        }
         let environment = ort::init_from(library)
             .map_err(|e| error(e.to_string()))?
             .with_name("manigraph")
             .build()
             .map_err(|e| error(e.to_string()))?;
+        *shared = Some((library.to_owned(), environment.clone()));
         Ok(Self { environment })
     }
 
