@@ -259,24 +259,11 @@ impl BoxFrame {
 
     /// As [`OrientedBox::ray_entry`].
     fn ray_entry(&self, direction: [f64; 3]) -> Option<f64> {
-        let d = Self::apply(&self.to_box, direction);
-        let o = self.camera_in_box;
-        let (mut near, mut far) = (f64::NEG_INFINITY, f64::INFINITY);
-        for i in 0..3 {
-            if d[i].abs() < 1e-12 {
-                if o[i].abs() > self.half[i] {
-                    return None;
-                }
-                continue;
-            }
-            let (t0, t1) = ((-self.half[i] - o[i]) / d[i], (self.half[i] - o[i]) / d[i]);
-            near = near.max(t0.min(t1));
-            far = far.min(t0.max(t1));
-            if near > far {
-                return None;
-            }
-        }
-        (near > 0.0).then_some(near)
+        crate::geometry::slab_entry(
+            self.camera_in_box,
+            Self::apply(&self.to_box, direction),
+            self.half,
+        )
     }
 
     /// Distance from `point` (camera frame) to the box (0 inside).

@@ -60,6 +60,30 @@ pub(crate) fn rotate(q: [f64; 4], v: [f64; 3]) -> [f64; 3] {
     ]
 }
 
+/// Where the ray `origin + t * direction` (box coordinates) enters the box of half extents
+/// `half` centred at the origin (slab method); `None` when it misses or the box is behind.
+pub(crate) fn slab_entry(origin: [f64; 3], direction: [f64; 3], half: [f64; 3]) -> Option<f64> {
+    let (mut near, mut far) = (f64::NEG_INFINITY, f64::INFINITY);
+    for i in 0..3 {
+        if direction[i].abs() < 1e-12 {
+            if origin[i].abs() > half[i] {
+                return None;
+            }
+            continue;
+        }
+        let (t0, t1) = (
+            (-half[i] - origin[i]) / direction[i],
+            (half[i] - origin[i]) / direction[i],
+        );
+        near = near.max(t0.min(t1));
+        far = far.min(t0.max(t1));
+        if near > far {
+            return None;
+        }
+    }
+    (near > 0.0).then_some(near)
+}
+
 impl OrientedBox {
     /// From a message pose and size; `None` for non-finite values, a zero quaternion or a
     /// non-positive size.
@@ -90,23 +114,7 @@ impl OrientedBox {
         let inverse = [-x, -y, -z, w];
         let d = rotate(inverse, direction);
         let o = rotate(inverse, self.center.map(|c| -c));
-        let (mut near, mut far) = (f64::NEG_INFINITY, f64::INFINITY);
-        for i in 0..3 {
-            let half = self.size[i] / 2.0;
-            if d[i].abs() < 1e-12 {
-                if o[i].abs() > half {
-                    return None;
-                }
-                continue;
-            }
-            let (t0, t1) = ((-half - o[i]) / d[i], (half - o[i]) / d[i]);
-            near = near.max(t0.min(t1));
-            far = far.min(t0.max(t1));
-            if near > far {
-                return None;
-            }
-        }
-        (near > 0.0).then_some(near)
+        slab_entry(o, d, self.size.map(|s| s / 2.0))
     }
 
     /// The 8 corners in DOPE's order (0 = +x -y +z front-top-right, 1 front-top-left,
