@@ -10,3 +10,6 @@ dope:
   models:
     - class_name: sugar_box
       network: models/dope/sugar_box.onnx
+# Run the networks on the newest complete frame only (frames queued behind it are dropped,
+# counted in the stats): when they take longer than a frame interval a backlog only adds latency.
+latest_frame_only: true

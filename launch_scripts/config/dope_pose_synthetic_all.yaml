@@ -48,3 +48,6 @@ dope:
 sync:
   slop_s: 0.010
   queue_size: 10
+# Run the networks on the newest complete frame only (frames queued behind it are dropped,
+# counted in the stats): when they take longer than a frame interval a backlog only adds latency.
+latest_frame_only: true

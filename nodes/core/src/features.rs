@@ -1,7 +1,9 @@
 //! Dense arrays for a graph network (the PyTorch Geometric layout), deterministic order.
 
+use std::collections::HashMap;
+
 use crate::graph::SceneGraph;
-use crate::schema::{ActionId, Schema};
+use crate::schema::{ActionId, RelationId, Schema};
 
 /// Version of the feature layout; stored in model manifests and checked on load.
 pub const FEATURE_SCHEMA_VERSION: u32 = 1;
@@ -100,6 +102,95 @@ pub fn collate(graphs: &[(&SceneGraph, Option<ActionId>)], schema: &Schema) -> G
     t
 }
 
+/// Per edge of a window graph (in [`collate`]'s edge order), the same instance pair's
+/// spatial relations one step earlier in the window: `num_relations` columns (multi-hot, the
+/// temporal relation never set) and one more set when the pair had no edge then (one of the
+/// two absent, or not related). Rows of temporal edges and of step-0 edges are all zero
+/// (nothing earlier in the window). `[num_edges, num_relations + 1]`, row-major.
+///
+/// Why: a keyframe window is a semantic event chain; whether a contact began or ended is
+/// what tells put on top from take down, and one step of messages cannot compare a pair's
+/// relation with its own earlier relation.
+pub fn previous_relation_columns(
+    graph: &SceneGraph,
+    temporal: RelationId,
+    num_relations: usize,
+) -> Vec<f32> {
+    let width = num_relations + 1;
+    let spatial =
+        |types: crate::graph::RelationSet| types.iter().filter(|&t| t != temporal).count() > 0;
+    // (step, instance) -> node, and (source node, target node) -> relation types.
+    let node_of: HashMap<(u32, &str), usize> = graph
+        .objects
+        .iter()
+        .enumerate()
+        .map(|(i, o)| ((o.step, o.instance.as_str()), i))
+        .collect();
+    let relation_of: HashMap<(usize, usize), crate::graph::RelationSet> = graph
+        .relations
+        .iter()
+        .filter(|r| spatial(r.types))
+        .map(|r| ((r.source, r.target), r.types))
+        .collect();
+    let mut order: Vec<usize> = (0..graph.relations.len()).collect();
+    order.sort_by_key(|&k| (graph.relations[k].source, graph.relations[k].target));
+    let mut columns = vec![0.0f32; order.len() * width];
+    for (row, &k) in order.iter().enumerate() {
+        let relation = &graph.relations[k];
+        let (source, target) = (
+            &graph.objects[relation.source],
+            &graph.objects[relation.target],
+        );
+        if !spatial(relation.types) || source.step != target.step || source.step == 0 {
+            continue;
+        }
+        let step = source.step - 1;
+        let earlier = node_of
+            .get(&(step, source.instance.as_str()))
+            .zip(node_of.get(&(step, target.instance.as_str())))
+            .and_then(|(&a, &b)| relation_of.get(&(a, b)));
+        let out = &mut columns[row * width..(row + 1) * width];
+        match earlier {
+            Some(types) => {
+                for t in types.iter().filter(|&t| t != temporal) {
+                    if usize::from(t) < num_relations {
+                        out[usize::from(t)] = 1.0;
+                    }
+                }
+            }
+            None => out[num_relations] = 1.0,
+        }
+    }
+    columns
+}
+
+/// `t` with [`previous_relation_columns`] appended to every edge's features (`graphs` are
+/// the windows `t` was collated from, in order).
+pub fn with_previous_relations(
+    t: &GraphTensors,
+    graphs: &[&SceneGraph],
+    temporal: RelationId,
+) -> GraphTensors {
+    let r = t.edge_features;
+    let width = r + 1;
+    let mut edge_attr = Vec::with_capacity(t.num_edges * (r + width));
+    let mut edge = 0usize;
+    for g in graphs {
+        let previous = previous_relation_columns(g, temporal, r);
+        for (k, extra) in previous.chunks(width).enumerate() {
+            let row = edge + k;
+            edge_attr.extend_from_slice(&t.edge_attr[row * r..(row + 1) * r]);
+            edge_attr.extend_from_slice(extra);
+        }
+        edge += g.relations.len();
+    }
+    GraphTensors {
+        edge_features: r + width,
+        edge_attr,
+        ..t.clone()
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -124,6 +215,65 @@ mod tests {
         assert_eq!(t.edge_attr.iter().sum::<f32>(), 3.0);
         assert_eq!(t.y, vec![5]);
         assert_eq!(t.node_class, vec![0, 15]);
+    }
+
+    #[test]
+    fn previous_relations_mark_contacts_that_began() {
+        use crate::window::concat_window;
+        let schema = Schema::maniac().expect("schema");
+        let touching = schema.relations.resolve("touching").expect("touching") as RelationId;
+        let none = schema
+            .relations
+            .resolve("noconnection")
+            .expect("noconnection") as RelationId;
+        let temporal = schema.temporal_relation;
+        let pair = |relation| {
+            let mut g = SceneGraph::new("d", 0);
+            g.objects.push(SceneObject::new("hand", 12));
+            g.objects.push(SceneObject::new("cup", 11));
+            g.add_symmetric_relation(0, 1, RelationSet::single(relation));
+            g
+        };
+        let (apart, together) = (pair(none), pair(touching));
+        let mut alone = SceneGraph::new("d", 0);
+        alone.objects.push(SceneObject::new("cup", 11));
+        let window = concat_window(&[&alone, &apart, &together], temporal);
+        let t = collate(&[(&window, None)], &schema);
+        let wide = with_previous_relations(&t, &[&window], temporal);
+        assert_eq!(wide.edge_features, 3 + 4);
+        let r = usize::from;
+        for e in 0..wide.num_edges {
+            let row = &wide.edge_attr[e * 7..(e + 1) * 7];
+            assert_eq!(
+                &row[..3],
+                &t.edge_attr[e * 3..(e + 1) * 3],
+                "original columns kept"
+            );
+            let (s, d) = (t.sources()[e] as usize, t.targets()[e] as usize);
+            let previous = &row[3..];
+            if row[r(temporal)] == 1.0 {
+                assert_eq!(previous, &[0.0; 4], "temporal edge {s}->{d}");
+            } else if window.objects[s].step == 1 {
+                assert_eq!(
+                    previous,
+                    &[0.0, 0.0, 0.0, 1.0],
+                    "the hand was absent at step 0"
+                );
+            } else {
+                let mut expected = [0.0; 4];
+                expected[r(none)] = 1.0;
+                assert_eq!(previous, &expected, "apart before touching");
+            }
+        }
+        // Step 0 has nothing earlier in the window.
+        let single = collate(&[(&together, None)], &schema);
+        let wide_single = with_previous_relations(&single, &[&together], temporal);
+        assert!(
+            wide_single
+                .edge_attr
+                .chunks(7)
+                .all(|row| row[3..] == [0.0; 4])
+        );
     }
 
     #[test]

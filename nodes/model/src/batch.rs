@@ -1,6 +1,6 @@
 //! Pre-processing: scene graphs -> tensors (PyG layout) and reconstruction targets.
 
-use manigraph_core::features::{GraphTensors, collate, edge_types};
+use manigraph_core::features::{GraphTensors, collate, edge_types, with_previous_relations};
 use manigraph_core::{ActionId, SceneGraph, Schema};
 use tch::{Kind, Tensor};
 
@@ -66,9 +66,28 @@ impl Batch {
         max_nodes: i64,
         ignored: u32,
     ) -> Self {
+        Self::with_messages(
+            graphs,
+            schema,
+            max_nodes,
+            MessageOptions {
+                ignored,
+                previous_relations: false,
+            },
+        )
+    }
+
+    /// As [`new`](Self::new), with the message edges chosen and featurised by `options`.
+    pub fn with_messages(
+        graphs: &[(&SceneGraph, Option<ActionId>)],
+        schema: &Schema,
+        max_nodes: i64,
+        options: MessageOptions,
+    ) -> Self {
         let host = collate(graphs, schema);
         let r = host.edge_features;
-        let message_host = message_edges(&host, ignored);
+        let windows: Vec<&SceneGraph> = graphs.iter().map(|(g, _)| *g).collect();
+        let message_host = message_tensors(&host, &windows, schema, options);
         let messages = message_host.as_ref().unwrap_or(&host);
         let types = edge_types(messages);
         let n = host.num_nodes as i64;
@@ -88,13 +107,14 @@ impl Batch {
         }
         let c = host.node_features as i64;
         let r = r as i64;
+        let message_width = messages.edge_features as i64;
         let x = Tensor::from_slice(&host.x).view([n, c]);
         let sources = Tensor::from_slice(messages.sources());
         let targets = Tensor::from_slice(messages.targets());
-        let edge_attr = Tensor::from_slice(&messages.edge_attr).view([e, r]);
+        let edge_attr = Tensor::from_slice(&messages.edge_attr).view([e, message_width]);
         let edge_type = Tensor::from_slice(&types.edge_type);
         let unique_edge_attr =
-            Tensor::from_slice(&types.unique_attr).view([types.num_types as i64, r]);
+            Tensor::from_slice(&types.unique_attr).view([types.num_types as i64, message_width]);
         let batch = Tensor::from_slice(&host.batch);
         let step_group: Vec<i64> = host
             .batch
@@ -278,6 +298,32 @@ impl SlotLayout {
             }
         }
         layout
+    }
+}
+
+/// Which edges carry messages and what their edge network reads.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct MessageOptions {
+    /// Bit mask of relation types that carry no message (`message_free_relations`).
+    pub ignored: u32,
+    /// Append each edge's relations one step earlier (`previous_relations`).
+    pub previous_relations: bool,
+}
+
+/// The message edges of collated windows `host` (of `windows`); `None` when they are the
+/// edges of `host` unchanged.
+pub(crate) fn message_tensors(
+    host: &GraphTensors,
+    windows: &[&SceneGraph],
+    schema: &Schema,
+    options: MessageOptions,
+) -> Option<GraphTensors> {
+    if options.previous_relations {
+        let wide = with_previous_relations(host, windows, schema.temporal_relation);
+        // An edge whose own type is message-free still speaks if its pair just changed.
+        Some(message_edges(&wide, options.ignored).unwrap_or(wide))
+    } else {
+        message_edges(host, options.ignored)
     }
 }
 

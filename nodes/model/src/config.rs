@@ -115,6 +115,10 @@ pub struct ModelConfig {
     /// complete graphs pass messages along touching and temporal edges only). The
     /// reconstruction targets still contain them.
     pub message_free_relations: Vec<String>,
+    /// Every spatial edge also reads the same pair's relations one step earlier in the
+    /// window (or that the pair was unrelated then), so a contact that begins and one that
+    /// ends differ on the edge itself (ours; the thesis edges carry the current relation).
+    pub previous_relations: bool,
     /// Training only: probability of hiding a node's class (an "unknown object"), so the
     /// network also learns from relations, not only from which objects are present.
     pub class_dropout: f64,
@@ -147,6 +151,7 @@ impl Default for ModelConfig {
             initial_logvar: None,
             set_latent: 0,
             message_free_relations: Vec::new(),
+            previous_relations: false,
             class_dropout: 0.0,
             unknown_unseen_classes: false,
         }

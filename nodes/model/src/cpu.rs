@@ -429,7 +429,7 @@ pub struct CpuActionModel {
     norm: BatchNormEval,
     conv2: Conv,
     head: CpuHead,
-    ignored_relations: u32,
+    messages: crate::batch::MessageOptions,
     /// `relu(encoder(input)) W` per (node input, edge vector or root): see `first_layer`.
     first_layer_cache: std::sync::Mutex<FirstLayerCache>,
 }
@@ -487,7 +487,7 @@ impl CpuActionModel {
             norm: BatchNormEval { scale, shift },
             conv2: Conv::new(&net.conv2, second),
             head,
-            ignored_relations: net.ignored_relations(schema),
+            messages: net.message_options(schema),
             first_layer_cache: std::sync::Mutex::new(FirstLayerCache::default()),
         })
     }
@@ -581,7 +581,7 @@ impl CpuActionModel {
     /// Action probabilities of one window (softmax over the model's labels).
     pub fn predict_proba(&self, window: &SceneGraph, schema: &Schema) -> Vec<f32> {
         let host = collate(&[(window, None)], schema);
-        let messages = crate::batch::message_edges(&host, self.ignored_relations);
+        let messages = crate::batch::message_tensors(&host, &[window], schema, self.messages);
         let graph = MessageGraph::new(messages.as_ref().unwrap_or(&host), host.num_nodes);
         let n = host.num_nodes;
         let c = host.node_features;

@@ -3,7 +3,7 @@
 use tch::nn::{self, Module};
 use tch::{Kind, Tensor};
 
-use crate::batch::{Batch, SlotLayout};
+use crate::batch::{Batch, MessageOptions, SlotLayout};
 use crate::config::{ActionHead, ModelConfig, Readout, Reconstruction, SUM_READOUT_SCALE};
 use crate::error::{ModelError, Result};
 use crate::layers::{Aggregation, EdgeNetwork, NnConv, max_pool, mean_pool};
@@ -159,16 +159,19 @@ impl SceneGraphNet {
         if c <= 0 || config.edge_hidden <= 0 {
             return Err(ModelError::Invalid("hidden sizes must be positive".into()));
         }
-        let edge_net = EdgeNetwork::new(
-            root / "edge_nn",
-            shape.num_relations,
-            config.edge_hidden,
-            c * 2 * c,
-        );
+        // With `previous_relations` every edge also reads its pair's relations one step
+        // earlier (R columns) and whether the pair was unrelated then (1).
+        let edge_inputs = if config.previous_relations {
+            2 * shape.num_relations + 1
+        } else {
+            shape.num_relations
+        };
+        let edge_net =
+            EdgeNetwork::new(root / "edge_nn", edge_inputs, config.edge_hidden, c * 2 * c);
         let second_edge_net = (!config.share_edge_network).then(|| {
             EdgeNetwork::new(
                 root / "edge_nn2",
-                shape.num_relations,
+                edge_inputs,
                 config.edge_hidden,
                 2 * c * c,
             )
@@ -338,7 +341,7 @@ impl SceneGraphNet {
                 Some(Vae {
                     edge_net: EdgeNetwork::new(
                         root / "edge_nn_vae",
-                        shape.num_relations,
+                        edge_inputs,
                         config.edge_hidden,
                         vae_in * conv_latent,
                     ),
@@ -599,6 +602,14 @@ impl SceneGraphNet {
             .fold(0u32, |mask, r| mask | (1 << r))
     }
 
+    /// Which edges carry messages and what the edge networks read.
+    pub(crate) fn message_options(&self, schema: &manigraph_core::Schema) -> MessageOptions {
+        MessageOptions {
+            ignored: self.ignored_relations(schema),
+            previous_relations: self.config.previous_relations,
+        }
+    }
+
     /// Featurises windows for this network (its decoder slots and slot order).
     pub fn batch(
         &self,
@@ -608,8 +619,12 @@ impl SceneGraphNet {
         )],
         schema: &manigraph_core::Schema,
     ) -> Batch {
-        let ignored = self.ignored_relations(schema);
-        let batch = Batch::with_ignored_relations(graphs, schema, self.shape.max_nodes, ignored);
+        let batch = Batch::with_messages(
+            graphs,
+            schema,
+            self.shape.max_nodes,
+            self.message_options(schema),
+        );
         if self.config.canonical_slots {
             batch.with_canonical_slots()
         } else {

@@ -383,6 +383,10 @@ fn plain_rust_inference_equals_the_tch_forward() {
             share_edge_network: false,
             ..Default::default()
         },
+        ModelConfig {
+            previous_relations: true,
+            ..ours_extras.clone()
+        },
         ours_extras,
     ];
     for size in [1, 4] {

@@ -25,6 +25,15 @@ impl Default for SyncConfig {
     }
 }
 
+/// Keeps only the newest of the complete sets (they come oldest first) and returns how many
+/// older ones it dropped: a node whose work takes longer than a frame interval runs on the
+/// latest frame instead of working through a backlog that only adds latency.
+pub fn keep_newest<S>(sets: &mut Vec<S>) -> usize {
+    let stale = sets.len().saturating_sub(1);
+    sets.drain(..stale);
+    stale
+}
+
 /// Synchronises `N` streams of items of type `T` stamped in nanoseconds.
 #[derive(Debug)]
 pub struct ApproximateSync<T> {
@@ -213,5 +222,15 @@ mod tests {
         );
         assert_eq!(sync.dropped[1], 1);
         assert!(sync.push(5, 0, 0).is_empty(), "unknown stream ignored");
+    }
+
+    #[test]
+    fn keep_newest_drops_all_but_the_last_set() {
+        let mut sets = vec![1, 2, 3];
+        assert_eq!(keep_newest(&mut sets), 2);
+        assert_eq!(sets, vec![3]);
+        let mut none: Vec<i32> = Vec::new();
+        assert_eq!(keep_newest(&mut none), 0);
+        assert!(none.is_empty());
     }
 }

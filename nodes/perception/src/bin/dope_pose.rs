@@ -19,7 +19,7 @@ use manigraph_perception::dope_estimator::{
 };
 use manigraph_perception::geometry::Intrinsics;
 use manigraph_perception::onnx::{OnnxRuntime, runtime_library};
-use manigraph_perception::sync::{ApproximateSync, SyncConfig};
+use manigraph_perception::sync::{ApproximateSync, SyncConfig, keep_newest};
 use manigraph_runtime::registry::{
     CAMERA_INFO, COLOR_IMAGE, DEPTH_IMAGE, OBJECT_MARKERS, OBJECT_POSES,
 };
@@ -38,7 +38,7 @@ struct Cli {
     config: Option<PathBuf>,
 }
 
-#[derive(Debug, Default, Deserialize)]
+#[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 struct NodeConfig {
     ros: RosSettings,
@@ -47,6 +47,22 @@ struct NodeConfig {
     sync: SyncConfig,
     /// Fixed intrinsics; unset: from the camera info topic.
     camera: Option<Intrinsics>,
+    /// Run the networks on the newest complete frame only, dropping the frames queued
+    /// behind it (default on: a backlog only adds latency once the networks take longer
+    /// than a frame interval). Off: every frame, in order, however late.
+    latest_frame_only: bool,
+}
+
+impl Default for NodeConfig {
+    fn default() -> Self {
+        Self {
+            ros: RosSettings::default(),
+            dope: DopeEstimatorConfig::default(),
+            sync: SyncConfig::default(),
+            camera: None,
+            latest_frame_only: true,
+        }
+    }
 }
 
 enum Incoming {
@@ -57,6 +73,46 @@ enum Incoming {
 enum Step {
     Input(Input<Incoming>),
     Stop(StopReason),
+}
+
+type FrameSet = Vec<(i64, ColorDepthPart)>;
+
+/// What one input did to the node's state.
+enum Absorbed {
+    /// Colour (+ depth) sets that became complete (maybe none).
+    Sets(Vec<FrameSet>),
+    Closed,
+}
+
+/// Files one input: camera info updates the intrinsics (unless fixed by the config),
+/// image parts go to the pairing; an undecodable message is counted and logged.
+fn absorb(
+    input: Input<Incoming>,
+    sync: &mut ApproximateSync<ColorDepthPart>,
+    health: &mut Health,
+    camera: &mut Option<Intrinsics>,
+    camera_from_topic: bool,
+) -> Absorbed {
+    match input {
+        Input::Closed => Absorbed::Closed,
+        Input::Undecodable { topic, reason } => {
+            health.errors += 1;
+            tracing::error!("undecodable message on {topic}: {reason}");
+            Absorbed::Sets(Vec::new())
+        }
+        Input::Message(Incoming::Camera(info)) => {
+            if camera_from_topic {
+                *camera = intrinsics_of(&info).or(*camera);
+            }
+            Absorbed::Sets(Vec::new())
+        }
+        Input::Message(Incoming::Part(stream, stamp, part)) => {
+            if stream == 0 {
+                health.received += 1;
+            }
+            Absorbed::Sets(sync.push(stream, stamp, part))
+        }
+    }
 }
 
 fn main() -> ExitCode {
@@ -94,55 +150,80 @@ fn run(cli: Cli) -> anyhow::Result<StopReason> {
         let mut images = pin!(images_in.async_stream());
         let mut depths = depth_in.as_ref().map(|d| Box::pin(d.async_stream()));
         let mut cameras = pin!(camera_in.async_stream());
+        let mut stale_frames = 0u64;
         loop {
-            let depth_input = async {
-                match depths.as_mut() {
-                    Some(stream) => {
-                        next_input(&mut stream.as_mut(), DEPTH_IMAGE.name, |m: Image| {
-                            Incoming::Part(1, m.header.stamp.to_nanos(), ColorDepthPart::Depth(m))
-                        })
-                        .await
-                    }
-                    None => std::future::pending().await,
-                }
-            };
-            let inputs = smol::future::or(
-                next_input(&mut images, COLOR_IMAGE.name, |m: Image| {
-                    Incoming::Part(0, m.header.stamp.to_nanos(), ColorDepthPart::Color(m))
-                }),
-                smol::future::or(
-                    depth_input,
-                    next_input(&mut cameras, CAMERA_INFO.name, |m| {
-                        Incoming::Camera(Box::new(m))
-                    }),
-                ),
-            );
+            // The next input of any stream (a macro: built once to wait, then again to drain).
+            macro_rules! next_any {
+                () => {{
+                    let depth_input = async {
+                        match depths.as_mut() {
+                            Some(stream) => {
+                                next_input(&mut stream.as_mut(), DEPTH_IMAGE.name, |m: Image| {
+                                    Incoming::Part(
+                                        1,
+                                        m.header.stamp.to_nanos(),
+                                        ColorDepthPart::Depth(m),
+                                    )
+                                })
+                                .await
+                            }
+                            None => std::future::pending().await,
+                        }
+                    };
+                    smol::future::or(
+                        next_input(&mut images, COLOR_IMAGE.name, |m: Image| {
+                            Incoming::Part(0, m.header.stamp.to_nanos(), ColorDepthPart::Color(m))
+                        }),
+                        smol::future::or(
+                            depth_input,
+                            next_input(&mut cameras, CAMERA_INFO.name, |m| {
+                                Incoming::Camera(Box::new(m))
+                            }),
+                        ),
+                    )
+                }};
+            }
             let step = smol::future::or(async { Step::Stop(shutdown.wait().await) }, async {
-                Step::Input(inputs.await)
+                Step::Input(next_any!().await)
             })
             .await;
             let received = Instant::now();
-            let sets = match step {
+            let camera_from_topic = config.camera.is_none();
+            let mut inputs_closed = false;
+            let mut sets = match step {
                 Step::Stop(reason) => return reason,
-                Step::Input(Input::Closed) => return StopReason::InputsClosed,
-                Step::Input(Input::Undecodable { topic, reason }) => {
-                    health.errors += 1;
-                    tracing::error!("undecodable message on {topic}: {reason}");
-                    continue;
-                }
-                Step::Input(Input::Message(Incoming::Camera(info))) => {
-                    if config.camera.is_none() {
-                        camera = intrinsics_of(&info).or(camera);
+                Step::Input(input) => {
+                    match absorb(
+                        input,
+                        &mut sync,
+                        &mut health,
+                        &mut camera,
+                        camera_from_topic,
+                    ) {
+                        Absorbed::Closed => return StopReason::InputsClosed,
+                        Absorbed::Sets(sets) => sets,
                     }
-                    continue;
-                }
-                Step::Input(Input::Message(Incoming::Part(stream, stamp, part))) => {
-                    if stream == 0 {
-                        health.received += 1;
-                    }
-                    sync.push(stream, stamp, part)
                 }
             };
+            if config.latest_frame_only && !sets.is_empty() {
+                // Take in what is already queued without waiting; keep the newest set.
+                while let Some(input) = smol::future::poll_once(next_any!()).await {
+                    match absorb(
+                        input,
+                        &mut sync,
+                        &mut health,
+                        &mut camera,
+                        camera_from_topic,
+                    ) {
+                        Absorbed::Closed => {
+                            inputs_closed = true;
+                            break;
+                        }
+                        Absorbed::Sets(more) => sets.extend(more),
+                    }
+                }
+                stale_frames += keep_newest(&mut sets) as u64;
+            }
             for set in sets {
                 let Some(pair) = ColorDepth::from_set(set) else {
                     continue;
@@ -183,9 +264,12 @@ fn run(cli: Cli) -> anyhow::Result<StopReason> {
                 }
                 health.record_latency(received.elapsed());
             }
-            // Colour images the pairing gave up on count as dropped too.
-            health.dropped = health.dropped.max(sync.dropped[0]);
+            // Colour images the pairing gave up on, or skipped as stale, count as dropped too.
+            health.dropped = health.dropped.max(sync.dropped[0] + stale_frames);
             health.maybe_log();
+            if inputs_closed {
+                return StopReason::InputsClosed;
+            }
         }
     });
     health.finish();
