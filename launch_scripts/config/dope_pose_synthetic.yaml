@@ -24,6 +24,10 @@ dope:
   depth_refinement:
     enabled: true
     fit_pose: true
+    # A thin or flat object's PnP distance can be tens of centimetres off; the slide along
+    # the ray corrects it from the depth (0.8 m instead of 0.25: detected more often for every
+    # object on the tuning seeds 6,000,000+, e.g. bread 0.74 -> 0.87; docs/results.md).
+    max_shift_m: 0.8
   # With the articulated hand over an object the networks also fire weakly (0.1-0.4) on the
   # hand and the object under it; real detections score 0.7-1.0 (held-out detection is the
   # same at 0.5). Objects cannot share space: of two overlapping boxes the weaker goes.

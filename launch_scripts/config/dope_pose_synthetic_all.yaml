@@ -1,10 +1,10 @@
-# dope_pose with every DOPE-contract network trained on the generator's objects (models/README.md;
-# held-out detection per object in docs/results.md). What the Table 12 analogue runs with
+# dope_pose with every DOPE-contract network trained on the generator's objects (14 of its 15;
+# models/README.md; held-out detection per object in docs/results.md). What the Table 12 analogue runs with
 # `--dope-config`; the default pipeline (dope_pose_synthetic.yaml) runs only the networks of
 # its demonstration's objects (each network costs ~4-6 ms per frame on this CPU).
 # Same post-processing as dope_pose_synthetic.yaml (RGB-D slide + pose fit, min_score,
-# max_overlap). Objects without a network (spoon, liquid, cleaver, carrot, sausage) stay
-# ground truth in evaluate-demos.
+# max_overlap). The one object without a network, the liquid (inside the bowl: the camera
+# does not see it), stays ground truth in evaluate-demos.
 ros:
   health_period_s: 5
 dope:
@@ -40,9 +40,25 @@ dope:
     - class_name: knife
       network: models/dope-knife/model.onnx
       dimensions_cm: [20.0, 2.0, 5.0]
+    - class_name: carrot
+      network: models/dope-carrot/model.onnx
+      dimensions_cm: [15.0, 3.0, 3.0]
+    - class_name: sausage
+      network: models/dope-sausage/model.onnx
+      dimensions_cm: [12.0, 3.0, 3.0]
+    - class_name: spoon
+      network: models/dope-spoon/model.onnx
+      dimensions_cm: [2.5, 2.5, 14.0]
+    - class_name: cleaver
+      network: models/dope-cleaver/model.onnx
+      dimensions_cm: [16.0, 3.0, 7.0]
   depth_refinement:
     enabled: true
     fit_pose: true
+    # A thin or flat object's PnP distance can be tens of centimetres off; the slide along
+    # the ray corrects it from the depth (0.8 m instead of 0.25: detected more often for every
+    # object on the tuning seeds 6,000,000+, e.g. bread 0.74 -> 0.87; docs/results.md).
+    max_shift_m: 0.8
   min_score: 0.5
   max_overlap: 0.3
 sync:

@@ -190,31 +190,26 @@ fn run(cli: Cli) -> anyhow::Result<StopReason> {
             let received = Instant::now();
             let camera_from_topic = config.camera.is_none();
             let mut inputs_closed = false;
+            let mut take = |input| {
+                absorb(
+                    input,
+                    &mut sync,
+                    &mut health,
+                    &mut camera,
+                    camera_from_topic,
+                )
+            };
             let mut sets = match step {
                 Step::Stop(reason) => return reason,
-                Step::Input(input) => {
-                    match absorb(
-                        input,
-                        &mut sync,
-                        &mut health,
-                        &mut camera,
-                        camera_from_topic,
-                    ) {
-                        Absorbed::Closed => return StopReason::InputsClosed,
-                        Absorbed::Sets(sets) => sets,
-                    }
-                }
+                Step::Input(input) => match take(input) {
+                    Absorbed::Closed => return StopReason::InputsClosed,
+                    Absorbed::Sets(sets) => sets,
+                },
             };
             if config.latest_frame_only && !sets.is_empty() {
                 // Take in what is already queued without waiting; keep the newest set.
                 while let Some(input) = smol::future::poll_once(next_any!()).await {
-                    match absorb(
-                        input,
-                        &mut sync,
-                        &mut health,
-                        &mut camera,
-                        camera_from_topic,
-                    ) {
+                    match take(input) {
                         Absorbed::Closed => {
                             inputs_closed = true;
                             break;
