@@ -51,6 +51,13 @@ pub fn featurize(graph: &SceneGraph, label: Option<ActionId>, schema: &Schema) -
     collate(&[(graph, label)], schema)
 }
 
+/// The order edges of `graph` take in the tensors: by (source, target).
+fn edge_order(graph: &SceneGraph) -> Vec<usize> {
+    let mut order: Vec<usize> = (0..graph.relations.len()).collect();
+    order.sort_by_key(|&k| (graph.relations[k].source, graph.relations[k].target));
+    order
+}
+
 /// Featurises and batches graphs; node indices in `edge_index` are offset per graph.
 pub fn collate(graphs: &[(&SceneGraph, Option<ActionId>)], schema: &Schema) -> GraphTensors {
     let c = schema.objects.len();
@@ -82,9 +89,7 @@ pub fn collate(graphs: &[(&SceneGraph, Option<ActionId>)], schema: &Schema) -> G
             t.node_step.push(i64::from(o.step));
             t.node_class.push(class as i64);
         }
-        let mut order: Vec<usize> = (0..g.relations.len()).collect();
-        order.sort_by_key(|&k| (g.relations[k].source, g.relations[k].target));
-        for (k, &e) in order.iter().enumerate() {
+        for (k, &e) in edge_order(g).iter().enumerate() {
             let rel = &g.relations[e];
             let edge = edge_offset + k;
             t.edge_index[edge] = (node_offset + rel.source) as i64;
@@ -132,8 +137,7 @@ pub fn previous_relation_columns(
         .filter(|r| spatial(r.types))
         .map(|r| ((r.source, r.target), r.types))
         .collect();
-    let mut order: Vec<usize> = (0..graph.relations.len()).collect();
-    order.sort_by_key(|&k| (graph.relations[k].source, graph.relations[k].target));
+    let order = edge_order(graph);
     let mut columns = vec![0.0f32; order.len() * width];
     for (row, &k) in order.iter().enumerate() {
         let relation = &graph.relations[k];

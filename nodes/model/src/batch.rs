@@ -54,27 +54,7 @@ impl Batch {
         schema: &Schema,
         max_nodes: i64,
     ) -> Self {
-        Self::with_ignored_relations(graphs, schema, max_nodes, 0)
-    }
-
-    /// As [`new`](Self::new), but messages skip the relation types in the bit mask
-    /// `ignored` (an edge left with no type carries no message). Reconstruction targets
-    /// still see every edge.
-    pub fn with_ignored_relations(
-        graphs: &[(&SceneGraph, Option<ActionId>)],
-        schema: &Schema,
-        max_nodes: i64,
-        ignored: u32,
-    ) -> Self {
-        Self::with_messages(
-            graphs,
-            schema,
-            max_nodes,
-            MessageOptions {
-                ignored,
-                previous_relations: false,
-            },
-        )
+        Self::with_messages(graphs, schema, max_nodes, MessageOptions::default())
     }
 
     /// As [`new`](Self::new), with the message edges chosen and featurised by `options`.
