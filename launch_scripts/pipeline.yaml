@@ -16,6 +16,9 @@ arguments:
   hand_config: launch_scripts/config/hand_box_synthetic.yaml
   builder_config: launch_scripts/config/builder_synthetic.yaml
   report: runs/pipeline_report.json
+  # Matched subscribers camera_driver waits for (colour, depth, camera info): depth has one
+  # fewer (2) with a dope_config whose depth refinement is off.
+  camera_subscribers: "4,3,4"
 nodes:
   # Scores the graphs against the ground truth and times image -> graph -> prediction.
   - name: pipeline_probe
@@ -39,7 +42,11 @@ nodes:
     args: [--config, $(var hand_config)]
   - name: camera_driver
     executable: camera_driver
-    args: [--config, launch_scripts/config/camera_bag.yaml, --bag, $(var bag)]
-    # Networks load and every subscriber matches before the first frame.
+    # The first frame waits until every subscriber matched: colour goes to dope_pose,
+    # hand_box, sync_listener and the probe; depth to the first three; camera info to them
+    # and scene_graph_builder (a camera info that never arrives leaves hand_box without
+    # intrinsics).
+    args: [--config, launch_scripts/config/camera_bag.yaml, --bag, $(var bag), --wait-for-subscribers, $(var camera_subscribers)]
+    # Networks load before the first frame.
     start_delay_s: 2.5
     on_exit: shutdown

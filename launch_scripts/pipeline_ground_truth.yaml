@@ -30,7 +30,9 @@ nodes:
     args: [--config, launch_scripts/config/ground_truth_detections.yaml, --truth, $(var truth)]
   - name: camera_driver
     executable: camera_driver
-    args: [--config, launch_scripts/config/camera_bag.yaml, --bag, $(var bag)]
+    # Colour goes to ground_truth_detections, sync_listener and the probe; depth to
+    # sync_listener; camera info to sync_listener and scene_graph_builder.
+    args: [--config, launch_scripts/config/camera_bag.yaml, --bag, $(var bag), --wait-for-subscribers, "3,1,2"]
     # Let every subscriber match before the first frame (sensor topics are best effort).
     start_delay_s: 1.5
     # The run ends when the bag has been played.

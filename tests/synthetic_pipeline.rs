@@ -370,6 +370,8 @@ fn pipeline_with_network_nodes_runs_end_to_end() {
         &[
             format!("dope_config:={}", dope_config.display()),
             format!("hand_config:={}", hand_config.display()),
+            // This dope_pose reads no depth.
+            "camera_subscribers:=4,2,4".to_owned(),
         ],
         &dir.path().join("report.json"),
         &stats,

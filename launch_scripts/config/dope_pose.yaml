@@ -1,8 +1,9 @@
 # dope_pose: one DOPE-contract ONNX network per object class (DOPE's interface: 9 belief
-# maps + 16 affinity fields at stride 8). The networks for the synthetic objects are trained
-# in the next issue and will live under models/dope/; until then pass your own config
-# (a converted release of DOPE's weights, with YCB dimensions by default):
-#   bash launch_scripts/pipeline.sh dope_config:=my_dope.yaml
+# maps + 16 affinity fields at stride 8), here for YCB objects: a converted release of
+# DOPE's weights under models/dope/, with YCB dimensions. The networks trained for the
+# synthetic objects (models/dope-<object>) run from dope_pose_synthetic*.yaml. Without depth
+# refinement dope_pose reads no depth, so the camera waits for one depth subscriber fewer:
+#   bash launch_scripts/pipeline.sh dope_config:=my_dope.yaml camera_subscribers:=4,2,4
 ros:
   health_period_s: 5
 dope:

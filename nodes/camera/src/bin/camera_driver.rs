@@ -6,7 +6,7 @@
 
 use std::path::PathBuf;
 use std::process::ExitCode;
-use std::time::Instant;
+use std::time::{Duration, Instant};
 
 use anyhow::Context as _;
 use clap::Parser;
@@ -32,6 +32,10 @@ struct Cli {
     /// Loop the bag.
     #[arg(long = "loop")]
     loop_playback: bool,
+    /// Before the first frame, wait for this many matched subscribers of colour, depth and
+    /// camera info: `COLOR,DEPTH,INFO`, e.g. `4,3,4` (overrides `wait_for_subscribers`).
+    #[arg(long, value_parser = parse_subscriber_counts)]
+    wait_for_subscribers: Option<SubscriberCounts>,
 }
 
 #[derive(Debug, Deserialize)]
@@ -44,6 +48,13 @@ struct NodeConfig {
     /// After the bag ends, stay this long (seconds) before exiting, so the nodes downstream
     /// finish the last frames before a launcher stops them.
     linger_after_end_s: f64,
+    /// Before the first frame, wait until colour, depth and camera info have this many
+    /// matched subscribers each (all 0: start at once). A bag played into nodes still
+    /// discovering the driver loses its first frames, or worse, one topic of them (images
+    /// without their camera info).
+    wait_for_subscribers: SubscriberCounts,
+    /// Longest wait for them (seconds); then it plays anyway, with a warning.
+    wait_timeout_s: f64,
 }
 
 impl Default for NodeConfig {
@@ -53,7 +64,43 @@ impl Default for NodeConfig {
             camera: SourceSettings::default(),
             frame_id: "camera_color_optical_frame".into(),
             linger_after_end_s: 1.0,
+            wait_for_subscribers: SubscriberCounts::default(),
+            wait_timeout_s: 10.0,
         }
+    }
+}
+
+/// Matched subscribers wanted per published topic.
+#[derive(Debug, Default, Clone, Copy, PartialEq, Eq, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+struct SubscriberCounts {
+    color: usize,
+    depth: usize,
+    camera_info: usize,
+}
+
+impl SubscriberCounts {
+    fn as_array(self) -> [usize; 3] {
+        [self.color, self.depth, self.camera_info]
+    }
+}
+
+/// `COLOR,DEPTH,INFO` counts from the command line.
+fn parse_subscriber_counts(text: &str) -> Result<SubscriberCounts, String> {
+    let counts: Vec<usize> = text
+        .split(',')
+        .map(|n| n.trim().parse::<usize>())
+        .collect::<Result<_, _>>()
+        .map_err(|e| format!("{text:?}: {e} (want COLOR,DEPTH,INFO, e.g. 4,3,4)"))?;
+    match counts[..] {
+        [color, depth, camera_info] => Ok(SubscriberCounts {
+            color,
+            depth,
+            camera_info,
+        }),
+        _ => Err(format!(
+            "{text:?}: want three counts COLOR,DEPTH,INFO, e.g. 4,3,4"
+        )),
     }
 }
 
@@ -107,6 +154,9 @@ fn run(cli: Cli) -> anyhow::Result<StopReason> {
         config.camera.bag = Some(bag);
     }
     config.camera.loop_playback |= cli.loop_playback;
+    if let Some(count) = cli.wait_for_subscribers {
+        config.wait_for_subscribers = count;
+    }
     let shutdown = Shutdown::install().context("installing signal handlers")?;
     let mut node = RosNode::new(NODE_NAME, &config.ros)?;
     let color_out = node.publisher(COLOR_IMAGE)?;
@@ -118,6 +168,33 @@ fn run(cli: Cli) -> anyhow::Result<StopReason> {
         .bag
         .as_ref()
         .map_or_else(|| "live device".to_owned(), |b| b.display().to_string());
+    let wanted = config.wait_for_subscribers.as_array();
+    if wanted.iter().any(|&n| n > 0) {
+        let deadline =
+            Instant::now() + Duration::from_secs_f64(config.wait_timeout_s.clamp(0.0, 600.0));
+        let counts = || {
+            [
+                node.subscription_count(&color_out),
+                node.subscription_count(&depth_out),
+                node.subscription_count(&info_out),
+            ]
+        };
+        while counts().iter().zip(&wanted).any(|(have, want)| have < want) {
+            if let Some(reason) = shutdown.requested() {
+                return Ok(reason);
+            }
+            if Instant::now() >= deadline {
+                tracing::warn!(
+                    counts = ?counts(),
+                    ?wanted,
+                    "subscribers (colour, depth, camera info) did not match in time; starting anyway"
+                );
+                break;
+            }
+            std::thread::sleep(Duration::from_millis(20));
+        }
+        tracing::info!(counts = ?counts(), "matched subscribers (colour, depth, camera info)");
+    }
     tracing::info!(%source, "starting capture");
     let events = spawn_capture(config.camera.clone());
     let header = |stamp_ns: i64| Header {
@@ -201,4 +278,18 @@ fn run(cli: Cli) -> anyhow::Result<StopReason> {
     });
     health.finish();
     stop
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn subscriber_counts_parse_as_colour_depth_info() {
+        let counts = parse_subscriber_counts("4, 3,4").expect("three counts");
+        assert_eq!(counts.as_array(), [4, 3, 4]);
+        let error = parse_subscriber_counts("4,3").expect_err("two counts");
+        assert!(error.contains("\"4,3\""), "{error}");
+        assert!(parse_subscriber_counts("4,x,4").is_err());
+    }
 }

@@ -144,7 +144,8 @@ fn run(cli: Cli) -> anyhow::Result<StopReason> {
     let camera_in = node.subscription(CAMERA_INFO)?;
     let mut health = Health::new(NODE_NAME, config.ros.health_period());
     let mut camera = config.camera;
-    let mut warned_no_camera = false;
+    // Frames seen before any camera info (skipped: no intrinsics, no pose).
+    let mut frames_without_camera = 0u64;
 
     let stop = smol::block_on(async {
         let mut images = pin!(images_in.async_stream());
@@ -225,11 +226,10 @@ fn run(cli: Cli) -> anyhow::Result<StopReason> {
                 };
                 let image = &pair.color;
                 let Some(intrinsics) = camera else {
-                    if !warned_no_camera {
+                    if frames_without_camera == 0 {
                         tracing::warn!("no {} yet: images skipped", CAMERA_INFO.name);
-                        warned_no_camera = true;
                     }
-                    health.dropped += 1;
+                    frames_without_camera += 1;
                     continue;
                 };
                 if pair.depth_unreadable {
@@ -259,8 +259,9 @@ fn run(cli: Cli) -> anyhow::Result<StopReason> {
                 }
                 health.record_latency(received.elapsed());
             }
-            // Colour images the pairing gave up on, or skipped as stale, count as dropped too.
-            health.dropped = health.dropped.max(sync.dropped[0] + stale_frames);
+            // Colour images the pairing gave up on, skipped as stale or for want of camera
+            // info count as dropped.
+            health.dropped = sync.dropped[0] + stale_frames + frames_without_camera;
             health.maybe_log();
             if inputs_closed {
                 return StopReason::InputsClosed;

@@ -82,6 +82,9 @@ fn run(cli: Cli) -> anyhow::Result<StopReason> {
     let camera_in = node.subscription(CAMERA_INFO)?;
     let mut health = Health::new(NODE_NAME, config.ros.health_period());
     let mut camera = config.camera;
+    // Frames seen before any camera info: without intrinsics there is no 3D position, and
+    // a detection without one would read downstream as "no hand".
+    let mut frames_without_camera = 0u64;
 
     let stop = smol::block_on(async {
         let mut colors = pin!(color_in.async_stream());
@@ -130,6 +133,13 @@ fn run(cli: Cli) -> anyhow::Result<StopReason> {
                     continue;
                 };
                 let color = &pair.color;
+                let Some(intrinsics) = camera.as_ref() else {
+                    if frames_without_camera == 0 {
+                        tracing::warn!("no {} yet: images skipped", CAMERA_INFO.name);
+                    }
+                    frames_without_camera += 1;
+                    continue;
+                };
                 if pair.depth_unreadable {
                     tracing::warn!(
                         "depth image is not 16UC1 of the stated size: position left out"
@@ -142,7 +152,7 @@ fn run(cli: Cli) -> anyhow::Result<StopReason> {
                             color,
                             &keypoints,
                             depth_view.as_ref(),
-                            camera.as_ref(),
+                            Some(intrinsics),
                             &config.hand_box,
                         );
                         match hands_out.async_publish(detection).await {
@@ -164,7 +174,7 @@ fn run(cli: Cli) -> anyhow::Result<StopReason> {
                 }
                 health.record_latency(received.elapsed());
             }
-            health.dropped = sync.dropped.iter().sum();
+            health.dropped = sync.dropped.iter().sum::<u64>() + frames_without_camera;
             health.maybe_log();
         }
     });
