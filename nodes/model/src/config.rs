@@ -175,6 +175,20 @@ pub enum LrSchedule {
     Cosine,
 }
 
+impl LrSchedule {
+    /// The learning rate of `epoch` (1-based) of `epochs`, starting from `base`.
+    pub fn rate(self, base: f64, epoch: usize, epochs: usize) -> f64 {
+        match self {
+            Self::Constant => base,
+            Self::Cosine => {
+                let t = (epoch.max(1) - 1) as f64 / epochs.max(1) as f64;
+                let floor = 0.01 * base;
+                floor + 0.5 * (base - floor) * (1.0 + (std::f64::consts::PI * t).cos())
+            }
+        }
+    }
+}
+
 /// A training run.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -289,6 +303,15 @@ impl TrainConfig {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn cosine_decays_from_the_base_rate_to_one_percent() {
+        let rate = |epoch| LrSchedule::Cosine.rate(0.1, epoch, 10);
+        assert!((rate(1) - 0.1).abs() < 1e-12);
+        assert!((rate(6) - (0.001 + 0.5 * 0.099)).abs() < 1e-12);
+        assert!(rate(10) < rate(9) && rate(10) > 0.001);
+        assert_eq!(LrSchedule::Constant.rate(0.1, 7, 10), 0.1);
+    }
 
     #[test]
     fn defaults_are_the_thesis_maniac_network() {

@@ -9,7 +9,7 @@ use serde::{Deserialize, Serialize};
 use tch::nn::{self, OptimizerConfig, VarStore};
 use tch::{Device, Tensor};
 
-use crate::config::{LrSchedule, Objective, Selection, TrainConfig};
+use crate::config::{Objective, Selection, TrainConfig};
 use crate::data::PreparedData;
 use crate::error::{ModelError, Result};
 use crate::evaluate::{Evaluation, evaluate};
@@ -211,17 +211,9 @@ pub fn train(
     let batch_size = config.batch_size.max(1);
     for epoch in 1..=config.epochs {
         let started = Instant::now();
-        let lr = match config.lr_schedule {
-            LrSchedule::Constant => config.learning_rate,
-            LrSchedule::Cosine => {
-                let t = (epoch - 1) as f64 / config.epochs.max(1) as f64;
-                let floor = 0.01 * config.learning_rate;
-                floor
-                    + 0.5
-                        * (config.learning_rate - floor)
-                        * (1.0 + (std::f64::consts::PI * t).cos())
-            }
-        };
+        let lr = config
+            .lr_schedule
+            .rate(config.learning_rate, epoch, config.epochs);
         optimizer.set_lr(lr);
         rng.shuffle(&mut order);
         let (mut sums, mut batches) = ([0f64; 4], 0usize);

@@ -4,7 +4,7 @@
 //! checkpoint with the lowest validation loss. Saved: weights, the ONNX export, a manifest,
 //! the log (CSV) and the curve (PNG).
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use indicatif::{ProgressBar, ProgressStyle};
@@ -18,6 +18,7 @@ use serde::{Deserialize, Serialize};
 use tch::nn::{self, OptimizerConfig, VarStore};
 use tch::{Device, Kind, Tensor};
 
+use crate::config::LrSchedule;
 use crate::error::{ModelError, Result};
 use crate::manifest::sha256_file;
 use crate::plot::{Series, training_curves};
@@ -54,6 +55,12 @@ pub struct DopeTrainConfig {
     pub scenes: SceneOptions,
     pub seed: u64,
     pub network: MapNetConfig,
+    /// Learning rate over the epochs (constant: the first networks).
+    pub lr_schedule: LrSchedule,
+    /// Start from this trained network's weights (a model folder of the same object, input
+    /// size and network) instead of a random initialisation: more epochs on new images for
+    /// a network that was still improving.
+    pub init_from: Option<PathBuf>,
 }
 
 impl Default for DopeTrainConfig {
@@ -75,6 +82,8 @@ impl Default for DopeTrainConfig {
             scenes: SceneOptions::default(),
             seed: 0,
             network: MapNetConfig::dope_small(),
+            lr_schedule: LrSchedule::Constant,
+            init_from: None,
         }
     }
 }
@@ -115,8 +124,64 @@ pub struct DopeManifest {
     pub input_height: u32,
     pub normalisation: String,
     pub training: DopeTrainConfig,
+    /// The network training started from (`init_from`): its weights' digest and how it was
+    /// trained, so the chain stays reproducible.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub initialised_from: Option<InitialWeights>,
     #[serde(flatten)]
     pub trained: TrainedMapNetwork,
+}
+
+/// The starting point of a continued training.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct InitialWeights {
+    pub model: PathBuf,
+    pub weights_sha256: String,
+    pub training: Box<DopeTrainConfig>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub initialised_from: Option<Box<InitialWeights>>,
+}
+
+/// Checks that the model folder `dir` holds a network `config` can continue from.
+fn initial_weights(dir: &Path, config: &DopeTrainConfig) -> Result<(InitialWeights, PathBuf)> {
+    let manifest_path = dir.join("manifest.json");
+    let text =
+        std::fs::read_to_string(&manifest_path).map_err(|e| ModelError::io(&manifest_path, e))?;
+    let manifest: DopeManifest = serde_json::from_str(&text).map_err(|e| ModelError::Config {
+        path: manifest_path.clone(),
+        message: e.to_string(),
+    })?;
+    let mismatch = if manifest.object != config.object {
+        Some(format!(
+            "object {:?}, not {:?}",
+            manifest.object, config.object
+        ))
+    } else if (manifest.input_width, manifest.input_height) != (config.width, config.height) {
+        Some(format!(
+            "input {}x{}, not {}x{}",
+            manifest.input_width, manifest.input_height, config.width, config.height
+        ))
+    } else if manifest.trained.network != config.network {
+        Some("another network layout".to_owned())
+    } else {
+        None
+    };
+    if let Some(why) = mismatch {
+        return Err(ModelError::Invalid(format!(
+            "init_from {}: {why}",
+            dir.display()
+        )));
+    }
+    let weights = dir.join(&manifest.trained.weights_file);
+    Ok((
+        InitialWeights {
+            model: dir.to_owned(),
+            weights_sha256: sha256_file(&weights)?,
+            training: Box::new(manifest.training),
+            initialised_from: manifest.initialised_from.map(Box::new),
+        },
+        weights,
+    ))
 }
 
 /// What every trained map network's manifest records (flattened into it).
@@ -288,10 +353,16 @@ pub fn train_dope(
     )?;
     progress.finish();
 
+    let initial = config
+        .init_from
+        .as_deref()
+        .map(|dir| initial_weights(dir, config))
+        .transpose()?;
     let schedule = Schedule {
         epochs: config.epochs,
         batch_size: config.batch_size,
         learning_rate: config.learning_rate,
+        lr_schedule: config.lr_schedule,
         seed: config.seed,
     };
     let naming = Naming {
@@ -304,6 +375,7 @@ pub fn train_dope(
     };
     let (trained, history) = train_map_network(
         &config.network,
+        initial.as_ref().map(|(_, weights)| weights.as_path()),
         out,
         (&train, &validation),
         &schedule,
@@ -320,6 +392,7 @@ pub fn train_dope(
             "rgb / 255, ImageNet mean (0.485, 0.456, 0.406) and std (0.229, 0.224, 0.225), NCHW"
                 .into(),
         training: config.clone(),
+        initialised_from: initial.map(|(weights, _)| weights),
         trained,
     };
     write_manifest(out, &manifest)?;
@@ -515,6 +588,7 @@ pub fn train_hand(
         epochs: config.epochs,
         batch_size: config.batch_size,
         learning_rate: config.learning_rate,
+        lr_schedule: LrSchedule::Constant,
         seed: config.seed,
     };
     let naming = Naming {
@@ -524,6 +598,7 @@ pub fn train_hand(
     };
     let (trained, history) = train_map_network(
         &config.network,
+        None,
         out,
         (&train, &validation),
         &schedule,
@@ -565,14 +640,18 @@ struct Naming {
 /// Builds the network, fits it ([`fit`]) and writes its files ([`save_network`]).
 fn train_map_network(
     network: &MapNetConfig,
+    initial_weights: Option<&Path>,
     out: &Path,
     (train, validation): (&Samples, &Samples),
     schedule: &Schedule,
     loss: impl Fn(&[Tensor], &Tensor) -> Tensor,
     naming: &Naming,
 ) -> Result<(TrainedMapNetwork, Vec<MapEpochLog>)> {
-    let vs = VarStore::new(Device::Cpu);
+    let mut vs = VarStore::new(Device::Cpu);
     let net = MapNet::new(&vs.root(), network);
+    if let Some(weights) = initial_weights {
+        vs.load(weights)?;
+    }
     let (history, best_epoch, validation_loss) = fit(&vs, &net, train, validation, schedule, loss)?;
     let saved = save_network(&vs, &net, out, naming, &history)?;
     Ok((
@@ -596,6 +675,7 @@ struct Schedule {
     epochs: usize,
     batch_size: usize,
     learning_rate: f64,
+    lr_schedule: LrSchedule,
     seed: u64,
 }
 
@@ -621,6 +701,11 @@ fn fit(
     epochs.set_message("training");
     for epoch in 1..=schedule.epochs {
         let started = Instant::now();
+        optimizer.set_lr(
+            schedule
+                .lr_schedule
+                .rate(schedule.learning_rate, epoch, schedule.epochs),
+        );
         shuffler.shuffle(&mut order);
         let (mut total, mut batches) = (0.0f64, 0.0f64);
         for chunk in order.chunks(batch as usize) {
@@ -757,6 +842,40 @@ fn write_manifest(out: &Path, manifest: &impl Serialize) -> Result<()> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn continued_training_checks_the_starting_network() {
+        let knife = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../models/dope-knife");
+        let config = DopeTrainConfig {
+            object: "knife".into(),
+            init_from: Some(knife.clone()),
+            ..DopeTrainConfig::default()
+        };
+        let (initial, weights) = initial_weights(&knife, &config).expect("the knife network");
+        assert!(weights.ends_with("weights.safetensors"));
+        assert_eq!(initial.weights_sha256.len(), 64);
+        assert_eq!(initial.training.object, "knife");
+        // Another object, or another input size: refused, naming the folder and why.
+        let cup = DopeTrainConfig {
+            object: "cup".into(),
+            ..config.clone()
+        };
+        let error = initial_weights(&knife, &cup)
+            .expect_err("a knife is no cup")
+            .to_string();
+        assert!(
+            error.contains("dope-knife") && error.contains("\"cup\""),
+            "{error}"
+        );
+        let small = DopeTrainConfig {
+            width: 128,
+            ..config
+        };
+        let error = initial_weights(&knife, &small)
+            .expect_err("other size")
+            .to_string();
+        assert!(error.contains("input 256x192"), "{error}");
+    }
 
     #[test]
     fn the_symmetric_loss_takes_the_best_labelling() {

@@ -64,7 +64,7 @@ pub struct DemoAccuracyArgs {
     pub fps: f64,
     /// A hand_box node YAML (`hand:` back-end, `box:` tail): the hand detections come from
     /// its network run on the rendered frames instead of the ground truth (objects stay
-    /// ground truth: most catalogue objects have no trained pose network yet).
+    /// ground truth unless `--dope-config` gives networks for them).
     #[arg(long)]
     pub hand_config: Option<PathBuf>,
     /// A dope_pose node YAML (`dope:`): objects of the classes it has networks for come
