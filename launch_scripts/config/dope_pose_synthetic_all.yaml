@@ -1,7 +1,9 @@
 # dope_pose with every DOPE-contract network trained on the generator's objects (14 of its 15;
-# models/README.md; held-out detection per object in docs/results.md). What the Table 12 analogue runs with
-# `--dope-config`; the default pipeline (dope_pose_synthetic.yaml) runs only the networks of
-# its demonstration's objects (each network costs ~4-6 ms per frame on this CPU).
+# models/README.md; held-out detection per object in docs/results.md), for bowl, cucumber,
+# knife, carrot, sausage and cleaver the continued ones (models/dope-<object>-continued*).
+# What the Table 12 analogue runs with `--dope-config`; the default pipeline
+# (dope_pose_synthetic.yaml) runs only the networks of its demonstration's objects (each
+# network costs ~4-9 ms per frame on this CPU).
 # Same post-processing as dope_pose_synthetic.yaml (RGB-D slide + pose fit, min_score,
 # max_overlap). The one object without a network, the liquid (inside the bowl: the camera
 # does not see it), stays ground truth in evaluate-demos.
@@ -20,7 +22,7 @@ dope:
       network: models/dope-big_box/model.onnx
       dimensions_cm: [11.0, 11.0, 6.0]
     - class_name: bowl
-      network: models/dope-bowl/model.onnx
+      network: models/dope-bowl-continued/model.onnx
       dimensions_cm: [15.0, 15.0, 7.0]
     - class_name: apple
       network: models/dope-apple/model.onnx
@@ -35,22 +37,22 @@ dope:
       network: models/dope-plate/model.onnx
       dimensions_cm: [18.0, 18.0, 1.5]
     - class_name: cucumber
-      network: models/dope-cucumber/model.onnx
+      network: models/dope-cucumber-continued/model.onnx
       dimensions_cm: [20.0, 4.5, 4.5]
     - class_name: knife
-      network: models/dope-knife/model.onnx
+      network: models/dope-knife-continued_2/model.onnx
       dimensions_cm: [20.0, 2.0, 5.0]
     - class_name: carrot
-      network: models/dope-carrot/model.onnx
+      network: models/dope-carrot-continued/model.onnx
       dimensions_cm: [15.0, 3.0, 3.0]
     - class_name: sausage
-      network: models/dope-sausage/model.onnx
+      network: models/dope-sausage-continued/model.onnx
       dimensions_cm: [12.0, 3.0, 3.0]
     - class_name: spoon
       network: models/dope-spoon/model.onnx
       dimensions_cm: [2.5, 2.5, 14.0]
     - class_name: cleaver
-      network: models/dope-cleaver/model.onnx
+      network: models/dope-cleaver-continued/model.onnx
       dimensions_cm: [16.0, 3.0, 7.0]
   depth_refinement:
     enabled: true

@@ -1,13 +1,12 @@
-# Continued training of models/dope-plate (configs/vision/dope_plate.yaml, whose validation loss
-# was still falling at its last epoch): its weights, 5,000 new images (seeds 100,000+), half
-# the learning rate decayed by cosine. Same validation seeds; held-out evaluation 5,000,000+.
-#   manigraph vision train-dope --config configs/vision/dope_plate_continued.yaml --out models/dope-plate-continued
-object: plate
+# A second continuation for the knife (models/dope-knife-continued: held-out RGB-D detection
+# 0.55 -> 0.89, validation loss 0.0021 -> 0.0015): 5,000 more new images (seeds 200,000+).
+#   manigraph vision train-dope --config configs/vision/dope_knife_continued_2.yaml --out models/dope-knife-continued_2
+object: knife
 width: 256
 height: 192
 train_samples: 5000
 validation_samples: 200
-train_seed: 100000
+train_seed: 200000
 validation_seed: 1000000
 epochs: 12
 batch_size: 16
@@ -27,4 +26,4 @@ network:
     - {channels: 64, kernel: 3, stride: 1, dilation: 4}
     - {channels: 64, kernel: 3, stride: 1, dilation: 1}
   heads: [[belief, 9], [affinity, 16]]
-init_from: models/dope-plate
+init_from: models/dope-knife-continued
