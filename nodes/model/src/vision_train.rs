@@ -132,6 +132,18 @@ pub struct DopeManifest {
     pub trained: TrainedMapNetwork,
 }
 
+impl DopeManifest {
+    /// Reads `manifest.json` of the model folder `dir` (errors name the file).
+    pub fn load(dir: &Path) -> Result<Self> {
+        let path = dir.join("manifest.json");
+        let text = std::fs::read_to_string(&path).map_err(|e| ModelError::io(&path, e))?;
+        serde_json::from_str(&text).map_err(|e| ModelError::Manifest {
+            path,
+            message: e.to_string(),
+        })
+    }
+}
+
 /// The starting point of a continued training.
 #[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct InitialWeights {
@@ -144,13 +156,7 @@ pub struct InitialWeights {
 
 /// Checks that the model folder `dir` holds a network `config` can continue from.
 fn initial_weights(dir: &Path, config: &DopeTrainConfig) -> Result<(InitialWeights, PathBuf)> {
-    let manifest_path = dir.join("manifest.json");
-    let text =
-        std::fs::read_to_string(&manifest_path).map_err(|e| ModelError::io(&manifest_path, e))?;
-    let manifest: DopeManifest = serde_json::from_str(&text).map_err(|e| ModelError::Config {
-        path: manifest_path.clone(),
-        message: e.to_string(),
-    })?;
+    let manifest = DopeManifest::load(dir)?;
     let mismatch = if manifest.object != config.object {
         Some(format!(
             "object {:?}, not {:?}",

@@ -157,12 +157,7 @@ pub(crate) fn median(values: &mut [f64]) -> f64 {
 }
 
 fn evaluate(args: &EvaluateDopeArgs) -> anyhow::Result<()> {
-    let manifest_path = args.model.join("manifest.json");
-    let manifest: DopeManifest = serde_json::from_str(
-        &std::fs::read_to_string(&manifest_path)
-            .with_context(|| format!("reading {}", manifest_path.display()))?,
-    )
-    .with_context(|| format!("{}: not a DOPE model manifest", manifest_path.display()))?;
+    let manifest = DopeManifest::load(&args.model)?;
     if args.seed < manifest.training.validation_seed + manifest.training.validation_samples
         && args.seed + args.count > manifest.training.train_seed
     {
