@@ -323,6 +323,9 @@ fn evaluate(args: &EvaluateDopeArgs) -> anyhow::Result<()> {
             v.iter().sum::<f64>() / v.len() as f64
         }
     };
+    let share_over = |v: &[f64], limit: f64| {
+        v.iter().filter(|&&x| x > limit).count() as f64 / v.len().max(1) as f64
+    };
     let report = serde_json::json!({
         "model": args.model.display().to_string(),
         "object": manifest.object,
@@ -350,7 +353,14 @@ fn evaluate(args: &EvaluateDopeArgs) -> anyhow::Result<()> {
         "false_alarms_on_hidden": false_alarms,
         "reprojection_px": {"mean": mean(&reprojection), "median": median(&mut reprojection.clone())},
         "translation_cm": {"mean": mean(&translation), "median": median(&mut translation.clone())},
-        "rotation_deg": {"mean": mean(&rotation), "median": median(&mut rotation.clone())},
+        "rotation_deg": {
+            "mean": mean(&rotation),
+            "median": median(&mut rotation.clone()),
+            // Quarter-turn confusions show as a cluster near 90 degrees, small errors near 0.
+            "share_over_10": share_over(&rotation, 10.0),
+            "share_over_45": share_over(&rotation, 45.0),
+            "share_over_80": share_over(&rotation, 80.0),
+        },
         "inference_ms_per_image": {"median": median(&mut times.clone()), "mean": mean(&times)},
         "note": "detected = a pose within 5 cm of the truth; errors over detected images; rotations modulo the cuboid's symmetry about its vertical axis",
     });
