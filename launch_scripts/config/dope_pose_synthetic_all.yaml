@@ -1,6 +1,7 @@
 # dope_pose with every DOPE-contract network trained on the generator's objects (14 of its 15;
 # models/README.md; held-out detection per object in docs/results.md), for bowl, cucumber,
-# knife, carrot, sausage and cleaver the continued ones (models/dope-<object>-continued*).
+# knife, carrot, sausage, cleaver, bread and plate the continued ones
+# (models/dope-<object>-continued*, the last continuation of each).
 # What the Table 12 analogue runs with `--dope-config`; the default pipeline
 # (dope_pose_synthetic.yaml) runs only the networks of its demonstration's objects (each
 # network costs ~4-9 ms per frame on this CPU).
@@ -31,19 +32,19 @@ dope:
       network: models/dope-ball/model.onnx
       dimensions_cm: [5.0, 5.0, 5.0]
     - class_name: bread
-      network: models/dope-bread/model.onnx
+      network: models/dope-bread-continued/model.onnx
       dimensions_cm: [13.0, 10.0, 8.0]
     - class_name: plate
-      network: models/dope-plate/model.onnx
+      network: models/dope-plate-continued_2/model.onnx
       dimensions_cm: [18.0, 18.0, 1.5]
     - class_name: cucumber
       network: models/dope-cucumber-continued/model.onnx
       dimensions_cm: [20.0, 4.5, 4.5]
     - class_name: knife
-      network: models/dope-knife-continued_2/model.onnx
+      network: models/dope-knife-continued_3/model.onnx
       dimensions_cm: [20.0, 2.0, 5.0]
     - class_name: carrot
-      network: models/dope-carrot-continued/model.onnx
+      network: models/dope-carrot-continued_2/model.onnx
       dimensions_cm: [15.0, 3.0, 3.0]
     - class_name: sausage
       network: models/dope-sausage-continued/model.onnx
@@ -52,7 +53,7 @@ dope:
       network: models/dope-spoon/model.onnx
       dimensions_cm: [2.5, 2.5, 14.0]
     - class_name: cleaver
-      network: models/dope-cleaver-continued/model.onnx
+      network: models/dope-cleaver-continued_3/model.onnx
       dimensions_cm: [16.0, 3.0, 7.0]
   depth_refinement:
     enabled: true
