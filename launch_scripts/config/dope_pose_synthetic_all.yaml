@@ -41,7 +41,7 @@ dope:
       network: models/dope-cucumber-continued/model.onnx
       dimensions_cm: [20.0, 4.5, 4.5]
     - class_name: knife
-      network: models/dope-knife-continued_3/model.onnx
+      network: models/dope-knife-continued_4/model.onnx
       dimensions_cm: [20.0, 2.0, 5.0]
     - class_name: carrot
       network: models/dope-carrot-continued_2/model.onnx
