@@ -31,6 +31,16 @@ dope:
   # With the articulated hand over an object the networks also fire weakly (0.1-0.4) on the
   # hand and the object under it; real detections score 0.7-1.0 (held-out detection is the
   # same at 0.5). Objects cannot share space: of two overlapping boxes the weaker goes.
+  # Near a symmetric object's labelling boundary a network mixes two corner labellings,
+  # and a hand can misplace a corner; PnP over all nine points then bends the pose. Up to
+  # three points are left out for the pose most points agree on, a corner counting as any
+  # of its images under the cuboid's symmetry about its vertical axis (these objects are
+  # uniformly coloured). Chosen on the tuning seeds 6,000,000+: plate 0.94 -> 0.99, carrot
+  # 0.94 -> 0.98, knife 0.94 -> 0.99, no object worse (docs/results.md).
+  robust_pnp:
+    outlier_px: 4.0
+    max_dropped: 3
+    yaw_symmetric: true
   min_score: 0.5
   max_overlap: 0.3
 sync:

@@ -62,6 +62,16 @@ dope:
     # the ray corrects it from the depth (0.8 m instead of 0.25: detected more often for every
     # object on the tuning seeds 6,000,000+, e.g. bread 0.74 -> 0.87; docs/results.md).
     max_shift_m: 0.8
+  # Near a symmetric object's labelling boundary a network mixes two corner labellings,
+  # and a hand can misplace a corner; PnP over all nine points then bends the pose. Up to
+  # three points are left out for the pose most points agree on, a corner counting as any
+  # of its images under the cuboid's symmetry about its vertical axis (these objects are
+  # uniformly coloured). Chosen on the tuning seeds 6,000,000+: plate 0.94 -> 0.99, carrot
+  # 0.94 -> 0.98, knife 0.94 -> 0.99, no object worse (docs/results.md).
+  robust_pnp:
+    outlier_px: 4.0
+    max_dropped: 3
+    yaw_symmetric: true
   min_score: 0.5
   max_overlap: 0.3
 sync:

@@ -30,6 +30,9 @@ pub struct GraphTensors {
     pub node_step: Vec<i64>,
     /// `[num_nodes]`: the object class of each node (the argmax of `x`).
     pub node_class: Vec<i64>,
+    /// `[num_nodes]`: 1 where the node is an object (not a hand) that touches a hand in its
+    /// own graph of the window, else 0 (see [`hand_contacts`]).
+    pub hand_contact: Vec<f32>,
     /// `[num_graphs]`: the action label, `-1` where unlabelled.
     pub y: Vec<i64>,
 }
@@ -76,6 +79,7 @@ pub fn collate(graphs: &[(&SceneGraph, Option<ActionId>)], schema: &Schema) -> G
         batch: Vec::with_capacity(num_nodes),
         node_step: Vec::with_capacity(num_nodes),
         node_class: Vec::with_capacity(num_nodes),
+        hand_contact: Vec::with_capacity(num_nodes),
         y: Vec::with_capacity(graphs.len()),
     };
     let (mut node_offset, mut edge_offset) = (0usize, 0usize);
@@ -89,6 +93,11 @@ pub fn collate(graphs: &[(&SceneGraph, Option<ActionId>)], schema: &Schema) -> G
             t.node_step.push(i64::from(o.step));
             t.node_class.push(class as i64);
         }
+        t.hand_contact.extend(
+            hand_contacts(g, schema)
+                .into_iter()
+                .map(|touched| if touched { 1.0f32 } else { 0.0 }),
+        );
         for (k, &e) in edge_order(g).iter().enumerate() {
             let rel = &g.relations[e];
             let edge = edge_offset + k;
@@ -105,6 +114,45 @@ pub fn collate(graphs: &[(&SceneGraph, Option<ActionId>)], schema: &Schema) -> G
         edge_offset += g.relations.len();
     }
     t
+}
+
+/// Per object of `graph`: whether it is an object the hand manipulates, i.e. not itself a
+/// hand and in contact with a hand (a class whose name contains "hand") through a contact
+/// relation ("touching" in MANIAC, "contact" in Bimacs). Temporal edges join one instance
+/// across steps, so a contact always lies inside one step's graph.
+///
+/// Why: an action is about what the hand handles; take down (the hand lifts the cup off
+/// the box) and uncover (the hand lifts the bowl off the apple) share every contact and
+/// differ in which object the hand holds.
+pub fn hand_contacts(graph: &SceneGraph, schema: &Schema) -> Vec<bool> {
+    let is_hand: Vec<bool> = graph
+        .objects
+        .iter()
+        .map(|o| {
+            schema
+                .objects
+                .name(usize::from(o.class))
+                .is_ok_and(|name| name.to_lowercase().contains("hand"))
+        })
+        .collect();
+    let contact: Vec<RelationId> = ["touching", "contact"]
+        .iter()
+        .filter_map(|name| schema.relation_id(name).ok())
+        .collect();
+    let mut touched = vec![false; graph.objects.len()];
+    for relation in &graph.relations {
+        if !contact.iter().any(|&c| relation.types.contains(c)) {
+            continue;
+        }
+        let (a, b) = (relation.source, relation.target);
+        if is_hand[a] && !is_hand[b] {
+            touched[b] = true;
+        }
+        if is_hand[b] && !is_hand[a] {
+            touched[a] = true;
+        }
+    }
+    touched
 }
 
 /// Per edge of a window graph (in [`collate`]'s edge order), the same instance pair's
@@ -219,6 +267,41 @@ mod tests {
         assert_eq!(t.edge_attr.iter().sum::<f32>(), 3.0);
         assert_eq!(t.y, vec![5]);
         assert_eq!(t.node_class, vec![0, 15]);
+    }
+
+    #[test]
+    fn hand_contacts_mark_the_objects_a_hand_touches() {
+        let schema = Schema::maniac().expect("schema");
+        let class = |name: &str| schema.class_id(name).expect("class");
+        let touching = schema.relation_id("touching").expect("touching");
+        let none = schema.relation_id("noconnection").expect("noconnection");
+        let mut g = SceneGraph::new("d", 0);
+        for (instance, name) in [
+            ("hand", "Hand"),
+            ("cup", "Cup"),
+            ("box", "Box"),
+            ("bowl", "Bowl"),
+        ] {
+            g.objects.push(SceneObject::new(instance, class(name)));
+        }
+        // The hand holds the cup, the cup stands on the box, the bowl is near the hand.
+        g.add_symmetric_relation(0, 1, RelationSet::single(touching));
+        g.add_symmetric_relation(1, 2, RelationSet::single(touching));
+        g.add_symmetric_relation(0, 3, RelationSet::single(none));
+        assert_eq!(hand_contacts(&g, &schema), vec![false, true, false, false]);
+        let t = featurize(&g, None, &schema);
+        assert_eq!(t.hand_contact, vec![0.0, 1.0, 0.0, 0.0]);
+        // Bimacs: "right hand" in "contact" with the bowl.
+        let bimacs = Schema::bimacs().expect("schema");
+        let mut b = SceneGraph::new("t", 0);
+        b.objects.push(SceneObject::new("bowl_1", 0));
+        b.objects.push(SceneObject::new("right hand_1", 15));
+        b.add_relation(
+            1,
+            0,
+            RelationSet::single(bimacs.relation_id("contact").expect("contact")),
+        );
+        assert_eq!(hand_contacts(&b, &bimacs), vec![true, false]);
     }
 
     #[test]

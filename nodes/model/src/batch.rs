@@ -34,6 +34,11 @@ pub struct Batch {
     /// `[B, 1]` and `[B * T, 1]` nodes per graph / per (graph, step), at least 1.
     pub nodes_per_graph: Tensor,
     pub nodes_per_step: Tensor,
+    /// `[N, 1]` 1 for an object a hand touches (`GraphTensors::hand_contact`); `[B * T, 1]`
+    /// and `[B, 1]` how many per (graph, step) / per graph, at least 1.
+    pub hand_contact: Tensor,
+    pub handled_per_step: Tensor,
+    pub handled_per_graph: Tensor,
     /// `[B]` labels (-1 where unlabelled).
     pub y: Tensor,
     /// `[N]` time step of each node in its window.
@@ -117,6 +122,18 @@ impl Batch {
             .index_add(0, &step_group, &ones_n)
             .clamp_min(1.0)
             .unsqueeze(1);
+        // Handled objects (touched by a hand), as a [n, 1] mask and counted per step and
+        // window (at least 1: a group without one pools to zeros).
+        let hand_contact = Tensor::from_slice(&host.hand_contact);
+        let handled_per_step = Tensor::zeros([b * num_steps], (Kind::Float, tch::Device::Cpu))
+            .index_add(0, &step_group, &hand_contact)
+            .clamp_min(1.0)
+            .unsqueeze(1);
+        let handled_per_graph = Tensor::zeros([b], (Kind::Float, tch::Device::Cpu))
+            .index_add(0, &batch, &hand_contact)
+            .clamp_min(1.0)
+            .unsqueeze(1);
+        let hand_contact = hand_contact.unsqueeze(1);
         let y = Tensor::from_slice(&host.y);
         let node_step = Tensor::from_slice(&host.node_step);
         Self {
@@ -138,6 +155,9 @@ impl Batch {
             in_degree,
             nodes_per_graph,
             nodes_per_step,
+            hand_contact,
+            handled_per_step,
+            handled_per_graph,
             y,
             node_step,
             host,

@@ -28,6 +28,9 @@ pub enum Readout {
     /// Mean beside the sum scaled by [`SUM_READOUT_SCALE`]: the sum keeps how many nodes
     /// of a kind there are, so an object appearing or vanishing changes it.
     MeanSum,
+    /// Mean beside the mean over the objects a hand touches (zeros where none does): the
+    /// head sees which object is handled, not only which objects are there.
+    MeanHand,
 }
 
 /// The sum readout divided by 8 (MANIAC graphs hold 3-13 nodes), near the mean's scale.

@@ -661,6 +661,9 @@ impl CpuActionModel {
                             let sum: Vec<f32> = v.iter().map(|m| m * scale).collect();
                             v.extend(sum);
                         }
+                        Readout::MeanHand => v.extend(mean_of(
+                            &mut rows.iter().copied().filter(|&i| host.hand_contact[i] > 0.5),
+                        )),
                     }
                     v
                 };

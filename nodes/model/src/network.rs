@@ -126,7 +126,7 @@ pub struct Forward {
 fn readout_width(config: &ModelConfig) -> i64 {
     match config.readout {
         Readout::Mean => config.hidden,
-        Readout::MeanMax | Readout::MeanSum => 2 * config.hidden,
+        Readout::MeanMax | Readout::MeanSum | Readout::MeanHand => 2 * config.hidden,
     }
 }
 
@@ -453,6 +453,33 @@ impl SceneGraphNet {
                         let whole_sum = &whole * &batch.nodes_per_graph * SUM_READOUT_SCALE;
                         per_step = Tensor::cat(&[&per_step, &step_sum], 1);
                         whole = Tensor::cat(&[&whole, &whole_sum], 1);
+                    }
+                    Readout::MeanHand => {
+                        let handled = &h2 * &batch.hand_contact;
+                        per_step = Tensor::cat(
+                            &[
+                                &per_step,
+                                &mean_pool(
+                                    &handled,
+                                    &batch.step_group,
+                                    groups,
+                                    &batch.handled_per_step,
+                                ),
+                            ],
+                            1,
+                        );
+                        whole = Tensor::cat(
+                            &[
+                                &whole,
+                                &mean_pool(
+                                    &handled,
+                                    &batch.batch,
+                                    batch.num_graphs,
+                                    &batch.handled_per_graph,
+                                ),
+                            ],
+                            1,
+                        );
                     }
                 }
                 let per_step = per_step.view([batch.num_graphs, batch.num_steps, -1]);

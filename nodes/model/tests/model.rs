@@ -384,6 +384,12 @@ fn plain_rust_inference_equals_the_tch_forward() {
             ..Default::default()
         },
         ModelConfig {
+            head: ActionHead::TemporalGru,
+            readout: manigraph_model::config::Readout::MeanHand,
+            step_features: true,
+            ..Default::default()
+        },
+        ModelConfig {
             previous_relations: true,
             ..ours_extras.clone()
         },

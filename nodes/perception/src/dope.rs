@@ -311,6 +311,16 @@ impl CuboidPose {
     }
 }
 
+/// The cuboid's 8 corners and centroid in its own frame (DOPE's order).
+fn model_points(size: [f64; 3]) -> [[f64; 3]; 9] {
+    OrientedBox {
+        center: [0.0; 3],
+        rotation: [0.0, 0.0, 0.0, 1.0],
+        size,
+    }
+    .cuboid_points()
+}
+
 /// PnP of one detection with a cuboid of `size` (metres, x / y / z): all found points
 /// (at least 4), zero distortion. A solution behind the camera is flipped (translation
 /// negated, rotated 180 degrees about the optical axis), as DOPE does.
@@ -319,37 +329,64 @@ pub fn solve_pose(
     size: [f64; 3],
     camera: &Intrinsics,
 ) -> Option<CuboidPose> {
-    let model = OrientedBox {
-        center: [0.0; 3],
-        rotation: [0.0, 0.0, 0.0, 1.0],
-        size,
+    let pairs: Vec<([f64; 3], [f64; 2])> = model_points(size)
+        .iter()
+        .zip(&detection.points)
+        .filter_map(|(p3, p2)| p2.map(|p2| (*p3, p2)))
+        .collect();
+    solve_correspondences(&pairs, camera)
+}
+
+/// Whether the model points are spread in two directions at least (the second principal
+/// spread at least 1 % of the largest): points on a line or nearly so fix no pose.
+fn spans_space(pairs: &[([f64; 3], [f64; 2])]) -> bool {
+    let n = pairs.len() as f64;
+    let mean = [0, 1, 2].map(|i| pairs.iter().map(|(p, _)| p[i]).sum::<f64>() / n);
+    let mut covariance = nalgebra::Matrix3::<f64>::zeros();
+    for (p, _) in pairs {
+        let d = nalgebra::Vector3::new(p[0] - mean[0], p[1] - mean[1], p[2] - mean[2]);
+        covariance += d * d.transpose();
     }
-    .cuboid_points();
-    let mut object = Vec::new();
-    let mut image = Vec::new();
-    for (p3, p2) in model.iter().zip(&detection.points) {
-        if let Some([u, v]) = p2 {
-            object.push(glam_sqpnp::Vec3::new(
-                p3[0] as f32,
-                p3[1] as f32,
-                p3[2] as f32,
-            ));
-            image.push(glam_sqpnp::Vec2::new(
+    let mut eigen: Vec<f64> = covariance.symmetric_eigenvalues().iter().copied().collect();
+    eigen.sort_by(f64::total_cmp);
+    eigen[2] > 0.0 && eigen[1] >= 1e-4 * eigen[2]
+}
+
+/// PnP (SQPnP) of model points (object frame) seen at image pixels; at least 4 pairs.
+fn solve_correspondences(
+    pairs: &[([f64; 3], [f64; 2])],
+    camera: &Intrinsics,
+) -> Option<CuboidPose> {
+    if pairs.len() < 4 {
+        return None;
+    }
+    let object: Vec<glam_sqpnp::Vec3> = pairs
+        .iter()
+        .map(|(p3, _)| glam_sqpnp::Vec3::new(p3[0] as f32, p3[1] as f32, p3[2] as f32))
+        .collect();
+    let image: Vec<glam_sqpnp::Vec2> = pairs
+        .iter()
+        .map(|(_, [u, v])| {
+            glam_sqpnp::Vec2::new(
                 ((u - camera.cx) / camera.fx) as f32,
                 ((v - camera.cy) / camera.fy) as f32,
-            ));
+            )
+        })
+        .collect();
+    if !spans_space(pairs) {
+        return None;
+    }
+    // SQPnP unwraps a 3 x 3 inverse that a near-degenerate point set can make singular;
+    // such a set has no pose to give, and the node must keep running.
+    let solved = std::panic::catch_unwind(|| {
+        let mut solver = sqpnp::Solver::<sqpnp::DefaultParameters>::new();
+        if !solver.solve(&object, &image, None) {
+            return None;
         }
-    }
-    if object.len() < 4 {
-        return None;
-    }
-    let mut solver = sqpnp::Solver::<sqpnp::DefaultParameters>::new();
-    if !solver.solve(&object, &image, None) {
-        return None;
-    }
-    let solution = solver.best_solution()?;
-    let r = solution.rotation_matrix();
-    let t = solution.translation();
+        let solution = solver.best_solution()?;
+        Some((solution.rotation_matrix(), solution.translation()))
+    });
+    let (r, t) = solved.ok().flatten()?;
     // glam matrices are column-major: column j holds row entries (0..3, j).
     let mut rotation = [[0.0f64; 3]; 3];
     for (j, column) in [r.x_axis, r.y_axis, r.z_axis].iter().enumerate() {
@@ -370,6 +407,173 @@ pub fn solve_pose(
         rotation,
         translation,
     })
+}
+
+/// Outlier handling in the PnP (YAML `dope.robust_pnp`; unknown keys rejected). A network
+/// near a symmetric object's labelling boundary mixes two corner labellings (each corner
+/// lands on a true corner, some under the other labelling's name), and a hand over a
+/// corner can misplace one; PnP over all nine points then bends the whole pose, often by
+/// centimetres along the ray or to a degenerate pose near the camera. Off
+/// (`max_dropped: 0`): DOPE's PnP over every point.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct RobustPnpConfig {
+    /// A point farther than this (image pixels) from its reprojection is an outlier.
+    pub outlier_px: f64,
+    /// At most this many points are left out when looking for the pose most points agree
+    /// on (0: off; 9 points: 1 tries 9 subsets, 2 another 36, 3 another 84).
+    pub max_dropped: usize,
+    /// The cuboids are uniformly coloured, so symmetric about their own z axis (by 180
+    /// degrees, 90 when x = y): a corner may stand for any of its symmetric images. True
+    /// for the networks trained on our synthetic objects, not for textured (YCB) objects.
+    pub yaw_symmetric: bool,
+}
+
+impl Default for RobustPnpConfig {
+    fn default() -> Self {
+        Self {
+            outlier_px: 4.0,
+            max_dropped: 0,
+            yaw_symmetric: false,
+        }
+    }
+}
+
+/// The turns about the cuboid's z axis that map it onto itself (identity first).
+fn symmetry_turns(size: [f64; 3], yaw_symmetric: bool) -> Vec<[f64; 4]> {
+    if !yaw_symmetric {
+        return vec![[0.0, 0.0, 0.0, 1.0]];
+    }
+    let steps = if (size[0] - size[1]).abs() < 1e-9 {
+        4
+    } else {
+        2
+    };
+    (0..steps)
+        .map(|k| {
+            let half = std::f64::consts::PI * k as f64 / steps as f64;
+            [0.0, 0.0, half.sin(), half.cos()]
+        })
+        .collect()
+}
+
+/// Pixel of object-frame point `p` under `pose`.
+fn project_with(pose: &CuboidPose, camera: &Intrinsics, p: [f64; 3]) -> Option<[f64; 2]> {
+    let r = &pose.rotation;
+    camera.project(
+        [0, 1, 2].map(|i| r[i][0] * p[0] + r[i][1] * p[1] + r[i][2] * p[2] + pose.translation[i]),
+    )
+}
+
+/// Per found point: the model point (among its symmetric images) that `pose` projects
+/// nearest to it, and that distance in pixels.
+fn nearest_images(
+    detection: &CuboidDetection,
+    model: &[[f64; 3]; 9],
+    turns: &[[f64; 4]],
+    camera: &Intrinsics,
+    pose: &CuboidPose,
+) -> Vec<([f64; 3], [f64; 2], f64)> {
+    model
+        .iter()
+        .zip(&detection.points)
+        .filter_map(|(p3, p2)| {
+            let [u, v] = (*p2)?;
+            let (point, error) = turns
+                .iter()
+                .map(|q| {
+                    let image = crate::geometry::rotate(*q, *p3);
+                    let error = project_with(pose, camera, image)
+                        .map_or(f64::INFINITY, |[pu, pv]| (pu - u).hypot(pv - v));
+                    (image, error)
+                })
+                .min_by(|a, b| a.1.total_cmp(&b.1))?;
+            Some((point, [u, v], error))
+        })
+        .collect()
+}
+
+/// How many found points `pose` explains within `outlier_px` (a corner by any of its
+/// symmetric images), and the sum of their squared errors.
+fn consensus(
+    detection: &CuboidDetection,
+    model: &[[f64; 3]; 9],
+    turns: &[[f64; 4]],
+    camera: &Intrinsics,
+    pose: &CuboidPose,
+    outlier_px: f64,
+) -> (usize, f64) {
+    nearest_images(detection, model, turns, camera, pose)
+        .iter()
+        .filter(|(_, _, e)| *e <= outlier_px)
+        .fold((0, 0.0), |(n, sum), (_, _, e)| (n + 1, sum + e * e))
+}
+
+/// [`solve_pose`] robust to mislabelled and misplaced corners (see [`RobustPnpConfig`]):
+/// when the all-points pose leaves a point unexplained, every subset without up to
+/// `max_dropped` points (at least 5 left) is solved; the pose explaining the most points
+/// (then the smallest error) wins, and is re-solved on the points it explains, each
+/// paired with the symmetric image of its corner it explains best.
+pub fn solve_pose_robust(
+    detection: &CuboidDetection,
+    size: [f64; 3],
+    camera: &Intrinsics,
+    config: &RobustPnpConfig,
+) -> Option<CuboidPose> {
+    let all = solve_pose(detection, size, camera);
+    let found: Vec<usize> = (0..9).filter(|&k| detection.points[k].is_some()).collect();
+    if config.max_dropped == 0 {
+        return all;
+    }
+    let model = model_points(size);
+    let turns = symmetry_turns(size, config.yaw_symmetric);
+    let score =
+        |pose: &CuboidPose| consensus(detection, &model, &turns, camera, pose, config.outlier_px);
+    let mut best = all.map(|pose| (score(&pose), pose));
+    if best.is_some_and(|((n, _), _)| n == found.len()) {
+        return all;
+    }
+    let mut dropped = vec![Vec::new()];
+    for _ in 0..config.max_dropped.min(found.len().saturating_sub(5)) {
+        // Grow each set by one point after its last: every subset once.
+        dropped = dropped
+            .iter()
+            .flat_map(|set: &Vec<usize>| {
+                let from = set.last().map_or(0, |&k| k + 1);
+                found
+                    .iter()
+                    .filter(move |&&k| k >= from)
+                    .map(move |&k| [set.as_slice(), &[k]].concat())
+            })
+            .collect();
+        for set in &dropped {
+            let mut subset = detection.clone();
+            for &k in set {
+                subset.points[k] = None;
+            }
+            let Some(pose) = solve_pose(&subset, size, camera) else {
+                continue;
+            };
+            let candidate = score(&pose);
+            let better = best.is_none_or(|((n, error), _)| {
+                candidate.0 > n || (candidate.0 == n && candidate.1 < error)
+            });
+            if better {
+                best = Some((candidate, pose));
+            }
+        }
+        if best.is_some_and(|((n, _), _)| n == found.len()) {
+            break;
+        }
+    }
+    let (_, pose) = best?;
+    let explained: Vec<([f64; 3], [f64; 2])> =
+        nearest_images(detection, &model, &turns, camera, &pose)
+            .into_iter()
+            .filter(|(_, _, e)| *e <= config.outlier_px)
+            .map(|(p3, p2, _)| (p3, p2))
+            .collect();
+    solve_correspondences(&explained, camera).or(Some(pose))
 }
 
 /// Belief maps and affinity fields rendered from known projections, in DOPE's layout: a
@@ -512,6 +716,149 @@ mod tests {
             assert!(error_cm < 1.0, "translation error {error_cm} cm");
             assert!(error_deg < 2.0, "rotation error {error_deg} deg");
         }
+    }
+
+    /// `q` followed by a turn of `degrees` about the box's own z axis.
+    fn turned_about_own_z(q: [f64; 4], degrees: f64) -> [f64; 4] {
+        let unit = |q: [f64; 4]| {
+            nalgebra::UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(
+                q[3], q[0], q[1], q[2],
+            ))
+        };
+        let r = unit(q) * unit(about([0.0, 0.0, 1.0], degrees));
+        [r.i, r.j, r.k, r.w]
+    }
+
+    /// Translation error (cm) and the rotation error (deg) to the nearest of `equivalents`.
+    fn pose_errors(pose: &CuboidPose, truth: &OrientedBox, equivalents: &[[f64; 4]]) -> (f64, f64) {
+        let cm = (0..3)
+            .map(|i| (pose.translation[i] - truth.center[i]).powi(2))
+            .sum::<f64>()
+            .sqrt()
+            * 100.0;
+        let deg = equivalents
+            .iter()
+            .map(|q| rotation_error_degrees(pose, *q))
+            .fold(f64::INFINITY, f64::min);
+        (cm, deg)
+    }
+
+    /// A flat square plate (25 x 25 x 2 cm) seen from above at an angle.
+    fn square_plate() -> (Intrinsics, OrientedBox) {
+        let camera = Intrinsics {
+            fx: 615.0,
+            fy: 615.0,
+            cx: 320.0,
+            cy: 240.0,
+        };
+        let plate = OrientedBox {
+            center: [0.03, 0.05, 0.8],
+            rotation: about([1.0, 0.2, 0.1], 140.0),
+            size: [0.25, 0.25, 0.02],
+        };
+        (camera, plate)
+    }
+
+    fn projected(points: &[[f64; 3]; 9], camera: &Intrinsics) -> [Option<[f64; 2]>; 9] {
+        points.map(|p| camera.project(p))
+    }
+
+    #[test]
+    fn mixed_corner_labellings_of_a_symmetric_cuboid_are_resolved() {
+        let (camera, plate) = square_plate();
+        let turned = OrientedBox {
+            rotation: turned_about_own_z(plate.rotation, 90.0),
+            ..plate
+        };
+        // Corners 1, 3 and 5 named as the labelling turned by 90 degrees names them: each
+        // lies on a true corner, under another corner's name (what a network does where
+        // two labellings meet).
+        let mut points = projected(&plate.cuboid_points(), &camera);
+        let other = projected(&turned.cuboid_points(), &camera);
+        for k in [1, 3, 5] {
+            points[k] = other[k];
+        }
+        let detection = CuboidDetection { points, score: 1.0 };
+        let equivalents: Vec<[f64; 4]> = [0.0, 90.0, 180.0, 270.0]
+            .iter()
+            .map(|d| turned_about_own_z(plate.rotation, *d))
+            .collect();
+        let plain = solve_pose(&detection, plate.size, &camera).expect("PnP");
+        let (plain_cm, _) = pose_errors(&plain, &plate, &equivalents);
+        assert!(
+            plain_cm > 2.0,
+            "the mixed points bend plain PnP ({plain_cm} cm)"
+        );
+        let config = RobustPnpConfig {
+            outlier_px: 4.0,
+            max_dropped: 3,
+            yaw_symmetric: true,
+        };
+        let robust = solve_pose_robust(&detection, plate.size, &camera, &config).expect("PnP");
+        let (cm, deg) = pose_errors(&robust, &plate, &equivalents);
+        assert!(cm < 0.1, "translation error {cm} cm");
+        assert!(deg < 0.5, "rotation error {deg} deg");
+        // Off, it is DOPE's PnP.
+        let off = RobustPnpConfig {
+            max_dropped: 0,
+            ..config
+        };
+        assert_eq!(
+            solve_pose_robust(&detection, plate.size, &camera, &off),
+            Some(plain)
+        );
+    }
+
+    #[test]
+    fn a_misplaced_corner_is_left_out() {
+        let (camera, plate) = square_plate();
+        let mut points = projected(&plate.cuboid_points(), &camera);
+        // A hand over corner 6: the network puts it 60 px away.
+        points[6] = points[6].map(|[u, v]| [u + 45.0, v - 40.0]);
+        let detection = CuboidDetection { points, score: 1.0 };
+        let config = RobustPnpConfig {
+            outlier_px: 4.0,
+            max_dropped: 1,
+            yaw_symmetric: false,
+        };
+        let robust = solve_pose_robust(&detection, plate.size, &camera, &config).expect("PnP");
+        let (cm, deg) = pose_errors(&robust, &plate, &[plate.rotation]);
+        assert!(cm < 0.1 && deg < 0.5, "{cm} cm, {deg} deg");
+        let plain = solve_pose(&detection, plate.size, &camera).expect("PnP");
+        let (plain_cm, plain_deg) = pose_errors(&plain, &plate, &[plate.rotation]);
+        assert!(
+            plain_cm > 0.5 || plain_deg > 2.0,
+            "{plain_cm} cm, {plain_deg} deg"
+        );
+        // Every point right: the all-points pose, untouched.
+        let clean = CuboidDetection {
+            points: projected(&plate.cuboid_points(), &camera),
+            score: 1.0,
+        };
+        assert_eq!(
+            solve_pose_robust(&clean, plate.size, &camera, &config),
+            solve_pose(&clean, plate.size, &camera)
+        );
+    }
+
+    #[test]
+    fn degenerate_point_sets_give_no_pose_and_no_panic() {
+        let (camera, _) = square_plate();
+        // Model points on one line fix no pose.
+        let line: Vec<([f64; 3], [f64; 2])> = (0..6)
+            .map(|k| {
+                (
+                    [0.02 * k as f64, 0.0, 0.0],
+                    [300.0 + 10.0 * k as f64, 200.0],
+                )
+            })
+            .collect();
+        assert_eq!(solve_correspondences(&line, &camera), None);
+        // Every point seen at one pixel: whatever SQPnP makes of it, it returns.
+        let model = model_points([0.1, 0.1, 0.05]);
+        let one_pixel: Vec<([f64; 3], [f64; 2])> =
+            model.iter().map(|p| (*p, [320.0, 240.0])).collect();
+        let _ = solve_correspondences(&one_pixel, &camera);
     }
 
     #[test]

@@ -14,7 +14,7 @@ use manigraph_msgs::{
 use serde::{Deserialize, Serialize};
 
 use crate::depth_refine::{DepthRefineConfig, fit_to_depth, refine_along_ray};
-use crate::dope::{DopeConfig, Maps, detect_cuboids, solve_pose};
+use crate::dope::{DopeConfig, Maps, RobustPnpConfig, detect_cuboids, solve_pose_robust};
 use crate::geometry::{Intrinsics, OrientedBox, rotate};
 use crate::hand::DepthImage;
 use crate::onnx::{OnnxError, OnnxNetwork, OnnxRuntime};
@@ -52,6 +52,8 @@ pub struct DopeEstimatorConfig {
     /// Images are resized to this height first (DOPE's ROS node: 400).
     pub input_height: u32,
     pub postprocess: DopeConfig,
+    /// Corners left out of the PnP when they disagree with the rest (off by default).
+    pub robust_pnp: RobustPnpConfig,
     /// Slide each pose along its viewing ray onto the aligned depth (RGB-D); off: the
     /// colour-only DOPE pose.
     pub depth_refinement: DepthRefineConfig,
@@ -70,6 +72,7 @@ impl Default for DopeEstimatorConfig {
             models: Vec::new(),
             input_height: 400,
             postprocess: DopeConfig::default(),
+            robust_pnp: RobustPnpConfig::default(),
             depth_refinement: DepthRefineConfig::default(),
             min_score: 0.0,
             max_overlap: None,
@@ -355,7 +358,9 @@ impl DopeEstimator {
                 for point in detection.points.iter_mut().flatten() {
                     *point = [point[0] / input.scale, point[1] / input.scale];
                 }
-                let Some(pose) = solve_pose(&detection, model.size_m, camera) else {
+                let Some(pose) =
+                    solve_pose_robust(&detection, model.size_m, camera, &self.config.robust_pnp)
+                else {
                     continue;
                 };
                 let mut found = OrientedBox {
