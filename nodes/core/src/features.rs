@@ -125,20 +125,13 @@ pub fn collate(graphs: &[(&SceneGraph, Option<ActionId>)], schema: &Schema) -> G
 /// the box) and uncover (the hand lifts the bowl off the apple) share every contact and
 /// differ in which object the hand holds.
 pub fn hand_contacts(graph: &SceneGraph, schema: &Schema) -> Vec<bool> {
+    let hands = hand_classes(schema);
     let is_hand: Vec<bool> = graph
         .objects
         .iter()
-        .map(|o| {
-            schema
-                .objects
-                .name(usize::from(o.class))
-                .is_ok_and(|name| name.to_lowercase().contains("hand"))
-        })
+        .map(|o| hands.contains(&o.class))
         .collect();
-    let contact: Vec<RelationId> = ["touching", "contact"]
-        .iter()
-        .filter_map(|name| schema.relation_id(name).ok())
-        .collect();
+    let contact = contact_relations(schema);
     let mut touched = vec![false; graph.objects.len()];
     for relation in &graph.relations {
         if !contact.iter().any(|&c| relation.types.contains(c)) {
@@ -153,6 +146,79 @@ pub fn hand_contacts(graph: &SceneGraph, schema: &Schema) -> Vec<bool> {
         }
     }
     touched
+}
+
+/// `window` without the objects that take no part: an instance that is not a hand and is
+/// in contact with nothing in any step of the window is removed from every step, with its
+/// edges (temporal ones included). Where nothing would be left (no hand, no contact), the
+/// window is returned as it is.
+///
+/// Why: MANIAC scenes hold bystanders (objects on the table the action never touches) and
+/// a network that sees them learns which object sets go with which action; scenes with
+/// other bystanders (new test demonstrations, our synthetic scenes) then mislead it.
+pub fn involved_objects(window: &SceneGraph, schema: &Schema) -> SceneGraph {
+    let hands = hand_classes(schema);
+    let contact = contact_relations(schema);
+    let mut involved: std::collections::HashSet<&str> = window
+        .objects
+        .iter()
+        .filter(|o| hands.contains(&o.class))
+        .map(|o| o.instance.as_str())
+        .collect();
+    for relation in &window.relations {
+        if contact.iter().any(|&c| relation.types.contains(c)) {
+            involved.insert(window.objects[relation.source].instance.as_str());
+            involved.insert(window.objects[relation.target].instance.as_str());
+        }
+    }
+    let kept: Vec<usize> = (0..window.objects.len())
+        .filter(|&i| involved.contains(window.objects[i].instance.as_str()))
+        .collect();
+    if kept.is_empty() || kept.len() == window.objects.len() {
+        return window.clone();
+    }
+    let mut new_index = vec![usize::MAX; window.objects.len()];
+    for (new, &old) in kept.iter().enumerate() {
+        new_index[old] = new;
+    }
+    let mut pruned = SceneGraph {
+        sequence: window.sequence.clone(),
+        frames: window.frames.clone(),
+        objects: kept.iter().map(|&i| window.objects[i].clone()).collect(),
+        relations: Vec::new(),
+    };
+    // Relations stay sorted by (source, target): the map keeps the objects' order.
+    pruned.relations = window
+        .relations
+        .iter()
+        .filter(|r| new_index[r.source] != usize::MAX && new_index[r.target] != usize::MAX)
+        .map(|r| crate::graph::Relation {
+            source: new_index[r.source],
+            target: new_index[r.target],
+            types: r.types,
+        })
+        .collect();
+    pruned
+}
+
+/// The object classes that are hands (their names contain "hand").
+fn hand_classes(schema: &Schema) -> Vec<crate::schema::ClassId> {
+    schema
+        .objects
+        .names()
+        .iter()
+        .enumerate()
+        .filter(|(_, name)| name.to_lowercase().contains("hand"))
+        .filter_map(|(k, _)| crate::schema::ClassId::try_from(k).ok())
+        .collect()
+}
+
+/// The relations that mean contact ("touching" in MANIAC, "contact" in Bimacs).
+fn contact_relations(schema: &Schema) -> Vec<RelationId> {
+    ["touching", "contact"]
+        .iter()
+        .filter_map(|name| schema.relation_id(name).ok())
+        .collect()
 }
 
 /// Per edge of a window graph (in [`collate`]'s edge order), the same instance pair's
@@ -302,6 +368,60 @@ mod tests {
             RelationSet::single(bimacs.relation_id("contact").expect("contact")),
         );
         assert_eq!(hand_contacts(&b, &bimacs), vec![true, false]);
+    }
+
+    #[test]
+    fn uninvolved_objects_leave_the_window_with_their_edges() {
+        use crate::window::concat_window;
+        let schema = Schema::maniac().expect("schema");
+        let class = |name: &str| schema.class_id(name).expect("class");
+        let touching = schema.relation_id("touching").expect("touching");
+        let none = schema.relation_id("noconnection").expect("noconnection");
+        // Step 0: hand, cup, box, ball, nothing touches; step 1: the cup on the box.
+        let step = |cup_on_box: bool| {
+            let mut g = SceneGraph::new("d", 0);
+            for (instance, name) in [
+                ("hand", "Hand"),
+                ("cup", "Cup"),
+                ("box", "Box"),
+                ("ball", "Ball"),
+            ] {
+                g.objects.push(SceneObject::new(instance, class(name)));
+            }
+            let cup_box = if cup_on_box { touching } else { none };
+            g.add_symmetric_relation(1, 2, RelationSet::single(cup_box));
+            g.add_symmetric_relation(2, 3, RelationSet::single(none));
+            g
+        };
+        let (first, second) = (step(false), step(true));
+        let window = concat_window(&[&first, &second], schema.temporal_relation);
+        let kept = involved_objects(&window, &schema);
+        // The ball never touches anything: gone from both steps with its edges; the box
+        // touches the cup in step 1 only and stays in both.
+        let names: Vec<(u32, &str)> = kept
+            .objects
+            .iter()
+            .map(|o| (o.step, o.instance.as_str()))
+            .collect();
+        assert_eq!(
+            names,
+            vec![
+                (0, "hand"),
+                (0, "cup"),
+                (0, "box"),
+                (1, "hand"),
+                (1, "cup"),
+                (1, "box")
+            ]
+        );
+        assert!(kept.validate(Some(&schema)).is_ok());
+        assert_eq!(window.relations.len() - kept.relations.len(), 2 + 2 + 2);
+        // Nothing involved (no hand, no contact): the window as it is.
+        let mut idle = SceneGraph::new("d", 0);
+        idle.objects.push(SceneObject::new("cup", class("Cup")));
+        idle.objects.push(SceneObject::new("box", class("Box")));
+        idle.add_symmetric_relation(0, 1, RelationSet::single(none));
+        assert_eq!(involved_objects(&idle, &schema), idle);
     }
 
     #[test]

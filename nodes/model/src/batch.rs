@@ -69,6 +69,24 @@ impl Batch {
         max_nodes: i64,
         options: MessageOptions,
     ) -> Self {
+        let pruned: Vec<(SceneGraph, Option<ActionId>)>;
+        let graphs = if options.drop_uninvolved {
+            pruned = graphs
+                .iter()
+                .map(|(g, label)| {
+                    (
+                        manigraph_core::features::involved_objects(g, schema),
+                        *label,
+                    )
+                })
+                .collect();
+            &pruned
+                .iter()
+                .map(|(g, label)| (g, *label))
+                .collect::<Vec<_>>()[..]
+        } else {
+            graphs
+        };
         let host = collate(graphs, schema);
         let r = host.edge_features;
         let windows: Vec<&SceneGraph> = graphs.iter().map(|(g, _)| *g).collect();
@@ -308,6 +326,8 @@ pub struct MessageOptions {
     pub ignored: u32,
     /// Append each edge's relations one step earlier (`previous_relations`).
     pub previous_relations: bool,
+    /// Windows lose their uninvolved objects first (`drop_uninvolved_objects`).
+    pub drop_uninvolved: bool,
 }
 
 /// The message edges of collated windows `host` (of `windows`); `None` when they are the

@@ -122,6 +122,10 @@ pub struct ModelConfig {
     /// window (or that the pair was unrelated then), so a contact that begins and one that
     /// ends differ on the edge itself (ours; the thesis edges carry the current relation).
     pub previous_relations: bool,
+    /// Every window loses the objects that take no part in it (neither a hand nor in
+    /// contact with anything in any of its steps) before featurisation, in training and
+    /// inference alike (ours; `manigraph_core::features::involved_objects`).
+    pub drop_uninvolved_objects: bool,
     /// Training only: probability of hiding a node's class (an "unknown object"), so the
     /// network also learns from relations, not only from which objects are present.
     pub class_dropout: f64,
@@ -155,6 +159,7 @@ impl Default for ModelConfig {
             set_latent: 0,
             message_free_relations: Vec::new(),
             previous_relations: false,
+            drop_uninvolved_objects: false,
             class_dropout: 0.0,
             unknown_unseen_classes: false,
         }

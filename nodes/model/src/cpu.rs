@@ -580,6 +580,13 @@ impl CpuActionModel {
 
     /// Action probabilities of one window (softmax over the model's labels).
     pub fn predict_proba(&self, window: &SceneGraph, schema: &Schema) -> Vec<f32> {
+        let pruned;
+        let window = if self.messages.drop_uninvolved {
+            pruned = manigraph_core::features::involved_objects(window, schema);
+            &pruned
+        } else {
+            window
+        };
         let host = collate(&[(window, None)], schema);
         let messages = crate::batch::message_tensors(&host, &[window], schema, self.messages);
         let graph = MessageGraph::new(messages.as_ref().unwrap_or(&host), host.num_nodes);

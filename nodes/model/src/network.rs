@@ -634,6 +634,7 @@ impl SceneGraphNet {
         MessageOptions {
             ignored: self.ignored_relations(schema),
             previous_relations: self.config.previous_relations,
+            drop_uninvolved: self.config.drop_uninvolved_objects,
         }
     }
 

@@ -390,6 +390,12 @@ fn plain_rust_inference_equals_the_tch_forward() {
             ..Default::default()
         },
         ModelConfig {
+            head: ActionHead::TemporalGru,
+            step_features: true,
+            drop_uninvolved_objects: true,
+            ..Default::default()
+        },
+        ModelConfig {
             previous_relations: true,
             ..ours_extras.clone()
         },
@@ -438,8 +444,13 @@ fn plain_rust_inference_equals_tch_for_the_committed_models() {
         .map(|w| materialise(&seqs, w, ds.schema.temporal_relation))
         .collect();
     let refs: Vec<_> = windows.iter().collect();
-    // The predictor's default, and the step-feature variant (its step one-hot path).
-    for name in ["maniac-ours-action-w4", "maniac-ours-action-steps-w4"] {
+    // The predictor's default, the step-feature variant (its step one-hot path) and the
+    // Table 12 model (windows without their uninvolved objects).
+    for name in [
+        "maniac-ours-action-w4",
+        "maniac-ours-action-steps-w4",
+        "maniac-ours-involved-w4",
+    ] {
         let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
             .join("../../models")
             .join(name);
