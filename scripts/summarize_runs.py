@@ -27,14 +27,16 @@ def main() -> int:
         data = json.loads(test.read_text())
         val = json.loads((seed_dir / "validation.json").read_text())
         groups.setdefault((variant, mode, window), []).append((data, val))
-    print("| variant | windows | W | seeds | accuracy | weighted F1 | weighted P | weighted R | macro F1 | top-3 | val weighted F1 | AUC | AP | nodes exact | nodes +-1 | node classes | epochs |")
-    print("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
+    print("| variant | windows | W | seeds | accuracy | weighted F1 | weighted P | weighted R | macro F1 | top-3 | val weighted F1 | AUC | AP | nodes exact | nodes +-1 | node classes | touching F1 | epochs |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
     for (variant, mode, window), runs in sorted(groups.items()):
         get = lambda f: [f(d) for d, _ in runs if f(d) is not None]
         rec = lambda k: (lambda d: d.get("reconstruction", {}).get(k) if d.get("reconstruction") else None)
+        # Test reports written before the relation F1 existed have none ("-").
+        touching = lambda d: ((d.get("reconstruction") or {}).get("relation_f1") or {}).get("touching")
         within = lambda tol: (lambda d: d["reconstruction"]["nodes_within"][tol] if d.get("reconstruction") else None)
         print(
-            "| {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} |".format(
+            "| {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} |".format(
                 variant,
                 mode,
                 window[1:],
@@ -51,6 +53,7 @@ def main() -> int:
                 cell(get(within("0"))),
                 cell(get(within("1"))),
                 cell(get(rec("node_class_accuracy"))),
+                cell(get(touching)),
                 cell([float(v["best_epoch"]) for _, v in runs]),
             )
         )

@@ -114,6 +114,12 @@ pub struct ModelConfig {
     /// and step with `step_features`) through a small MLP, summed over the window, no
     /// messages - what sum pooling counts without mixing in the neighbours (ours; 0 = off).
     pub set_latent: i64,
+    /// The code also carries the window's node histogram (how many nodes of each class each
+    /// step has; deterministic, outside the KL term), and the count decoder takes its counts
+    /// from it: the decoded node counts and slot classes are then right by construction,
+    /// for object sets never seen in training too, and what the decoder learns is the
+    /// relations between the slots (ours; off by default).
+    pub histogram_code: bool,
     /// Relation types that carry no message (ours: `noconnection`, so that MANIAC's
     /// complete graphs pass messages along touching and temporal edges only). The
     /// reconstruction targets still contain them.
@@ -157,6 +163,7 @@ impl Default for ModelConfig {
             vae_skip: false,
             initial_logvar: None,
             set_latent: 0,
+            histogram_code: false,
             message_free_relations: Vec::new(),
             previous_relations: false,
             drop_uninvolved_objects: false,
@@ -220,6 +227,9 @@ pub struct TrainConfig {
     pub label_smoothing: f64,
     /// Weight the cross-entropy by inverse class frequency (training split).
     pub class_balanced: bool,
+    /// Weight each relation type's present pairs by how much rarer they are than its
+    /// absent ones in the batch (at most 20x), so rare contacts are not decoded away.
+    pub balanced_relations: bool,
     /// Stop after this many epochs without a better validation score.
     pub patience: usize,
     pub seed: u64,
@@ -268,6 +278,7 @@ impl Default for TrainConfig {
             weight_decay: 0.0,
             lr_schedule: LrSchedule::Constant,
             label_smoothing: 0.0,
+            balanced_relations: false,
             class_balanced: false,
             patience: 60,
             seed: 0,

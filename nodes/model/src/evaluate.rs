@@ -28,6 +28,12 @@ pub struct ReconstructionReport {
     pub node_class_accuracy: Option<f64>,
     /// Share of existing edges whose relation types all decode right (slot decoder only).
     pub relation_accuracy: Option<f64>,
+    /// Per relation type (name, schema order): its F1 over the existing edges (slot decoders
+    /// only; a type that neither occurs nor is predicted is left out). MANIAC's keyframe
+    /// graphs are complete (every pair of a keyframe is touching or not connected), so the
+    /// adjacency follows from the nodes; whether the contacts come back shows here.
+    #[serde(default)]
+    pub relation_f1: Option<Vec<(String, f64)>>,
     /// Nodes that did not fit in the decoder's N slots (windows larger than training's).
     pub nodes_beyond_slots: usize,
 }
@@ -59,6 +65,8 @@ struct ReconstructionAccumulator {
     class_total: usize,
     relation_hits: usize,
     relation_total: usize,
+    /// Per relation type: true positives, false positives, false negatives.
+    relation_counts: Vec<[usize; 3]>,
     beyond: usize,
     slots: bool,
 }
@@ -90,6 +98,9 @@ impl ReconstructionAccumulator {
             .map(|r| (host_vec(&r.sigmoid()), host_vec(&batch.relation_target())));
         let num_classes = batch.num_classes;
         let r = batch.num_relations as usize;
+        if relations.is_some() && self.relation_counts.len() < r {
+            self.relation_counts.resize(r, [0; 3]);
+        }
         for g in 0..batch.num_graphs as usize {
             let (p, t) = (
                 &probs[g * n * n..(g + 1) * n * n],
@@ -135,12 +146,20 @@ impl ReconstructionAccumulator {
                     let all_right =
                         (0..r).all(|k| (rel_p[base + k] > 0.5) == (rel_t[base + k] > 0.5));
                     self.relation_hits += usize::from(all_right);
+                    for (k, counts) in self.relation_counts.iter_mut().enumerate() {
+                        match (rel_p[base + k] > 0.5, rel_t[base + k] > 0.5) {
+                            (true, true) => counts[0] += 1,
+                            (true, false) => counts[1] += 1,
+                            (false, true) => counts[2] += 1,
+                            (false, false) => {}
+                        }
+                    }
                 }
             }
         }
     }
 
-    fn report(self) -> Option<ReconstructionReport> {
+    fn report(self, relation_names: &[String]) -> Option<ReconstructionReport> {
         if self.true_nodes.is_empty() {
             return None;
         }
@@ -176,6 +195,15 @@ impl ReconstructionAccumulator {
             } else {
                 None
             },
+            relation_f1: (self.slots && !self.relation_counts.is_empty()).then(|| {
+                relation_names
+                    .iter()
+                    .zip(&self.relation_counts)
+                    .map(|(name, &[tp, fp, fn_])| {
+                        (name.clone(), crate::metrics::f1_from_counts(tp, fp, fn_))
+                    })
+                    .collect()
+            }),
             nodes_beyond_slots: self.beyond,
         })
     }
@@ -225,7 +253,7 @@ pub fn evaluate(
     });
     Evaluation {
         classification,
-        reconstruction: reconstruction.report(),
+        reconstruction: reconstruction.report(schema.relations.names()),
         predictions,
     }
 }

@@ -50,7 +50,11 @@ pub fn kl_divergence(mu: &Tensor, logvar: &Tensor) -> Tensor {
 }
 
 /// The reconstruction loss (without KL) of a forward pass.
-pub fn reconstruction_loss(out: &Forward, batch: &Batch) -> Option<Tensor> {
+pub fn reconstruction_loss(
+    out: &Forward,
+    batch: &Batch,
+    balanced_relations: bool,
+) -> Option<Tensor> {
     let adjacency = out.adjacency_logits.as_ref()?;
     let adjacency_target = batch.adjacency_target();
     let mut loss = adjacency.binary_cross_entropy_with_logits::<Tensor>(
@@ -89,10 +93,17 @@ pub fn reconstruction_loss(out: &Forward, batch: &Batch) -> Option<Tensor> {
         // Relation types only matter where an edge exists.
         let relation_target = batch.relation_target();
         let mask = adjacency_target.unsqueeze(3).expand_as(&relation_target);
+        let positive_weight = balanced_relations.then(|| {
+            let dims = [0i64, 1, 2];
+            let present =
+                (&relation_target * &mask).sum_dim_intlist(dims.as_slice(), false, Kind::Float);
+            let absent = mask.sum_dim_intlist(dims.as_slice(), false, Kind::Float) - &present;
+            (absent / present.clamp_min(1.0)).clamp(1.0, 20.0)
+        });
         let per_entry = relations.binary_cross_entropy_with_logits::<Tensor>(
             &relation_target,
             None,
-            None,
+            positive_weight,
             Reduction::None,
         );
         let denominator = mask.sum(Kind::Float).clamp_min(1.0);
@@ -118,7 +129,11 @@ pub fn total_loss(
             config.label_smoothing,
         )
     });
-    let reconstruction = match (reconstruction_loss(out, batch), &out.mu, &out.logvar) {
+    let reconstruction = match (
+        reconstruction_loss(out, batch, config.balanced_relations),
+        &out.mu,
+        &out.logvar,
+    ) {
         (Some(rec), Some(mu), Some(logvar)) => {
             let kl = kl_divergence(mu, logvar);
             parts.reconstruction = rec.double_value(&[]);

@@ -41,6 +41,11 @@ fn f1(p: f64, r: f64) -> f64 {
     safe_div(2.0 * p * r, p + r)
 }
 
+/// F1 from true-positive, false-positive and false-negative counts (0 when all are 0).
+pub fn f1_from_counts(tp: usize, fp: usize, fn_: usize) -> f64 {
+    safe_div(2.0 * tp as f64, (2 * tp + fp + fn_) as f64)
+}
+
 /// Indices of the `k` largest scores, best first.
 pub fn top_k(scores: &[f32], k: usize) -> Vec<usize> {
     let mut order: Vec<usize> = (0..scores.len()).collect();
@@ -298,6 +303,13 @@ mod tests {
         close(roc_auc(&[0.5; 4], &t).expect("auc"), 0.5);
         close(average_precision(&[0.5; 4], &t).expect("ap"), 0.5);
         assert!(roc_auc(&[0.1, 0.2], &[true, true]).is_none());
+    }
+
+    #[test]
+    fn f1_from_counts_matches_precision_and_recall() {
+        // 3 hits, 1 false alarm, 2 misses: P = 3/4, R = 3/5, F1 = 2PR / (P + R) = 2/3.
+        assert!((super::f1_from_counts(3, 1, 2) - 2.0 / 3.0).abs() < 1e-12);
+        assert_eq!(super::f1_from_counts(0, 0, 0), 0.0);
     }
 
     #[test]

@@ -70,7 +70,7 @@ enum Decoder {
         /// `S * C` node counts, read linearly off the latent: a count is a sum over nodes,
         /// and a linear read-out of the sum-pooled code carries over to object sets never
         /// seen together (a classifier over count values memorised training sets).
-        counts: nn::Linear,
+        counts: CountSource,
         /// The latent's share of every slot's vector.
         context: nn::Linear,
         step_embedding: nn::Embedding,
@@ -84,6 +84,15 @@ enum Decoder {
     },
 }
 
+/// Where the count decoder takes its per-(step, class) node counts from.
+#[derive(Debug)]
+enum CountSource {
+    /// A linear read-out of the whole code.
+    Linear(nn::Linear),
+    /// The code's node-histogram part (`histogram_code`).
+    Histogram,
+}
+
 #[derive(Debug)]
 struct Vae {
     edge_net: EdgeNetwork,
@@ -91,6 +100,8 @@ struct Vae {
     logvar: NnConv,
     /// The set part of the code (`set_latent`): hidden layer, then mean and log-variance.
     set_code: Option<SetCode>,
+    /// Whether the code holds the node histogram (`histogram_code`).
+    histogram: bool,
     decoder: Decoder,
 }
 
@@ -233,7 +244,15 @@ impl SceneGraphNet {
             Reconstruction::None => None,
             kind => {
                 // The decoder reads the message-passing code and the optional set code.
-                let (latent, n) = (config.latent + config.set_latent.max(0), shape.max_nodes);
+                let histogram_width = if config.histogram_code {
+                    shape.window.max(1) * shape.num_classes
+                } else {
+                    0
+                };
+                let (latent, n) = (
+                    config.latent + config.set_latent.max(0) + histogram_width,
+                    shape.max_nodes,
+                );
                 if n <= 0 {
                     return Err(ModelError::Invalid(
                         "reconstruction needs max_nodes > 0".into(),
@@ -258,7 +277,11 @@ impl SceneGraphNet {
                     };
                     Decoder::CountSlots {
                         first: linear("dec1", latent, 256),
-                        counts: linear("dec_counts", latent, steps * classes),
+                        counts: if histogram_width > 0 {
+                            CountSource::Histogram
+                        } else {
+                            CountSource::Linear(linear("dec_counts", latent, steps * classes))
+                        },
                         context: linear("dec_context", 256, width),
                         step_embedding: embedding("dec_step", steps),
                         class_embedding: embedding("dec_class", classes + 1),
@@ -348,6 +371,7 @@ impl SceneGraphNet {
                     mu: NnConv::new(root / "conv_mu", vae_in, conv_latent, Aggregation::Max),
                     logvar,
                     set_code,
+                    histogram: histogram_width > 0,
                     decoder,
                 })
             }
@@ -533,10 +557,24 @@ impl SceneGraphNet {
                 mu = Tensor::cat(&[&mu, &pool(&set.mu.forward(&hidden))], 1);
                 logvar = Tensor::cat(&[&logvar, &pool(&set.logvar.forward(&hidden))], 1);
             }
-            let z = if train {
+            let sampled = if train {
                 &mu + (&logvar * 0.5).exp() * mu.randn_like()
             } else {
                 mu.shallow_clone()
+            };
+            // The histogram is deterministic: it joins the sample, not the KL term.
+            let histogram_code = vae.histogram.then(|| {
+                let steps = self.shape.window.max(1);
+                let counts: Vec<f32> = batch
+                    .step_class_counts(steps)
+                    .iter()
+                    .map(|&c| c as f32)
+                    .collect();
+                Tensor::from_slice(&counts).view([batch.num_graphs, steps * self.shape.num_classes])
+            });
+            let z = match &histogram_code {
+                Some(code) => Tensor::cat(&[&sampled, code], 1),
+                None => sampled,
             };
             let (b, n) = (batch.num_graphs, self.shape.max_nodes);
             match &vae.decoder {
@@ -580,7 +618,15 @@ impl SceneGraphNet {
                 } => {
                     let (steps, classes) = (self.shape.window, self.shape.num_classes);
                     let hidden = first.forward(&z).relu();
-                    let count_estimates = counts.forward(&z).view([b, steps, classes]);
+                    let count_estimates = match counts {
+                        CountSource::Linear(counts) => counts.forward(&z),
+                        // The histogram is the code's last `S * C` columns.
+                        CountSource::Histogram => {
+                            let width = steps * classes;
+                            z.narrow(1, z.size()[1] - width, width)
+                        }
+                    }
+                    .view([b, steps, classes]);
                     // Training lays the slots out from the true counts (teacher forcing);
                     // inference from the decoded ones.
                     let slot_counts = if train {

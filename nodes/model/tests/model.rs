@@ -11,6 +11,18 @@ use manigraph_model::network::{NetworkShape, SceneGraphNet};
 use manigraph_model::tch::nn::{self, OptimizerConfig};
 use manigraph_model::tch::{Device, Kind, Tensor};
 
+/// Seeds torch's one global generator and holds it for the caller's test: the tests of this
+/// file run in parallel threads, and without the lock each one's initialisation would depend
+/// on how the others interleave (a test could pass or fail from run to run).
+fn seeded_torch(seed: i64) -> std::sync::MutexGuard<'static, ()> {
+    static TORCH: std::sync::Mutex<()> = std::sync::Mutex::new(());
+    let guard = TORCH
+        .lock()
+        .unwrap_or_else(std::sync::PoisonError::into_inner);
+    manigraph_model::tch::manual_seed(seed);
+    guard
+}
+
 fn windows(
     size: usize,
     count: usize,
@@ -65,11 +77,18 @@ fn variants() -> Vec<(ModelConfig, Objective)> {
         readout: manigraph_model::config::Readout::MeanSum,
         ..ours.clone()
     };
+    let ours_histogram = ModelConfig {
+        histogram_code: true,
+        set_latent: 0,
+        readout: manigraph_model::config::Readout::Mean,
+        ..ours_counts.clone()
+    };
     vec![
         (ModelConfig::default(), Objective::Action),
         (thesis_e2e, Objective::EndToEnd),
         (ours, Objective::EndToEnd),
         (ours_counts, Objective::EndToEnd),
+        (ours_histogram, Objective::EndToEnd),
     ]
 }
 
@@ -99,7 +118,7 @@ fn count_slots_lay_out_the_canonical_targets() {
 
 #[test]
 fn a_few_training_steps_reduce_the_loss() {
-    manigraph_model::tch::manual_seed(7);
+    let _torch = seeded_torch(7);
     let (schema, data) = windows(2, 32);
     let refs: Vec<_> = data.iter().map(|(g, l)| (g, Some(*l))).collect();
     for (model, objective) in variants() {
@@ -115,8 +134,7 @@ fn a_few_training_steps_reduce_the_loss() {
         };
         let mut opt = nn::Adam::default().build(&vs, 0.005).expect("optimizer");
         let mut losses = Vec::new();
-        // 80 steps: torch's generator is shared by the tests running in parallel, so the
-        // initialisation differs from run to run; 40 steps were sometimes not enough.
+        // 80 steps (40 were not always enough before the generator was held per test).
         for _ in 0..80 {
             let out = net.forward_t(&batch, true);
             let (loss, parts) = total_loss(&out, &batch, &config, None);
@@ -136,7 +154,7 @@ fn a_few_training_steps_reduce_the_loss() {
 
 #[test]
 fn distinct_edge_type_speedup_equals_the_per_edge_path() {
-    manigraph_model::tch::manual_seed(3);
+    let _torch = seeded_torch(3);
     let (schema, data) = windows(4, 16);
     let refs: Vec<_> = data.iter().map(|(g, l)| (g, Some(*l))).collect();
     let batch = Batch::new(&refs, &schema, 52);
@@ -246,7 +264,7 @@ fn same(a: &Option<Tensor>, b: &Option<Tensor>) -> bool {
 
 #[test]
 fn count_decoder_round_trips_and_leaves_empty_slots_unlinked() {
-    manigraph_model::tch::manual_seed(6);
+    let _torch = seeded_torch(6);
     let (schema, data) = windows(2, 8);
     let refs: Vec<_> = data.iter().map(|(g, l)| (g, Some(*l))).collect();
     let batch = Batch::new(&refs, &schema, 26).with_canonical_slots();
@@ -275,8 +293,65 @@ fn count_decoder_round_trips_and_leaves_empty_slots_unlinked() {
 }
 
 #[test]
+fn histogram_code_decodes_the_true_counts_and_learns_the_relations() {
+    let _torch = seeded_torch(8);
+    let (schema, data) = windows(2, 8);
+    let (model, _) = variants().remove(4);
+    let vs = nn::VarStore::new(Device::Cpu);
+    let net = SceneGraphNet::new(&vs.root(), &model, shape(&schema, 26), true).expect("network");
+    // The same windows without any relation: the same node histograms.
+    let unrelated: Vec<_> = data
+        .iter()
+        .map(|(g, l)| {
+            let mut g = g.clone();
+            g.relations.clear();
+            (g, *l)
+        })
+        .collect();
+    let run = |windows: &[(manigraph_core::SceneGraph, u16)]| {
+        let refs: Vec<_> = windows.iter().map(|(g, l)| (g, Some(*l))).collect();
+        let batch = net.batch(&refs, &schema);
+        (net.forward_t(&batch, false), batch)
+    };
+    let ((with, batch), (without, _)) = (run(&data), run(&unrelated));
+    let counts: Vec<f32> = Vec::try_from(
+        with.count_estimates
+            .as_ref()
+            .expect("counts")
+            .flatten(0, -1),
+    )
+    .expect("floats");
+    let truth: Vec<f32> = batch
+        .step_class_counts(4)
+        .iter()
+        .map(|&c| c as f32)
+        .collect();
+    assert_eq!(counts, truth);
+    // The decoded slots are the canonical targets, so every node's class is right.
+    let slots: Vec<i64> =
+        Vec::try_from(with.slot_classes.as_ref().expect("slots").flatten(0, -1)).expect("ids");
+    let target: Vec<i64> = Vec::try_from(batch.slot_class_target().flatten(0, -1)).expect("ids");
+    assert_eq!(slots, target);
+    assert!(same(&with.slot_classes, &without.slot_classes));
+    // The relations are what the variational code has to carry.
+    assert!(!same(&with.adjacency_logits, &without.adjacency_logits));
+}
+
+#[test]
+fn histogram_code_round_trips() {
+    let _torch = seeded_torch(9);
+    let (schema, data) = windows(2, 8);
+    let refs: Vec<_> = data.iter().map(|(g, l)| (g, Some(*l))).collect();
+    let batch = Batch::new(&refs, &schema, 26).with_canonical_slots();
+    let (before, after, _dir) = save_and_load(4, &schema, &batch);
+    assert!(same(&before.action_logits, &after.action_logits));
+    assert!(same(&before.adjacency_logits, &after.adjacency_logits));
+    assert!(same(&before.count_estimates, &after.count_estimates));
+}
+
+#[test]
 fn save_then_load_gives_identical_outputs() {
-    manigraph_model::tch::manual_seed(5);
+    let _torch = seeded_torch(5);
     let (schema, data) = windows(2, 8);
     let refs: Vec<_> = data.iter().map(|(g, l)| (g, Some(*l))).collect();
     let batch = Batch::new(&refs, &schema, 26);
@@ -360,7 +435,7 @@ fn cpu_vs_tch(
 
 #[test]
 fn plain_rust_inference_equals_the_tch_forward() {
-    manigraph_model::tch::manual_seed(11);
+    let _torch = seeded_torch(11);
     let ours_extras = ModelConfig {
         head: ActionHead::TemporalGru,
         readout: manigraph_model::config::Readout::MeanMax,
@@ -465,13 +540,7 @@ fn plain_rust_inference_equals_tch_for_the_committed_models() {
 }
 
 #[test]
-fn committed_count_decoder_model_reproduces_its_test_report() {
-    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("../../models/maniac-ours-e2e-counts-w4");
-    let model = TrainedModel::load(&dir).expect("committed model");
-    let report: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(dir.join("test.json")).expect("test.json"))
-            .expect("json");
+fn committed_decoder_models_reproduce_their_test_reports() {
     let ds = ManiacDataset::load(&maniac_dir()).expect("MANIAC loads");
     let seqs = ds.sequences(Split::Test);
     let planned = plan_windows(&seqs, 4, WindowMode::DemoBounded);
@@ -482,25 +551,45 @@ fn committed_count_decoder_model_reproduces_its_test_report() {
             .collect(),
         labels: planned.iter().map(|w| w.label).collect(),
     };
-    let evaluation =
-        manigraph_model::evaluate::evaluate(&model.net, &set, &model.manifest.schema, 64);
-    let close = |a: f64, key: &str| {
-        let b = report
-            .pointer(key)
-            .and_then(serde_json::Value::as_f64)
-            .expect(key);
-        assert!((a - b).abs() < 1e-6, "{key}: {a} now, {b} in test.json");
-    };
-    let classification = evaluation.classification.expect("action head");
-    close(classification.accuracy, "/accuracy");
-    let reconstruction = evaluation.reconstruction.expect("decoder");
-    close(reconstruction.auc, "/reconstruction/auc");
-    close(
-        reconstruction.nodes_within[0].1,
-        "/reconstruction/nodes_within/0",
-    );
-    close(
-        reconstruction.node_class_accuracy.expect("slots"),
-        "/reconstruction/node_class_accuracy",
-    );
+    for name in ["maniac-ours-e2e-counts-w4", "maniac-ours-e2e-histogram-w4"] {
+        let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("../../models")
+            .join(name);
+        let model = TrainedModel::load(&dir).expect("committed model");
+        let report: serde_json::Value = serde_json::from_str(
+            &std::fs::read_to_string(dir.join("test.json")).expect("test.json"),
+        )
+        .expect("json");
+        let evaluation =
+            manigraph_model::evaluate::evaluate(&model.net, &set, &model.manifest.schema, 64);
+        let close = |a: f64, key: &str| {
+            let b = report
+                .pointer(key)
+                .and_then(serde_json::Value::as_f64)
+                .expect(key);
+            assert!(
+                (a - b).abs() < 1e-6,
+                "{name} {key}: {a} now, {b} in test.json"
+            );
+        };
+        let classification = evaluation.classification.expect("action head");
+        close(classification.accuracy, "/accuracy");
+        let reconstruction = evaluation.reconstruction.expect("decoder");
+        close(reconstruction.auc, "/reconstruction/auc");
+        close(
+            reconstruction.nodes_within[0].1,
+            "/reconstruction/nodes_within/0",
+        );
+        close(
+            reconstruction.node_class_accuracy.expect("slots"),
+            "/reconstruction/node_class_accuracy",
+        );
+        let relation_f1 = reconstruction.relation_f1.expect("relation F1");
+        let touching = relation_f1
+            .iter()
+            .find(|(relation, _)| relation == "touching")
+            .expect("touching")
+            .1;
+        close(touching, "/reconstruction/relation_f1/touching");
+    }
 }

@@ -444,11 +444,7 @@ fn symmetry_turns(size: [f64; 3], yaw_symmetric: bool) -> Vec<[f64; 4]> {
     if !yaw_symmetric {
         return vec![[0.0, 0.0, 0.0, 1.0]];
     }
-    let steps = if (size[0] - size[1]).abs() < 1e-9 {
-        4
-    } else {
-        2
-    };
+    let steps = crate::geometry::cuboid_yaw_symmetry(size);
     (0..steps)
         .map(|k| {
             let half = std::f64::consts::PI * k as f64 / steps as f64;

@@ -30,6 +30,17 @@ impl Intrinsics {
     }
 }
 
+/// How many turns about its own z axis map a uniformly coloured cuboid of full extents
+/// `size` onto itself (a quarter turn with a square x-y footprint, else a half turn): the
+/// pose ambiguity the DOPE post-processing resolves and the training labels fold away.
+pub fn cuboid_yaw_symmetry(size: [f64; 3]) -> usize {
+    if (size[0] - size[1]).abs() < 1e-9 {
+        4
+    } else {
+        2
+    }
+}
+
 /// A box: centre, unit quaternion `[x, y, z, w]` (box axes in the camera frame) and full
 /// extents along its own x, y, z.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -141,5 +152,16 @@ impl OrientedBox {
                 r[2] + self.center[2],
             ]
         })
+    }
+}
+
+#[cfg(test)]
+mod symmetry_tests {
+    use super::cuboid_yaw_symmetry;
+
+    #[test]
+    fn square_footprints_have_four_turns_others_two() {
+        assert_eq!(cuboid_yaw_symmetry([0.1, 0.1, 0.3]), 4);
+        assert_eq!(cuboid_yaw_symmetry([0.1, 0.2, 0.1]), 2);
     }
 }

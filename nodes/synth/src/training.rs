@@ -35,11 +35,7 @@ pub struct TrainingSample {
 
 /// Half the symmetry period of a cuboid about its vertical axis.
 pub fn yaw_half_range(size: [f64; 3]) -> f64 {
-    if (size[0] - size[1]).abs() < 1e-9 {
-        std::f64::consts::FRAC_PI_4
-    } else {
-        std::f64::consts::FRAC_PI_2
-    }
+    std::f64::consts::PI / manigraph_perception::geometry::cuboid_yaw_symmetry(size) as f64
 }
 
 /// The boxes that look the same as `b` (uniformly coloured): turns about its own vertical

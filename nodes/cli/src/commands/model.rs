@@ -216,6 +216,11 @@ pub fn evaluation_json(
             "edges_within": within(&r.edges_within),
             "node_class_accuracy": r.node_class_accuracy,
             "relation_accuracy": r.relation_accuracy,
+            "relation_f1": r.relation_f1.as_ref().map(|f1| {
+                f1.iter()
+                    .map(|(name, v)| (name.clone(), json!(v)))
+                    .collect::<serde_json::Map<_, _>>()
+            }),
             "nodes_beyond_slots": r.nodes_beyond_slots,
         });
     }
@@ -310,8 +315,14 @@ pub fn run_evaluate(args: &EvaluateArgs) -> Result<()> {
         );
     }
     if let Some(r) = &evaluation.reconstruction {
+        let relation_f1 = r
+            .relation_f1
+            .iter()
+            .flatten()
+            .map(|(name, f1)| format!(", {name} F1 {f1:.4}"))
+            .collect::<String>();
         println!(
-            "reconstruction: AUC {:.4}, AP {:.4}, nodes exact {:.4}, node classes {:?}",
+            "reconstruction: AUC {:.4}, AP {:.4}, nodes exact {:.4}, node classes {:?}{relation_f1}",
             r.auc,
             r.ap,
             r.nodes_within.first().map_or(0.0, |x| x.1),
