@@ -120,6 +120,11 @@ pub struct ModelConfig {
     /// for object sets never seen in training too, and what the decoder learns is the
     /// relations between the slots (ours; off by default).
     pub histogram_code: bool,
+    /// One variational code per step of the window instead of one per window (the VAE
+    /// pools each step's nodes on their own), and each slot's share of the decoder reads its
+    /// own step's code, so which pairs touch at one step is not mixed with the others
+    /// (ours; needs `count-slots` with `histogram_code`).
+    pub step_codes: bool,
     /// Relation types that carry no message (ours: `noconnection`, so that MANIAC's
     /// complete graphs pass messages along touching and temporal edges only). The
     /// reconstruction targets still contain them.
@@ -164,6 +169,7 @@ impl Default for ModelConfig {
             initial_logvar: None,
             set_latent: 0,
             histogram_code: false,
+            step_codes: false,
             message_free_relations: Vec::new(),
             previous_relations: false,
             drop_uninvolved_objects: false,

@@ -102,6 +102,8 @@ struct Vae {
     set_code: Option<SetCode>,
     /// Whether the code holds the node histogram (`histogram_code`).
     histogram: bool,
+    /// One code per step (`step_codes`).
+    step_codes: bool,
     decoder: Decoder,
 }
 
@@ -261,6 +263,15 @@ impl SceneGraphNet {
                 let linear = |name: &str, inputs: i64, outputs: i64| {
                     nn::linear(root / name, inputs, outputs, Default::default())
                 };
+                if config.step_codes
+                    && !(kind == Reconstruction::CountSlots && config.histogram_code)
+                {
+                    return Err(ModelError::Invalid(
+                        "step_codes needs reconstruction: count-slots with histogram_code: true \
+                         (the counts of a window cannot be read off per-step codes)"
+                            .into(),
+                    ));
+                }
                 let decoder = if kind == Reconstruction::CountSlots {
                     if !config.canonical_slots {
                         return Err(ModelError::Invalid(
@@ -372,6 +383,7 @@ impl SceneGraphNet {
                     logvar,
                     set_code,
                     histogram: histogram_width > 0,
+                    step_codes: config.step_codes,
                     decoder,
                 })
             }
@@ -549,11 +561,22 @@ impl SceneGraphNet {
                     batch.nodes_per_graph.full_like(self.shape.max_nodes as f64)
                 }
             };
-            let mut mu = mean_pool(&mu_nodes, &batch.batch, batch.num_graphs, &sizes);
-            let mut logvar = mean_pool(&logvar_nodes, &batch.batch, batch.num_graphs, &sizes);
+            // Per-step codes pool each (graph, step) group, scaled by its share of the slots.
+            let (groups, rows, sizes) = if vae.step_codes {
+                let per_step = self.shape.max_nodes as f64 / self.shape.window.max(1) as f64;
+                (
+                    &batch.step_group,
+                    batch.num_graphs * batch.num_steps,
+                    batch.nodes_per_step.full_like(per_step),
+                )
+            } else {
+                (&batch.batch, batch.num_graphs, sizes)
+            };
+            let mut mu = mean_pool(&mu_nodes, groups, rows, &sizes);
+            let mut logvar = mean_pool(&logvar_nodes, groups, rows, &sizes);
             if let Some(set) = &vae.set_code {
                 let hidden = set.hidden.forward(&node_input).relu();
-                let pool = |t: &Tensor| mean_pool(t, &batch.batch, batch.num_graphs, &sizes);
+                let pool = |t: &Tensor| mean_pool(t, groups, rows, &sizes);
                 mu = Tensor::cat(&[&mu, &pool(&set.mu.forward(&hidden))], 1);
                 logvar = Tensor::cat(&[&logvar, &pool(&set.logvar.forward(&hidden))], 1);
             }
@@ -572,11 +595,24 @@ impl SceneGraphNet {
                     .collect();
                 Tensor::from_slice(&counts).view([batch.num_graphs, steps * self.shape.num_classes])
             });
-            let z = match &histogram_code {
-                Some(code) => Tensor::cat(&[&sampled, code], 1),
-                None => sampled,
-            };
             let (b, n) = (batch.num_graphs, self.shape.max_nodes);
+            // `[B, L]`, or `[B, T, L]` with per-step codes (each step beside the histogram).
+            let z = match (&histogram_code, vae.step_codes) {
+                (Some(code), true) => {
+                    let steps = batch.num_steps;
+                    let per_step = sampled.view([b, steps, -1]);
+                    let width = code.size()[1];
+                    Tensor::cat(
+                        &[
+                            &per_step,
+                            &code.unsqueeze(1).expand([b, steps, width], false),
+                        ],
+                        2,
+                    )
+                }
+                (Some(code), false) => Tensor::cat(&[&sampled, code], 1),
+                (None, _) => sampled,
+            };
             match &vae.decoder {
                 Decoder::Adjacency { first, second } => {
                     result.adjacency_logits =
@@ -620,10 +656,16 @@ impl SceneGraphNet {
                     let hidden = first.forward(&z).relu();
                     let count_estimates = match counts {
                         CountSource::Linear(counts) => counts.forward(&z),
-                        // The histogram is the code's last `S * C` columns.
+                        // The histogram is the code's last `S * C` columns (of every step).
                         CountSource::Histogram => {
                             let width = steps * classes;
-                            z.narrow(1, z.size()[1] - width, width)
+                            let last = z.size().len() as i64 - 1;
+                            let histogram = z.narrow(last, z.size()[last as usize] - width, width);
+                            if vae.step_codes {
+                                histogram.select(1, 0)
+                            } else {
+                                histogram
+                            }
                         }
                     }
                     .view([b, steps, classes]);
@@ -640,7 +682,19 @@ impl SceneGraphNet {
                     };
                     let layout = SlotLayout::from_counts(&slot_counts, steps, classes, n);
                     let ids = |v: &[i64]| Tensor::from_slice(v).view([b, n]);
-                    let slot_vectors = (context.forward(&hidden).unsqueeze(1)
+                    let slot_context = if vae.step_codes {
+                        // Each slot reads its own step's share.
+                        let shares = context.forward(&hidden); // [B, T, width]
+                        let width = shares.size()[2];
+                        let slot_steps = ids(&layout.step)
+                            .clamp_max(batch.num_steps - 1)
+                            .unsqueeze(2)
+                            .expand([b, n, width], false);
+                        shares.gather(1, &slot_steps, false)
+                    } else {
+                        context.forward(&hidden).unsqueeze(1)
+                    };
+                    let slot_vectors = (slot_context
                         + step_embedding.forward(&ids(&layout.step))
                         + class_embedding.forward(&ids(&layout.class))
                         + rank_embedding.forward(&ids(&layout.rank).clamp_max(*max_count)))
@@ -660,8 +714,9 @@ impl SceneGraphNet {
                     result.count_estimates = Some(count_estimates);
                 }
             }
-            result.mu = Some(mu);
-            result.logvar = Some(logvar);
+            // The KL term sums over every code of a window.
+            result.mu = Some(mu.view([b, -1]));
+            result.logvar = Some(logvar.view([b, -1]));
         }
         result
     }

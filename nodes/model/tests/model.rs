@@ -83,12 +83,17 @@ fn variants() -> Vec<(ModelConfig, Objective)> {
         readout: manigraph_model::config::Readout::Mean,
         ..ours_counts.clone()
     };
+    let ours_step_codes = ModelConfig {
+        step_codes: true,
+        ..ours_histogram.clone()
+    };
     vec![
         (ModelConfig::default(), Objective::Action),
         (thesis_e2e, Objective::EndToEnd),
         (ours, Objective::EndToEnd),
         (ours_counts, Objective::EndToEnd),
         (ours_histogram, Objective::EndToEnd),
+        (ours_step_codes, Objective::EndToEnd),
     ]
 }
 
@@ -343,10 +348,32 @@ fn histogram_code_round_trips() {
     let (schema, data) = windows(2, 8);
     let refs: Vec<_> = data.iter().map(|(g, l)| (g, Some(*l))).collect();
     let batch = Batch::new(&refs, &schema, 26).with_canonical_slots();
-    let (before, after, _dir) = save_and_load(4, &schema, &batch);
-    assert!(same(&before.action_logits, &after.action_logits));
-    assert!(same(&before.adjacency_logits, &after.adjacency_logits));
-    assert!(same(&before.count_estimates, &after.count_estimates));
+    // The histogram variant, then the same with one code per step.
+    for variant in [4, 5] {
+        let (before, after, _dir) = save_and_load(variant, &schema, &batch);
+        assert!(same(&before.action_logits, &after.action_logits));
+        assert!(same(&before.adjacency_logits, &after.adjacency_logits));
+        assert!(same(&before.count_estimates, &after.count_estimates));
+        let truth: Vec<f32> = batch
+            .step_class_counts(4)
+            .iter()
+            .map(|&c| c as f32)
+            .collect();
+        let counts: Vec<f32> =
+            Vec::try_from(before.count_estimates.expect("counts").flatten(0, -1)).expect("floats");
+        assert_eq!(counts, truth, "variant {variant}");
+    }
+    // Per-step codes need the histogram to count from.
+    let (schema_only, _) = windows(1, 1);
+    let bad = ModelConfig {
+        histogram_code: false,
+        ..variants().remove(5).0
+    };
+    let vs = nn::VarStore::new(Device::Cpu);
+    let err = SceneGraphNet::new(&vs.root(), &bad, shape(&schema_only, 26), true)
+        .expect_err("refused")
+        .to_string();
+    assert!(err.contains("step_codes"), "{err}");
 }
 
 #[test]
