@@ -67,9 +67,10 @@ enum Decoder {
     /// Per-(step, class) node counts; the slots follow from them (see `SlotLayout`).
     CountSlots {
         first: nn::Linear,
-        /// `S * C` node counts, read linearly off the latent: a count is a sum over nodes,
-        /// and a linear read-out of the sum-pooled code carries over to object sets never
-        /// seen together (a classifier over count values memorised training sets).
+        /// Where the `S * C` node counts come from: read linearly off the latent (a count is
+        /// a sum over nodes, and a linear read-out of the sum-pooled code carries over to
+        /// object sets never seen together; a classifier over count values memorised
+        /// training sets), or the code's node histogram.
         counts: CountSource,
         /// The latent's share of every slot's vector.
         context: nn::Linear,
@@ -245,7 +246,8 @@ impl SceneGraphNet {
         let vae = match config.reconstruction {
             Reconstruction::None => None,
             kind => {
-                // The decoder reads the message-passing code and the optional set code.
+                // The decoder reads the message-passing code, the optional set code and the
+                // optional node histogram.
                 let histogram_width = if config.histogram_code {
                     shape.window.max(1) * shape.num_classes
                 } else {
