@@ -588,15 +588,7 @@ impl SceneGraphNet {
                 mu.shallow_clone()
             };
             // The histogram is deterministic: it joins the sample, not the KL term.
-            let histogram_code = vae.histogram.then(|| {
-                let steps = self.shape.window.max(1);
-                let counts: Vec<f32> = batch
-                    .step_class_counts(steps)
-                    .iter()
-                    .map(|&c| c as f32)
-                    .collect();
-                Tensor::from_slice(&counts).view([batch.num_graphs, steps * self.shape.num_classes])
-            });
+            let histogram_code = vae.histogram.then(|| self.node_histogram(batch));
             let (b, n) = (batch.num_graphs, self.shape.max_nodes);
             // `[B, L]`, or `[B, T, L]` with per-step codes (each step beside the histogram).
             let z = match (&histogram_code, vae.step_codes) {
@@ -658,17 +650,7 @@ impl SceneGraphNet {
                     let hidden = first.forward(&z).relu();
                     let count_estimates = match counts {
                         CountSource::Linear(counts) => counts.forward(&z),
-                        // The histogram is the code's last `S * C` columns (of every step).
-                        CountSource::Histogram => {
-                            let width = steps * classes;
-                            let last = z.size().len() as i64 - 1;
-                            let histogram = z.narrow(last, z.size()[last as usize] - width, width);
-                            if vae.step_codes {
-                                histogram.select(1, 0)
-                            } else {
-                                histogram
-                            }
-                        }
+                        CountSource::Histogram => self.node_histogram(batch),
                     }
                     .view([b, steps, classes]);
                     // Training lays the slots out from the true counts (teacher forcing);
@@ -721,6 +703,17 @@ impl SceneGraphNet {
             result.logvar = Some(logvar.view([b, -1]));
         }
         result
+    }
+
+    /// `[B, S * C]` nodes of each class at each step of each window (`histogram_code`).
+    fn node_histogram(&self, batch: &Batch) -> Tensor {
+        let steps = self.shape.window.max(1);
+        let counts: Vec<f32> = batch
+            .step_class_counts(steps)
+            .iter()
+            .map(|&c| c as f32)
+            .collect();
+        Tensor::from_slice(&counts).view([batch.num_graphs, steps * self.shape.num_classes])
     }
 
     /// Bit mask of the relation types that carry no messages (`message_free_relations`).
