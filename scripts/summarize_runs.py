@@ -47,7 +47,9 @@ def main() -> int:
                 cell(get(lambda d: d["weighted"]["recall"] if "weighted" in d else None)),
                 cell(get(lambda d: d["macro"]["f1"] if "macro" in d else None)),
                 cell(get(lambda d: d.get("top3_accuracy"))),
-                cell([v["validation"].get("weighted_f1") for _, v in runs if v["validation"].get("weighted_f1") is not None]),
+                # A refit trained on the validation windows: its validation score is no score.
+                cell([v["validation"].get("weighted_f1") for _, v in runs
+                      if v["validation"].get("weighted_f1") is not None and v["validation"].get("held_out", True)]),
                 cell(get(rec("auc"))),
                 cell(get(rec("ap"))),
                 cell(get(within("0"))),
@@ -65,9 +67,11 @@ def main() -> int:
     for test in sorted(root.glob("*/demo-bounded/w*/ensemble_test.json")):
         group = test.parent
         t = json.loads(test.read_text())
-        v = json.loads((group / "ensemble_validation.json").read_text())
+        val_file = group / "ensemble_validation.json"
+        v = json.loads(val_file.read_text()) if val_file.exists() else None
+        val = f"{v['accuracy']:.3f} | {v['weighted']['f1']:.3f}" if v else "- (trained on) | -"
         print(
-            f"| {group.parts[-3]} | {group.parts[-1][1:]} | {v['accuracy']:.3f} | {v['weighted']['f1']:.3f} | "
+            f"| {group.parts[-3]} | {group.parts[-1][1:]} | {val} | "
             f"{t['accuracy']:.3f} | {t['weighted']['f1']:.3f} | {t['weighted']['precision']:.3f} | "
             f"{t['weighted']['recall']:.3f} | {t['macro']['f1']:.3f} | {t['top3_accuracy']:.3f} |"
         )

@@ -271,6 +271,55 @@ fn train_then_evaluate_writes_model_logs_metrics_and_plots() {
 }
 
 #[test]
+fn a_refit_trains_the_fixed_epochs_and_marks_validation_as_not_held_out() {
+    let tmp = tempfile::tempdir().expect("tempdir");
+    let config = tmp.path().join("refit.yaml");
+    std::fs::write(
+        &config,
+        format!(
+            "dataset: maniac\nroot: {}\nwindow: 2\nepochs: 4\nbatch_size: 64\n",
+            path(&maniac_dir())
+        ),
+    )
+    .expect("config");
+    let model = tmp.path().join("refit");
+    let out = manigraph(&[
+        "train",
+        "--config",
+        path(&config),
+        "--out",
+        path(&model),
+        "--train-on-validation",
+        "--fixed-epochs",
+        "2",
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let report: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(model.join("validation.json")).expect("validation.json"),
+    )
+    .expect("json");
+    assert_eq!(report["best_epoch"], 2, "the last epoch is kept");
+    assert_eq!(report["epochs_run"], 2);
+    assert_eq!(report["validation"]["held_out"], false);
+    // Without the fixed count the refit has nothing to choose a checkpoint with.
+    let out = manigraph(&[
+        "train",
+        "--config",
+        path(&config),
+        "--out",
+        path(&tmp.path().join("refused")),
+        "--train-on-validation",
+    ]);
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("fixed_epochs"), "{err}");
+}
+
+#[test]
 fn a_config_with_an_unknown_key_is_refused_naming_the_file() {
     let tmp = tempfile::tempdir().expect("tempdir");
     let config = tmp.path().join("typo.yaml");

@@ -254,6 +254,15 @@ pub struct TrainConfig {
     /// reversed in time with the other's label, so the network must read which way the
     /// relations change rather than which objects take part (ours; empty = off).
     pub time_reversed_pairs: Vec<[String; 2]>,
+    /// MANIAC: keep only the first N training demonstrations of each action (0 = all), for
+    /// learning curves: how much more demonstrations help, measured on validation.
+    pub training_demonstrations: usize,
+    /// MANIAC: also train on the validation demonstrations (the refit after the epoch count
+    /// was chosen on validation). Needs `fixed_epochs`: nothing is held out to select with.
+    pub train_on_validation: bool,
+    /// Train exactly this many epochs of the `epochs`-long schedule and keep the last one
+    /// instead of the best on validation (0 = early stopping on validation).
+    pub fixed_epochs: usize,
     pub model: ModelConfig,
 }
 
@@ -294,6 +303,9 @@ impl Default for TrainConfig {
             drop_idle_hold: true,
             selection: Selection::WeightedF1,
             time_reversed_pairs: Vec::new(),
+            training_demonstrations: 0,
+            train_on_validation: false,
+            fixed_epochs: 0,
             model: ModelConfig::default(),
         }
     }
@@ -313,6 +325,51 @@ impl TrainConfig {
         serde_yaml_ng::from_str(text)
     }
 
+    /// Reads a YAML file, then applies `key.path=value` overrides (the value read as YAML,
+    /// e.g. `model.head_dropout=0.5`) before the typed parse, so a misspelt key is still
+    /// refused; errors name the file or the override.
+    pub fn from_yaml_file_with(path: &Path, overrides: &[String]) -> Result<Self> {
+        let text = std::fs::read_to_string(path).map_err(|e| ModelError::io(path, e))?;
+        let config_error = |message: String| ModelError::Config {
+            path: path.to_owned(),
+            message,
+        };
+        let mut tree: serde_yaml_ng::Value =
+            serde_yaml_ng::from_str(&text).map_err(|e| config_error(e.to_string()))?;
+        for assignment in overrides {
+            set_path(&mut tree, assignment)
+                .map_err(|m| config_error(format!("override `{assignment}`: {m}")))?;
+        }
+        serde_yaml_ng::from_value(tree).map_err(|e| config_error(e.to_string()))
+    }
+
+    /// Rejects settings that contradict each other (before any data is loaded).
+    pub fn check(&self) -> Result<()> {
+        let invalid = |m: String| Err(ModelError::Invalid(m));
+        if self.train_on_validation && self.fixed_epochs == 0 {
+            return invalid(
+                "train_on_validation needs fixed_epochs > 0 (no held-out split is left to pick the checkpoint)"
+                    .into(),
+            );
+        }
+        if self.fixed_epochs > self.epochs {
+            return invalid(format!(
+                "fixed_epochs ({}) exceeds epochs ({}), the length of the learning-rate schedule",
+                self.fixed_epochs, self.epochs
+            ));
+        }
+        let demo_options = self.train_on_validation || self.training_demonstrations > 0;
+        if demo_options
+            && (self.dataset != DatasetName::Maniac || self.window_mode != WindowMode::DemoBounded)
+        {
+            return invalid(
+                "train_on_validation and training_demonstrations: MANIAC demo-bounded windows only"
+                    .into(),
+            );
+        }
+        Ok(())
+    }
+
     /// The dataset root with relative paths resolved against the shared datasets folder.
     pub fn resolved_root(&self) -> PathBuf {
         if self.root.is_absolute() || self.root.exists() {
@@ -325,9 +382,66 @@ impl TrainConfig {
     }
 }
 
+/// Sets `key.path=value` inside a YAML mapping, creating nested mappings on the way.
+fn set_path(tree: &mut serde_yaml_ng::Value, assignment: &str) -> std::result::Result<(), String> {
+    use serde_yaml_ng::{Mapping, Value};
+    let (key_path, raw) = assignment
+        .split_once('=')
+        .ok_or_else(|| "expected key.path=value".to_owned())?;
+    let value: Value = serde_yaml_ng::from_str(raw).map_err(|e| e.to_string())?;
+    let keys: Vec<&str> = key_path.split('.').collect();
+    if keys.iter().any(|k| k.trim().is_empty()) {
+        return Err("empty key".into());
+    }
+    let mut node = tree;
+    for (i, key) in keys.iter().enumerate() {
+        if node.is_null() {
+            *node = Value::Mapping(Mapping::new());
+        }
+        let map = node
+            .as_mapping_mut()
+            .ok_or_else(|| format!("`{}` is not a mapping", keys[..i].join(".")))?;
+        let key = Value::String((*key).to_owned());
+        if i + 1 == keys.len() {
+            map.insert(key, value);
+            return Ok(());
+        }
+        node = map.entry(key).or_insert(Value::Null);
+    }
+    Ok(())
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn overrides_set_nested_keys_and_typos_are_still_refused() {
+        let dir = tempfile::tempdir().expect("tempdir");
+        let file = dir.path().join("run.yaml");
+        std::fs::write(&file, "window: 2\nmodel:\n  hidden: 32\n").expect("write");
+        let set = |o: &[&str]| {
+            let o: Vec<String> = o.iter().map(|s| (*s).to_owned()).collect();
+            TrainConfig::from_yaml_file_with(&file, &o)
+        };
+        let c = set(&[
+            "model.head_dropout=0.5",
+            "weight_decay=0.01",
+            "model.hidden=16",
+        ])
+        .expect("overrides");
+        assert_eq!((c.window, c.model.hidden), (2, 16));
+        assert_eq!((c.model.head_dropout, c.weight_decay), (0.5, 0.01));
+        let e = set(&["model.hiden=3"]).expect_err("typo");
+        assert!(
+            e.to_string().contains("hiden") && e.to_string().contains("run.yaml"),
+            "{e}"
+        );
+        let e = set(&["window"]).expect_err("no value");
+        assert!(e.to_string().contains("key.path=value"), "{e}");
+        let e = set(&["window.size=3"]).expect_err("not a mapping");
+        assert!(e.to_string().contains("`window` is not a mapping"), "{e}");
+    }
 
     #[test]
     fn cosine_decays_from_the_base_rate_to_one_percent() {

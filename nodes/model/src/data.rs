@@ -114,8 +114,28 @@ fn reversed_pairs(config: &TrainConfig, schema: &Schema) -> Result<Vec<(ActionId
         .collect()
 }
 
+/// `sequences` (one per demonstration) with only the first `per_action` demonstrations
+/// (by name, i.e. number) of each action; 0 keeps them all.
+fn first_demonstrations(
+    mut sequences: Vec<LabelledSequence>,
+    per_action: usize,
+) -> Vec<LabelledSequence> {
+    if per_action == 0 {
+        return sequences;
+    }
+    sequences.sort_by(|a, b| a.id.cmp(&b.id));
+    let mut kept = std::collections::BTreeMap::<Option<ActionId>, usize>::new();
+    sequences.retain(|s| {
+        let count = kept.entry(s.labels.first().copied().flatten()).or_default();
+        *count += 1;
+        *count <= per_action
+    });
+    sequences
+}
+
 /// Loads the dataset of `config` and cuts its windows.
 pub fn prepare(config: &TrainConfig) -> Result<PreparedData> {
+    config.check()?;
     let root = config.resolved_root();
     let (size, mode) = (config.window.max(1), config.window_mode);
     match config.dataset {
@@ -128,22 +148,32 @@ pub fn prepare(config: &TrainConfig) -> Result<PreparedData> {
             let set =
                 |split| WindowSet::from_sequences(&sequences(split), size, mode, &ds.schema, &[]);
             let pairs = reversed_pairs(config, &ds.schema)?;
-            let train = if pairs.is_empty() {
-                set(Split::Training)
-            } else {
-                WindowSet::from_sequences(
-                    &add_time_reversed(sequences(Split::Training), &pairs),
-                    size,
-                    mode,
-                    &ds.schema,
-                    &[],
-                )
+            let mut training = match mode {
+                WindowMode::DemoBounded => first_demonstrations(
+                    ds.sequences(Split::Training),
+                    config.training_demonstrations,
+                ),
+                WindowMode::ThesisCompatible => sequences(Split::Training),
             };
+            if config.train_on_validation {
+                training.extend(ds.sequences(Split::Validation));
+            }
+            if !pairs.is_empty() {
+                training = add_time_reversed(training, &pairs);
+            }
+            let train = WindowSet::from_sequences(&training, size, mode, &ds.schema, &[]);
             Ok(PreparedData {
                 train,
                 validation: set(Split::Validation),
                 test: set(Split::Test),
-                description: format!("MANIAC fixed split, {size}-graph windows ({mode:?})"),
+                description: format!(
+                    "MANIAC fixed split{}, {size}-graph windows ({mode:?})",
+                    if config.train_on_validation {
+                        " (training on training + validation)"
+                    } else {
+                        ""
+                    }
+                ),
                 schema: ds.schema,
             })
         }
@@ -236,5 +266,70 @@ mod tests {
         assert_eq!(frames, [2, 1, 0]);
         assert_eq!(reversed.labels, [Some(6), None, Some(6)]);
         assert_eq!(out[0], sequence("put", 4, 3), "originals unchanged");
+    }
+
+    #[test]
+    fn the_demonstration_limit_keeps_the_first_of_each_action_by_number() {
+        let sequence = |id: &str, label: ActionId| LabelledSequence {
+            id: id.into(),
+            graphs: vec![SceneGraph::new(id, 0)],
+            labels: vec![Some(label)],
+        };
+        let all = vec![
+            sequence("Cut_03", 1),
+            sequence("Chop_02", 0),
+            sequence("Cut_01", 1),
+            sequence("Chop_01", 0),
+            sequence("Cut_02", 1),
+        ];
+        let ids = |v: Vec<LabelledSequence>| v.into_iter().map(|s| s.id).collect::<Vec<_>>();
+        assert_eq!(
+            ids(first_demonstrations(all.clone(), 2)),
+            ["Chop_01", "Chop_02", "Cut_01", "Cut_02"]
+        );
+        assert_eq!(
+            ids(first_demonstrations(all.clone(), 0)).len(),
+            5,
+            "0 keeps all"
+        );
+    }
+
+    #[test]
+    fn a_refit_trains_on_training_and_validation_windows() {
+        let base = TrainConfig {
+            root: manigraph_core::settings::maniac_dir(),
+            window: 4,
+            ..TrainConfig::default()
+        };
+        let plain = prepare(&base).expect("MANIAC loads");
+        let refit = prepare(&TrainConfig {
+            train_on_validation: true,
+            fixed_epochs: 10,
+            ..base.clone()
+        })
+        .expect("refit data");
+        assert_eq!(
+            refit.train.len(),
+            plain.train.len() + plain.validation.len()
+        );
+        assert_eq!(
+            refit.test.len(),
+            plain.test.len(),
+            "the test split is untouched"
+        );
+        let fewer = prepare(&TrainConfig {
+            training_demonstrations: 7,
+            ..base.clone()
+        })
+        .expect("7 demonstrations");
+        assert!(fewer.train.len() < plain.train.len());
+        assert_eq!(fewer.validation.len(), plain.validation.len());
+        // Without a fixed epoch count there is nothing to choose the checkpoint with.
+        let err = prepare(&TrainConfig {
+            train_on_validation: true,
+            ..base
+        })
+        .expect_err("refused");
+        assert!(err.to_string().contains("fixed_epochs"), "{err}");
     }
 }

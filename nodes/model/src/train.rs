@@ -145,6 +145,16 @@ pub fn evaluation_summary(e: &Evaluation) -> serde_json::Value {
     serde_json::Value::Object(v)
 }
 
+/// The validation summary of a trained model; `held_out` is false when the validation
+/// windows were trained on (a refit), so its numbers are not a validation score.
+pub fn validation_report(evaluation: &Evaluation, config: &TrainConfig) -> serde_json::Value {
+    let mut summary = evaluation_summary(evaluation);
+    if let Some(map) = summary.as_object_mut() {
+        map.insert("held_out".into(), (!config.train_on_validation).into());
+    }
+    summary
+}
+
 /// Trains a model on prepared windows. `model_id` names it in manifests and predictions.
 pub fn train(
     config: &TrainConfig,
@@ -158,6 +168,7 @@ pub fn train(
             data.description
         )));
     }
+    config.check()?;
     tch::set_num_threads(config.threads.max(1));
     tch::manual_seed(config.seed as i64);
     let schema = &data.schema;
@@ -209,7 +220,13 @@ pub fn train(
     );
     progress.set_prefix(model_id.to_owned());
     let batch_size = config.batch_size.max(1);
-    for epoch in 1..=config.epochs {
+    // A fixed epoch count stops inside the same schedule the early-stopped run followed.
+    let epochs_to_run = if config.fixed_epochs > 0 {
+        config.fixed_epochs
+    } else {
+        config.epochs
+    };
+    for epoch in 1..=epochs_to_run {
         let started = Instant::now();
         let lr = config
             .lr_schedule
@@ -300,7 +317,11 @@ pub fn train(
                 sums[0]
             )));
         }
-        if best.as_ref().is_none_or(|(s, _, _)| score > *s) {
+        if config.fixed_epochs > 0 {
+            if epoch == epochs_to_run {
+                best = Some((score, epoch, snapshot(&vs)));
+            }
+        } else if best.as_ref().is_none_or(|(s, _, _)| score > *s) {
             best = Some((score, epoch, snapshot(&vs)));
         } else if best
             .as_ref()
@@ -328,7 +349,7 @@ pub fn train(
         training: config.clone(),
         parameters: parameter_count(&vs),
         best_epoch,
-        validation: evaluation_summary(&validation),
+        validation: validation_report(&validation, config),
         weights_file: String::new(),
         weights_sha256: String::new(),
     };

@@ -439,6 +439,30 @@ fn every_shipped_config_parses() {
     }
 }
 
+#[test]
+fn every_sweep_candidate_applies_to_its_base_config() {
+    // configs/sweeps/<name>.txt holds candidates for configs/maniac_<name>.yaml.
+    let configs = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../configs");
+    let mut checked = 0;
+    for entry in std::fs::read_dir(configs.join("sweeps")).expect("configs/sweeps") {
+        let path = entry.expect("entry").path();
+        let stem = path.file_stem().and_then(|s| s.to_str()).expect("name");
+        let base = configs.join(format!("maniac_{stem}.yaml"));
+        let text = std::fs::read_to_string(&path).expect("candidates");
+        for line in text
+            .lines()
+            .filter(|l| !l.trim().is_empty() && !l.starts_with('#'))
+        {
+            let sets: Vec<String> = line.split_whitespace().skip(1).map(str::to_owned).collect();
+            let config = TrainConfig::from_yaml_file_with(&base, &sets)
+                .unwrap_or_else(|e| panic!("{}: `{line}`: {e}", path.display()));
+            config.check().unwrap_or_else(|e| panic!("`{line}`: {e}"));
+            checked += 1;
+        }
+    }
+    assert!(checked >= 2, "{checked} candidates");
+}
+
 /// Max |a - b| between the tch and the plain-Rust probabilities of each window.
 fn cpu_vs_tch(
     net: &SceneGraphNet,

@@ -10,7 +10,7 @@ use manigraph_model::config::{DatasetName, TrainConfig};
 use manigraph_model::data::{WindowSet, prepare};
 use manigraph_model::evaluate::{Evaluation, evaluate};
 use manigraph_model::manifest::TrainedModel;
-use manigraph_model::train::{evaluation_summary, train, write_history};
+use manigraph_model::train::{train, validation_report, write_history};
 use serde_json::json;
 
 use super::dataset::{DatasetKind, WindowModeArg};
@@ -38,6 +38,16 @@ pub struct TrainArgs {
     /// Override the config's learning rate.
     #[arg(long)]
     pub learning_rate: Option<f64>,
+    /// Override any config key, `key.path=value` (value read as YAML), e.g.
+    /// `--set model.head_dropout=0.5`; repeatable, applied before the other overrides.
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    pub set: Vec<String>,
+    /// Train exactly this many epochs and keep the last (overrides `fixed_epochs`).
+    #[arg(long)]
+    pub fixed_epochs: Option<usize>,
+    /// Also train on the validation demonstrations (MANIAC refit; needs a fixed epoch count).
+    #[arg(long)]
+    pub train_on_validation: bool,
     /// Identifier stored in the manifest and published with predictions (default: the
     /// output folder's name).
     #[arg(long)]
@@ -113,10 +123,16 @@ fn apply_overrides(config: &mut TrainConfig, args: &TrainArgs) {
     if let Some(lr) = args.learning_rate {
         config.learning_rate = lr;
     }
+    if let Some(epochs) = args.fixed_epochs {
+        config.fixed_epochs = epochs;
+    }
+    if args.train_on_validation {
+        config.train_on_validation = true;
+    }
 }
 
 pub fn run_train(args: &TrainArgs) -> Result<()> {
-    let mut config = TrainConfig::from_yaml_file(&args.config)?;
+    let mut config = TrainConfig::from_yaml_file_with(&args.config, &args.set)?;
     apply_overrides(&mut config, args);
     let model_id = args.model_id.clone().unwrap_or_else(|| {
         args.out
@@ -141,7 +157,7 @@ pub fn run_train(args: &TrainArgs) -> Result<()> {
         .save(&args.out)
         .with_context(|| format!("saving the model to {}", args.out.display()))?;
     write_history(&args.out, &model_id, &outcome.history).context("writing the training log")?;
-    let summary = evaluation_summary(&outcome.validation);
+    let summary = validation_report(&outcome.validation, &config);
     let report = args.out.join("validation.json");
     std::fs::write(
         &report,

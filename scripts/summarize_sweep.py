@@ -1,0 +1,34 @@
+"""Tabulates a scripts/sweep.sh run: validation metrics per candidate, mean (min-max) over seeds.
+
+Usage: summarize_sweep.py SWEEP_DIR  -> a Markdown table, best mean weighted F1 first (stdlib only).
+"""
+
+import json
+import pathlib
+import statistics
+import sys
+
+
+def cell(values):
+    return f"{statistics.mean(values):.3f} ({min(values):.3f}-{max(values):.3f})"
+
+
+def main() -> int:
+    root = pathlib.Path(sys.argv[1])
+    rows = []
+    for candidate in sorted(p for p in root.iterdir() if p.is_dir()):
+        reports = [json.loads(f.read_text()) for f in sorted(candidate.glob("seed*/validation.json"))]
+        if not reports:
+            continue
+        metric = lambda k: [r["validation"][k] for r in reports]
+        rows.append((statistics.mean(metric("weighted_f1")), candidate.name, reports, metric))
+    print("| candidate | seeds | val accuracy | val weighted F1 | val macro F1 | best epochs |")
+    print("|---|---|---|---|---|---|")
+    for _, name, reports, metric in sorted(rows, key=lambda r: -r[0]):
+        epochs = " / ".join(str(r["best_epoch"]) for r in reports)
+        print(f"| {name} | {len(reports)} | {cell(metric('accuracy'))} | {cell(metric('weighted_f1'))} | {cell(metric('macro_f1'))} | {epochs} |")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
