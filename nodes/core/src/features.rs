@@ -171,6 +171,60 @@ pub fn involved_objects(window: &SceneGraph, schema: &Schema) -> SceneGraph {
             involved.insert(window.objects[relation.target].instance.as_str());
         }
     }
+    keep_instances(window, &involved)
+}
+
+/// `window` with only the objects a chain of contacts joins to a hand, in any of its
+/// steps (the hand, what it touches, what that touches, ...); the others leave every step
+/// with their edges. Without a hand the window is returned as it is.
+///
+/// Why: with detections from networks, a false contact between two bystanders (a cup
+/// seen on the plate) makes both "involved" under [`involved_objects`]; a contact the
+/// hand's chain does not reach says nothing about what the hand does.
+pub fn hand_connected_objects(window: &SceneGraph, schema: &Schema) -> SceneGraph {
+    let hands = hand_classes(schema);
+    let contact = contact_relations(schema);
+    let mut reached: std::collections::HashSet<&str> = window
+        .objects
+        .iter()
+        .filter(|o| hands.contains(&o.class))
+        .map(|o| o.instance.as_str())
+        .collect();
+    if reached.is_empty() {
+        return window.clone();
+    }
+    let contacts: Vec<(&str, &str)> = window
+        .relations
+        .iter()
+        .filter(|r| contact.iter().any(|&c| r.types.contains(c)))
+        .map(|r| {
+            (
+                window.objects[r.source].instance.as_str(),
+                window.objects[r.target].instance.as_str(),
+            )
+        })
+        .collect();
+    // Grow the set until no contact adds an instance (instances join the steps).
+    loop {
+        let before = reached.len();
+        for &(a, b) in &contacts {
+            if reached.contains(a) {
+                reached.insert(b);
+            }
+            if reached.contains(b) {
+                reached.insert(a);
+            }
+        }
+        if reached.len() == before {
+            break;
+        }
+    }
+    keep_instances(window, &reached)
+}
+
+/// `window` with only the objects whose instance is in `kept_instances` (all of them, or
+/// none left: the window as it is).
+fn keep_instances(window: &SceneGraph, involved: &std::collections::HashSet<&str>) -> SceneGraph {
     let kept: Vec<usize> = (0..window.objects.len())
         .filter(|&i| involved.contains(window.objects[i].instance.as_str()))
         .collect();
@@ -422,6 +476,41 @@ mod tests {
         idle.objects.push(SceneObject::new("box", class("Box")));
         idle.add_symmetric_relation(0, 1, RelationSet::single(none));
         assert_eq!(involved_objects(&idle, &schema), idle);
+    }
+
+    #[test]
+    fn only_objects_a_contact_chain_joins_to_the_hand_stay() {
+        let schema = Schema::maniac().expect("schema");
+        let class = |name: &str| schema.class_id(name).expect("class");
+        let touching = schema.relation_id("touching").expect("touching");
+        // The hand holds the cup, the cup stands on the box; the apple lies on the plate.
+        let mut g = SceneGraph::new("d", 0);
+        for (instance, name) in [
+            ("hand", "Hand"),
+            ("cup", "Cup"),
+            ("box", "Box"),
+            ("apple", "Apple"),
+            ("plate", "Plate"),
+        ] {
+            g.objects.push(SceneObject::new(instance, class(name)));
+        }
+        g.add_symmetric_relation(0, 1, RelationSet::single(touching));
+        g.add_symmetric_relation(1, 2, RelationSet::single(touching));
+        g.add_symmetric_relation(3, 4, RelationSet::single(touching));
+        let kept = hand_connected_objects(&g, &schema);
+        let names: Vec<&str> = kept.objects.iter().map(|o| o.instance.as_str()).collect();
+        assert_eq!(names, ["hand", "cup", "box"]);
+        assert_eq!(
+            kept.relations.len(),
+            4,
+            "hand-cup and cup-box, both directions"
+        );
+        // The apple-plate contact keeps both under the any-contact rule.
+        assert_eq!(involved_objects(&g, &schema).objects.len(), 5);
+        // No hand: nothing to join to, the window as it is.
+        let mut no_hand = g.clone();
+        no_hand.objects[0] = SceneObject::new("hand", class("Cup"));
+        assert_eq!(hand_connected_objects(&no_hand, &schema), no_hand);
     }
 
     #[test]

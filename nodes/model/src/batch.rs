@@ -73,12 +73,7 @@ impl Batch {
         let graphs = if options.drop_uninvolved {
             pruned = graphs
                 .iter()
-                .map(|(g, label)| {
-                    (
-                        manigraph_core::features::involved_objects(g, schema),
-                        *label,
-                    )
-                })
+                .map(|(g, label)| (options.involved_part(g, schema), *label))
                 .collect();
             &pruned
                 .iter()
@@ -328,6 +323,19 @@ pub struct MessageOptions {
     pub previous_relations: bool,
     /// Windows lose their uninvolved objects first (`drop_uninvolved_objects`).
     pub drop_uninvolved: bool,
+    /// ... and only what a chain of contacts joins to a hand counts (`involved_through_hand`).
+    pub through_hand: bool,
+}
+
+impl MessageOptions {
+    /// `window` without its uninvolved objects, by the rule these options name.
+    pub fn involved_part(&self, window: &SceneGraph, schema: &Schema) -> SceneGraph {
+        if self.through_hand {
+            manigraph_core::features::hand_connected_objects(window, schema)
+        } else {
+            manigraph_core::features::involved_objects(window, schema)
+        }
+    }
 }
 
 /// The message edges of collated windows `host` (of `windows`); `None` when they are the

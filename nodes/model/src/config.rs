@@ -137,6 +137,10 @@ pub struct ModelConfig {
     /// contact with anything in any of its steps) before featurisation, in training and
     /// inference alike (ours; `manigraph_core::features::involved_objects`).
     pub drop_uninvolved_objects: bool,
+    /// With `drop_uninvolved_objects`: an object takes part only if a chain of contacts
+    /// joins it to a hand (`manigraph_core::features::hand_connected_objects`), so a
+    /// contact between two bystanders does not keep them (ours).
+    pub involved_through_hand: bool,
     /// Training only: probability of hiding a node's class (an "unknown object"), so the
     /// network also learns from relations, not only from which objects are present.
     pub class_dropout: f64,
@@ -173,6 +177,7 @@ impl Default for ModelConfig {
             message_free_relations: Vec::new(),
             previous_relations: false,
             drop_uninvolved_objects: false,
+            involved_through_hand: false,
             class_dropout: 0.0,
             unknown_unseen_classes: false,
         }
@@ -357,6 +362,11 @@ impl TrainConfig {
                 "fixed_epochs ({}) exceeds epochs ({}), the length of the learning-rate schedule",
                 self.fixed_epochs, self.epochs
             ));
+        }
+        if self.model.involved_through_hand && !self.model.drop_uninvolved_objects {
+            return invalid(
+                "model.involved_through_hand needs model.drop_uninvolved_objects: true".into(),
+            );
         }
         let demo_options = self.train_on_validation || self.training_demonstrations > 0;
         if demo_options

@@ -582,7 +582,7 @@ impl CpuActionModel {
     pub fn predict_proba(&self, window: &SceneGraph, schema: &Schema) -> Vec<f32> {
         let pruned;
         let window = if self.messages.drop_uninvolved {
-            pruned = manigraph_core::features::involved_objects(window, schema);
+            pruned = self.messages.involved_part(window, schema);
             &pruned
         } else {
             window

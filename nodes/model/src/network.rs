@@ -731,6 +731,7 @@ impl SceneGraphNet {
             ignored: self.ignored_relations(schema),
             previous_relations: self.config.previous_relations,
             drop_uninvolved: self.config.drop_uninvolved_objects,
+            through_hand: self.config.involved_through_hand,
         }
     }
 

@@ -522,6 +522,12 @@ fn plain_rust_inference_equals_the_tch_forward() {
             ..Default::default()
         },
         ModelConfig {
+            head: ActionHead::TemporalGru,
+            drop_uninvolved_objects: true,
+            involved_through_hand: true,
+            ..Default::default()
+        },
+        ModelConfig {
             previous_relations: true,
             ..ours_extras.clone()
         },
