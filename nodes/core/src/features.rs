@@ -159,12 +159,7 @@ pub fn hand_contacts(graph: &SceneGraph, schema: &Schema) -> Vec<bool> {
 pub fn involved_objects(window: &SceneGraph, schema: &Schema) -> SceneGraph {
     let hands = hand_classes(schema);
     let contact = contact_relations(schema);
-    let mut involved: std::collections::HashSet<&str> = window
-        .objects
-        .iter()
-        .filter(|o| hands.contains(&o.class))
-        .map(|o| o.instance.as_str())
-        .collect();
+    let mut involved = hand_instances(window, &hands);
     for relation in &window.relations {
         if contact.iter().any(|&c| relation.types.contains(c)) {
             involved.insert(window.objects[relation.source].instance.as_str());
@@ -184,12 +179,7 @@ pub fn involved_objects(window: &SceneGraph, schema: &Schema) -> SceneGraph {
 pub fn hand_connected_objects(window: &SceneGraph, schema: &Schema) -> SceneGraph {
     let hands = hand_classes(schema);
     let contact = contact_relations(schema);
-    let mut reached: std::collections::HashSet<&str> = window
-        .objects
-        .iter()
-        .filter(|o| hands.contains(&o.class))
-        .map(|o| o.instance.as_str())
-        .collect();
+    let mut reached = hand_instances(window, &hands);
     if reached.is_empty() {
         return window.clone();
     }
@@ -220,6 +210,19 @@ pub fn hand_connected_objects(window: &SceneGraph, schema: &Schema) -> SceneGrap
         }
     }
     keep_instances(window, &reached)
+}
+
+/// The instances of `window` whose class is one of `hands`.
+fn hand_instances<'a>(
+    window: &'a SceneGraph,
+    hands: &[crate::schema::ClassId],
+) -> std::collections::HashSet<&'a str> {
+    window
+        .objects
+        .iter()
+        .filter(|o| hands.contains(&o.class))
+        .map(|o| o.instance.as_str())
+        .collect()
 }
 
 /// `window` with only the objects whose instance is in `kept_instances` (all of them, or

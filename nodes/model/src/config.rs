@@ -334,6 +334,10 @@ impl TrainConfig {
     /// e.g. `model.head_dropout=0.5`) before the typed parse, so a misspelt key is still
     /// refused; errors name the file or the override.
     pub fn from_yaml_file_with(path: &Path, overrides: &[String]) -> Result<Self> {
+        if overrides.is_empty() {
+            // The direct parse keeps line numbers in its errors.
+            return Self::from_yaml_file(path);
+        }
         let text = std::fs::read_to_string(path).map_err(|e| ModelError::io(path, e))?;
         let config_error = |message: String| ModelError::Config {
             path: path.to_owned(),
