@@ -320,6 +320,63 @@ fn a_refit_trains_the_fixed_epochs_and_marks_validation_as_not_held_out() {
 }
 
 #[test]
+fn detection_noise_training_is_reproducible_and_changes_what_is_learned() {
+    let tmp = tempfile::tempdir().expect("tempdir");
+    let config = tmp.path().join("noise.yaml");
+    std::fs::write(
+        &config,
+        format!(
+            "dataset: maniac\nroot: {}\nwindow: 2\nepochs: 2\nbatch_size: 64\n",
+            path(&maniac_dir())
+        ),
+    )
+    .expect("config");
+    let train = |name: &str, noise: bool| -> Vec<serde_json::Value> {
+        let dir = tmp.path().join(name);
+        let mut args = vec!["train", "--config", path(&config), "--out", path(&dir)];
+        if noise {
+            args.extend([
+                "--set",
+                "detection_noise.drop_object=0.2",
+                "--set",
+                "detection_noise.flip_contact=0.1",
+            ]);
+        }
+        let out = manigraph(&args);
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        let log: serde_json::Value = serde_json::from_str(
+            &std::fs::read_to_string(dir.join("training_log.json")).expect("log"),
+        )
+        .expect("json");
+        // Seconds differ between runs; the losses and scores must not.
+        log.as_array()
+            .expect("epochs")
+            .iter()
+            .map(|e| {
+                let mut e = e.clone();
+                e.as_object_mut().expect("epoch").remove("seconds");
+                e
+            })
+            .collect()
+    };
+    let (a, b, clean) = (train("a", true), train("b", true), train("clean", false));
+    assert_eq!(a, b, "the same seed draws the same noise");
+    assert_eq!(a.len(), 2);
+    assert!(
+        a.iter()
+            .all(|e| e["train_loss"].as_f64().is_some_and(f64::is_finite))
+    );
+    assert_ne!(
+        a[0]["train_loss"], clean[0]["train_loss"],
+        "the noise reaches the batches"
+    );
+}
+
+#[test]
 fn a_config_with_an_unknown_key_is_refused_naming_the_file() {
     let tmp = tempfile::tempdir().expect("tempdir");
     let config = tmp.path().join("typo.yaml");
@@ -392,6 +449,87 @@ fn evaluate_demos_scores_every_action_with_the_committed_model() {
     assert!(accuracy >= 0.75, "{accuracy}");
     assert_eq!(report["per_action"].as_array().map(Vec::len), Some(8));
     assert!(std::fs::metadata(&png).expect("png").len() > 1000);
+}
+
+#[test]
+fn evaluate_demos_replays_saved_graphs_with_the_same_predictions() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let graphs = dir.path().join("graphs.json");
+    let built = dir.path().join("built.json");
+    let replayed = dir.path().join("replayed.json");
+    let model = repo_file("models/maniac-ours-action-w2");
+    let common = [
+        "--builder-config",
+        &repo_file("launch_scripts/config/builder_synthetic.yaml"),
+        "--detections-config",
+        &repo_file("launch_scripts/config/ground_truth_detections.yaml"),
+    ];
+    let mut args = vec!["evaluate-demos", "--model", &model, "--count", "1"];
+    args.extend(common);
+    args.extend(["--save-graphs", path(&graphs), "--json", path(&built)]);
+    let out = manigraph(&args);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let out = manigraph(&[
+        "evaluate-demos",
+        "--model",
+        &model,
+        "--graphs",
+        path(&graphs),
+        "--json",
+        path(&replayed),
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let read = |p: &std::path::Path| -> serde_json::Value {
+        serde_json::from_str(&std::fs::read_to_string(p).expect("json")).expect("JSON")
+    };
+    let (built, replayed) = (read(&built), read(&replayed));
+    assert_eq!(built["demonstrations"], replayed["demonstrations"]);
+    assert_eq!(built["accuracy"], replayed["accuracy"]);
+    assert_eq!(built["seeds"], replayed["seeds"]);
+    assert_eq!(
+        replayed["demonstrations"].as_array().map(Vec::len),
+        Some(8),
+        "one demonstration of each action"
+    );
+    // Another model (another window) on the same graphs.
+    let out = manigraph(&[
+        "evaluate-demos",
+        "--model",
+        &repo_file("models/maniac-ours-action-w4"),
+        "--graphs",
+        path(&graphs),
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    // The networks belong to building graphs, not to replaying them.
+    let out = manigraph(&[
+        "evaluate-demos",
+        "--model",
+        &model,
+        "--graphs",
+        path(&graphs),
+        "--hand-config",
+        &repo_file("launch_scripts/config/hand_box_synthetic.yaml"),
+    ]);
+    assert!(!out.status.success());
+    // A file that is not one names itself.
+    let bad = dir.path().join("not_graphs.json");
+    std::fs::write(&bad, "{\"demonstrations\": 3}").expect("write");
+    let out = manigraph(&["evaluate-demos", "--model", &model, "--graphs", path(&bad)]);
+    assert!(!out.status.success());
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(stderr.contains("not_graphs.json"), "{stderr}");
 }
 
 #[test]

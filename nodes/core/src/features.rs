@@ -259,7 +259,7 @@ fn keep_instances(window: &SceneGraph, involved: &std::collections::HashSet<&str
 }
 
 /// The object classes that are hands (their names contain "hand").
-fn hand_classes(schema: &Schema) -> Vec<crate::schema::ClassId> {
+pub(crate) fn hand_classes(schema: &Schema) -> Vec<crate::schema::ClassId> {
     schema
         .objects
         .names()
@@ -271,7 +271,7 @@ fn hand_classes(schema: &Schema) -> Vec<crate::schema::ClassId> {
 }
 
 /// The relations that mean contact ("touching" in MANIAC, "contact" in Bimacs).
-fn contact_relations(schema: &Schema) -> Vec<RelationId> {
+pub(crate) fn contact_relations(schema: &Schema) -> Vec<RelationId> {
     ["touching", "contact"]
         .iter()
         .filter_map(|name| schema.relation_id(name).ok())

@@ -5,8 +5,10 @@
 //! - [`graph`]: scene-graph types (objects, multi-relational directed edges);
 //! - [`nodelink`]: NetworkX node-link JSON, both ways;
 //! - [`window`]: windows of consecutive graphs joined by temporal edges;
-//! - [`features`]: dense arrays (`x`, `edge_index`, `edge_attr`, `batch`, `y`).
+//! - [`features`]: dense arrays (`x`, `edge_index`, `edge_attr`, `batch`, `y`);
+//! - [`augment`]: detection noise for training windows.
 
+pub mod augment;
 pub mod features;
 pub mod graph;
 pub mod nodelink;

@@ -268,6 +268,10 @@ pub struct TrainConfig {
     /// Train exactly this many epochs of the `epochs`-long schedule and keep the last one
     /// instead of the best on validation (0 = early stopping on validation).
     pub fixed_epochs: usize,
+    /// Training only: detection noise drawn afresh for every training window in every
+    /// epoch (objects missed in a step, contacts flipped), so the model learns on graphs
+    /// as imperfect as the ones our perception networks build (ours; default off).
+    pub detection_noise: manigraph_core::augment::DetectionNoise,
     pub model: ModelConfig,
 }
 
@@ -311,6 +315,7 @@ impl Default for TrainConfig {
             training_demonstrations: 0,
             train_on_validation: false,
             fixed_epochs: 0,
+            detection_noise: manigraph_core::augment::DetectionNoise::default(),
             model: ModelConfig::default(),
         }
     }
@@ -372,6 +377,9 @@ impl TrainConfig {
                 "model.involved_through_hand needs model.drop_uninvolved_objects: true".into(),
             );
         }
+        self.detection_noise
+            .check()
+            .or_else(|m| invalid(format!("detection_noise: {m}")))?;
         let demo_options = self.train_on_validation || self.training_demonstrations > 0;
         if demo_options
             && (self.dataset != DatasetName::Maniac || self.window_mode != WindowMode::DemoBounded)
@@ -455,6 +463,26 @@ mod tests {
         assert!(e.to_string().contains("key.path=value"), "{e}");
         let e = set(&["window.size=3"]).expect_err("not a mapping");
         assert!(e.to_string().contains("`window` is not a mapping"), "{e}");
+    }
+
+    #[test]
+    fn detection_noise_is_read_and_checked() {
+        let c = TrainConfig::from_yaml_str(
+            "window: 4\ndetection_noise:\n  drop_object: 0.1\n  flip_contact: 0.05\n",
+        )
+        .expect("yaml");
+        assert_eq!(c.detection_noise.drop_object, 0.1);
+        assert_eq!(c.detection_noise.flip_contact, 0.05);
+        c.check().expect("valid");
+        assert!(TrainConfig::default().detection_noise.is_off());
+        let c = TrainConfig::from_yaml_str("detection_noise:\n  drop_object: 2\n").expect("yaml");
+        let e = c.check().expect_err("probability 2");
+        assert!(
+            e.to_string().contains("detection_noise: drop_object"),
+            "{e}"
+        );
+        let e = TrainConfig::from_yaml_str("detection_noise:\n  drop: 0.1\n").expect_err("typo");
+        assert!(e.to_string().contains("drop"), "{e}");
     }
 
     #[test]

@@ -9,6 +9,8 @@ use serde::{Deserialize, Serialize};
 use tch::nn::{self, OptimizerConfig, VarStore};
 use tch::{Device, Tensor};
 
+use manigraph_core::SceneGraph;
+
 use crate::config::{Objective, Selection, TrainConfig};
 use crate::data::PreparedData;
 use crate::error::{ModelError, Result};
@@ -32,6 +34,11 @@ impl SplitMix64 {
         z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
         z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
         z ^ (z >> 31)
+    }
+
+    /// A uniform number in [0, 1) (the top 53 bits).
+    pub fn next_f64(&mut self) -> f64 {
+        (self.next_u64() >> 11) as f64 / (1u64 << 53) as f64
     }
 
     /// Fisher-Yates shuffle.
@@ -206,6 +213,8 @@ pub fn train(
         .then(|| class_weights(&data.train.labels, schema.actions.len()));
 
     let mut rng = SplitMix64::new(config.seed);
+    // Its own stream: the shuffles stay those of a run without noise.
+    let mut noise_rng = SplitMix64::new(config.seed ^ 0xD1B5_4A32_D192_ED03);
     let mut order: Vec<usize> = (0..data.train.len()).collect();
     let mut history = Vec::new();
     let mut best: Option<Best> = None;
@@ -239,9 +248,26 @@ pub fn train(
             if chunk.len() < 2 {
                 continue;
             }
+            let noisy: Vec<SceneGraph> = if config.detection_noise.is_off() {
+                Vec::new()
+            } else {
+                let mut uniform = || noise_rng.next_f64();
+                chunk
+                    .iter()
+                    .map(|&i| {
+                        config
+                            .detection_noise
+                            .apply(&data.train.graphs[i], schema, &mut uniform)
+                    })
+                    .collect()
+            };
             let refs: Vec<_> = chunk
                 .iter()
-                .map(|&i| (&data.train.graphs[i], Some(data.train.labels[i])))
+                .enumerate()
+                .map(|(k, &i)| {
+                    let graph = noisy.get(k).unwrap_or(&data.train.graphs[i]);
+                    (graph, Some(data.train.labels[i]))
+                })
                 .collect();
             let batch = net.batch(&refs, schema);
             let out = net.forward_t(&batch, true);

@@ -78,6 +78,61 @@ pub struct DemoAccuracyArgs {
     /// Confusion matrix of the per-window predictions as PNG.
     #[arg(long)]
     pub confusion_png: Option<PathBuf>,
+    /// Also write every demonstration's keyframe scene graphs (what the builder published;
+    /// the predictor reads keyframes only) to this JSON file, for `--graphs`.
+    #[arg(long, conflicts_with = "graphs")]
+    pub save_graphs: Option<PathBuf>,
+    /// Score the keyframe graphs of a `--save-graphs` file instead of building them: the
+    /// perception (minutes per demonstration with networks) runs once, and any number of
+    /// models are compared on the very same graphs in seconds. The seeds, the detections
+    /// and the builder are the file's.
+    #[arg(long, conflicts_with_all = ["hand_config", "dope_config"])]
+    pub graphs: Option<PathBuf>,
+}
+
+/// One demonstration's keyframe scene graphs, as the builder published them.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+struct DemoGraphs {
+    recording_id: String,
+    action: String,
+    seed: u64,
+    keyframes: Vec<SceneGraphMsg>,
+}
+
+/// A `--save-graphs` file: the graphs and what they were built from.
+#[derive(Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct GraphsFile {
+    /// Version of this layout, checked on load.
+    format: u32,
+    detections_source: String,
+    builder_config: PathBuf,
+    detections_config: PathBuf,
+    /// First and last seed of the demonstrations.
+    seeds: [u64; 2],
+    demonstrations: Vec<DemoGraphs>,
+}
+
+const GRAPHS_FILE_FORMAT: u32 = 1;
+
+impl GraphsFile {
+    fn load(path: &Path) -> anyhow::Result<Self> {
+        let text =
+            std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
+        let file: Self = serde_json::from_str(&text)
+            .with_context(|| format!("{}: not a --save-graphs file", path.display()))?;
+        if file.format != GRAPHS_FILE_FORMAT {
+            bail!(
+                "{}: graphs file format {} (this build reads {GRAPHS_FILE_FORMAT})",
+                path.display(),
+                file.format
+            );
+        }
+        if file.demonstrations.is_empty() {
+            bail!("{}: no demonstrations", path.display());
+        }
+        Ok(file)
+    }
 }
 
 /// One demonstration's outcome.
@@ -225,17 +280,17 @@ impl HandNetwork {
     }
 }
 
-fn run_demo(
+/// Builds one demonstration's keyframe scene graphs: detections (ground truth, or the
+/// networks of `--hand-config` / `--dope-config` on the rendered frames) -> builder.
+fn build_demo(
     args: &DemoAccuracyArgs,
     action: &str,
     seed: u64,
     builder_config: &BuilderConfig,
     noise: &NoiseConfig,
+    schema: &manigraph_core::schema::Schema,
     runtime: Option<&OnnxRuntime>,
-) -> anyhow::Result<Scored> {
-    // One model per demonstration: the predictor owns it (and a tch model is not Clone).
-    let model = TrainedModel::load(&args.model)
-        .with_context(|| format!("loading the model {}", args.model.display()))?;
+) -> anyhow::Result<DemoGraphs> {
     let camera = Camera::default_for(args.width, args.height);
     let demo = demonstration(action, seed, camera, args.fps)
         .with_context(|| format!("no script for action {action:?}"))?;
@@ -263,17 +318,8 @@ fn run_demo(
     let mut config = builder_config.clone();
     config.recording_id = demo.recording_id.clone();
     config.camera = Some(demo.camera.intrinsics());
-    let schema = model.manifest.schema.clone();
-    let mut builder = SceneGraphBuilder::new(config, schema)
+    let mut builder = SceneGraphBuilder::new(config, schema.clone())
         .with_context(|| format!("{}: builder config", args.builder_config.display()))?;
-    let label_id = model
-        .manifest
-        .labels
-        .iter()
-        .position(|l| l == action)
-        .with_context(|| format!("the model has no label {action:?}"))?;
-    let mut predictor = Predictor::new(&PredictorConfig::default(), model)
-        .map_err(|e| anyhow::anyhow!("{}: {e}", args.model.display()))?;
     let frames = truth.frames.clone();
     // Each demonstration its own noise stream, reproducible from its seed.
     let noise = NoiseConfig {
@@ -299,8 +345,7 @@ fn run_demo(
         }
         _ => None,
     };
-    let (mut keyframes, mut predictions, mut windows) = (0, Vec::new(), Vec::new());
-    let mut keyframe_graphs = Vec::new();
+    let mut keyframes = Vec::new();
     for frame in &frames {
         let stamp = Time::from_nanos(frame.stamp_ns);
         let Some(mut detections) = detector.process(&stamp, "camera_color_optical_frame")? else {
@@ -328,12 +373,38 @@ fn run_demo(
             detections.objects.objects.extend(found.objects);
         }
         let built = builder.process(&detections.objects, Some(&detections.hand));
+        // The predictor reads keyframes only (its default), so they are all a replay needs.
         if built.graph.keyframe {
-            keyframes += 1;
-            keyframe_graphs.push(describe(&built.graph));
+            keyframes.push(built.graph);
         }
+    }
+    Ok(DemoGraphs {
+        recording_id: demo.recording_id,
+        action: action.into(),
+        seed,
+        keyframes,
+    })
+}
+
+/// Runs one demonstration's keyframe graphs through a predictor of the model in `model`
+/// and scores every published window.
+fn score_demo(model: &Path, demo: &DemoGraphs) -> anyhow::Result<Scored> {
+    // One model per demonstration: the predictor owns it (and a tch model is not Clone).
+    let model_path = model;
+    let model = TrainedModel::load(model_path)
+        .with_context(|| format!("loading the model {}", model_path.display()))?;
+    let label_id = model
+        .manifest
+        .labels
+        .iter()
+        .position(|l| *l == demo.action)
+        .with_context(|| format!("the model has no label {:?}", demo.action))?;
+    let mut predictor = Predictor::new(&PredictorConfig::default(), model)
+        .map_err(|e| anyhow::anyhow!("{}: {e}", model_path.display()))?;
+    let (mut predictions, mut windows) = (Vec::new(), Vec::new());
+    for graph in &demo.keyframes {
         if let Some(prediction) = predictor
-            .process(&built.graph)
+            .process(graph)
             .map_err(|e| anyhow::anyhow!("{}: {e}", demo.recording_id))?
         {
             predictions.push(prediction.action.clone());
@@ -342,11 +413,11 @@ fn run_demo(
     }
     Ok(Scored {
         outcome: DemoOutcome {
-            recording_id: demo.recording_id,
-            action: action.into(),
-            seed,
-            keyframes,
-            keyframe_graphs,
+            recording_id: demo.recording_id.clone(),
+            action: demo.action.clone(),
+            seed: demo.seed,
+            keyframes: demo.keyframes.len(),
+            keyframe_graphs: demo.keyframes.iter().map(describe).collect(),
             majority: majority(&predictions),
             predictions,
         },
@@ -363,12 +434,11 @@ struct PerAction {
     demonstration_accuracy: f64,
 }
 
-pub fn run_demo_accuracy(args: &DemoAccuracyArgs) -> anyhow::Result<()> {
-    if args.count == 0 || args.width == 0 || args.height == 0 || args.fps <= 0.0 {
-        bail!("--count, --width, --height and --fps must be positive");
-    }
-    let model = TrainedModel::load(&args.model)
-        .with_context(|| format!("loading the model {}", args.model.display()))?;
+/// Every demonstration of `args` (its seeds, detections and builder) as keyframe graphs.
+fn build_graphs(
+    args: &DemoAccuracyArgs,
+    schema: &manigraph_core::schema::Schema,
+) -> anyhow::Result<GraphsFile> {
     let builder_config: BuilderConfig = section(&args.builder_config, "builder")?;
     let noise: NoiseConfig = section(&args.detections_config, "detections")?;
     let runtime = if args.hand_config.is_some() || args.dope_config.is_some() {
@@ -384,15 +454,16 @@ pub fn run_demo_accuracy(args: &DemoAccuracyArgs) -> anyhow::Result<()> {
         ProgressStyle::with_template("{bar:30} {pos}/{len} demonstrations ({elapsed})")
             .context("progress bar template")?,
     );
-    let scored: Vec<Scored> = jobs
+    let demonstrations: Vec<DemoGraphs> = jobs
         .par_iter()
         .map(|(action, seed)| {
-            let result = run_demo(
+            let result = build_demo(
                 args,
                 action,
                 *seed,
                 &builder_config,
                 &noise,
+                schema,
                 runtime.as_ref(),
             );
             progress.inc(1);
@@ -400,6 +471,35 @@ pub fn run_demo_accuracy(args: &DemoAccuracyArgs) -> anyhow::Result<()> {
         })
         .collect::<anyhow::Result<_>>()?;
     progress.finish_and_clear();
+    Ok(GraphsFile {
+        format: GRAPHS_FILE_FORMAT,
+        detections_source: detections_source(args),
+        builder_config: args.builder_config.clone(),
+        detections_config: args.detections_config.clone(),
+        seeds: [args.seed, args.seed + args.count - 1],
+        demonstrations,
+    })
+}
+
+pub fn run_demo_accuracy(args: &DemoAccuracyArgs) -> anyhow::Result<()> {
+    if args.count == 0 || args.width == 0 || args.height == 0 || args.fps <= 0.0 {
+        bail!("--count, --width, --height and --fps must be positive");
+    }
+    let model = TrainedModel::load(&args.model)
+        .with_context(|| format!("loading the model {}", args.model.display()))?;
+    let graphs = match &args.graphs {
+        Some(path) => GraphsFile::load(path)?,
+        None => build_graphs(args, &model.manifest.schema)?,
+    };
+    if let Some(path) = &args.save_graphs {
+        std::fs::write(path, serde_json::to_string(&graphs)?)
+            .with_context(|| format!("writing {}", path.display()))?;
+    }
+    let scored: Vec<Scored> = graphs
+        .demonstrations
+        .par_iter()
+        .map(|demo| score_demo(&args.model, demo))
+        .collect::<anyhow::Result<_>>()?;
 
     let labels = model.manifest.labels.clone();
     let (truth, scores): (Vec<usize>, Vec<Vec<f32>>) = scored
@@ -468,10 +568,11 @@ pub fn run_demo_accuracy(args: &DemoAccuracyArgs) -> anyhow::Result<()> {
         let json = serde_json::json!({
             "model": args.model,
             "model_id": model.manifest.model_id,
-            "builder_config": args.builder_config,
-            "detections_config": args.detections_config,
-            "detections_source": detections_source(args),
-            "seeds": [args.seed, args.seed + args.count - 1],
+            "builder_config": graphs.builder_config,
+            "detections_config": graphs.detections_config,
+            "detections_source": graphs.detections_source,
+            "graphs": args.graphs,
+            "seeds": graphs.seeds,
             "accuracy": report.accuracy,
             "demonstration_accuracy": demonstration_accuracy,
             "per_action": per_action,
