@@ -24,7 +24,9 @@ rows = []
 for path in sorted(pathlib.Path(sys.argv[1]).glob("*.json")):
     report = json.loads(path.read_text())
     per = {a["action"]: a["window_accuracy"] for a in report["per_action"]}
-    rows.append((report["accuracy"], report["demonstration_accuracy"], report["model"], per))
+    model = report["model"]
+    model = " + ".join(model) if isinstance(model, list) else model
+    rows.append((report["accuracy"], report["demonstration_accuracy"], model, per))
 rows.sort(key=lambda r: (-r[0], -r[1], r[2]))
 actions = list(rows[0][3]) if rows else []
 print("| model | per window | per demonstration | " + " | ".join(actions) + " |")

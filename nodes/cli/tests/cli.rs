@@ -512,6 +512,41 @@ fn evaluate_demos_replays_saved_graphs_with_the_same_predictions() {
         "{}",
         String::from_utf8_lossy(&out.stderr)
     );
+    // A seed ensemble: the mean of two models' probabilities per window; mixed windows
+    // cannot be averaged window by window.
+    let ensemble = dir.path().join("ensemble.json");
+    let out = manigraph(&[
+        "evaluate-demos",
+        "--model",
+        &repo_file("models/maniac-ours-action-w4"),
+        "--model",
+        &repo_file("models/maniac-ours-action-steps-w4"),
+        "--graphs",
+        path(&graphs),
+        "--json",
+        path(&ensemble),
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert_eq!(read(&ensemble)["model"].as_array().map(Vec::len), Some(2));
+    let out = manigraph(&[
+        "evaluate-demos",
+        "--model",
+        &model,
+        "--model",
+        &repo_file("models/maniac-ours-action-w4"),
+        "--graphs",
+        path(&graphs),
+    ]);
+    assert!(!out.status.success());
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        stderr.contains("differs from the first in window"),
+        "{stderr}"
+    );
     // The networks belong to building graphs, not to replaying them.
     let out = manigraph(&[
         "evaluate-demos",

@@ -58,13 +58,24 @@ pub enum PredictorError {
     NoActionHead,
     #[error("config window {config} differs from the model's window {model}")]
     WindowMismatch { config: usize, model: usize },
+    #[error("no model given")]
+    NoModel,
+    #[error("ensemble member {0} differs from the first in window, labels or schema")]
+    EnsembleMismatch(String),
+}
+
+/// One network of the predictor, with its plain-Rust engine where that runs it.
+struct Member {
+    model: TrainedModel,
+    /// Set for the plain-Rust engine.
+    cpu: Option<CpuActionModel>,
 }
 
 /// The running predictor of one stream of scene graphs.
 pub struct Predictor {
-    model: TrainedModel,
-    /// Set for the plain-Rust engine.
-    cpu: Option<CpuActionModel>,
+    /// One model, or an ensemble whose mean probabilities are the prediction.
+    members: Vec<Member>,
+    model_id: String,
     window: usize,
     keyframes_only: bool,
     history: VecDeque<SceneGraph>,
@@ -73,23 +84,46 @@ pub struct Predictor {
 
 impl Predictor {
     pub fn new(config: &PredictorConfig, model: TrainedModel) -> Result<Self, PredictorError> {
-        let model_window = model.manifest.window;
+        let id = model.manifest.model_id.clone();
+        Self::ensemble(config, id, vec![model])
+    }
+
+    /// A predictor publishing the mean probabilities of `models` (same window, labels and
+    /// schema, e.g. from [`manigraph_model::manifest::load_models`]) as `model_id`.
+    pub fn ensemble(
+        config: &PredictorConfig,
+        model_id: String,
+        models: Vec<TrainedModel>,
+    ) -> Result<Self, PredictorError> {
+        let Some(first) = models.first() else {
+            return Err(PredictorError::NoModel);
+        };
+        let model_window = first.manifest.window;
         if config.window != 0 && config.window != model_window {
             return Err(PredictorError::WindowMismatch {
                 config: config.window,
                 model: model_window,
             });
         }
-        let cpu = match config.engine {
-            Engine::PlainRust => Some(
-                CpuActionModel::new(&model.net, &model.manifest.schema)
-                    .ok_or(PredictorError::NoActionHead)?,
-            ),
-            Engine::Tch => None,
-        };
+        let (labels, schema) = (first.manifest.labels.clone(), first.manifest.schema.clone());
+        let mut members = Vec::with_capacity(models.len());
+        for model in models {
+            let m = &model.manifest;
+            if m.window != model_window || m.labels != labels || m.schema != schema {
+                return Err(PredictorError::EnsembleMismatch(m.model_id.clone()));
+            }
+            let cpu = match config.engine {
+                Engine::PlainRust => Some(
+                    CpuActionModel::new(&model.net, &model.manifest.schema)
+                        .ok_or(PredictorError::NoActionHead)?,
+                ),
+                Engine::Tch => None,
+            };
+            members.push(Member { model, cpu });
+        }
         Ok(Self {
-            model,
-            cpu,
+            members,
+            model_id,
             window: model_window.max(1),
             keyframes_only: config.keyframes_only,
             history: VecDeque::new(),
@@ -98,7 +132,12 @@ impl Predictor {
     }
 
     pub fn model_id(&self) -> &str {
-        &self.model.manifest.model_id
+        &self.model_id
+    }
+
+    /// Action labels in output order.
+    pub fn labels(&self) -> &[String] {
+        &self.members[0].model.manifest.labels
     }
 
     pub fn window(&self) -> usize {
@@ -120,14 +159,14 @@ impl Predictor {
         if self.keyframes_only && !msg.keyframe {
             return Ok(None);
         }
-        let schema = &self.model.manifest.schema;
+        // Field by field: `history` changes while the schema is borrowed.
+        let schema = &self.members[0].model.manifest.schema;
         let graph = graph_from_message(msg, schema)?;
         if self
             .history
             .back()
             .is_some_and(|last| last.sequence != graph.sequence)
         {
-            // Field by field: `schema` still borrows the model.
             self.history.clear();
             self.last_stamp_ns = None;
         }
@@ -147,12 +186,12 @@ impl Predictor {
         }
         let graphs: Vec<&SceneGraph> = self.history.iter().collect();
         let window = concat_window(&graphs, schema.temporal_relation);
-        let probabilities = self.probabilities(&window)?;
+        let probabilities = Self::mean_probabilities(&self.members, &window)?;
         let best = manigraph_model::metrics::top_k(&probabilities, 1)
             .first()
             .copied()
             .unwrap_or(0);
-        let labels = self.model.manifest.labels.clone();
+        let labels = self.members[0].model.manifest.labels.clone();
         Ok(Some(ActionPrediction {
             header: Header {
                 stamp: msg.header.stamp.clone(),
@@ -164,17 +203,42 @@ impl Predictor {
             probabilities,
             window_size: self.window as u32,
             window_stamps: window.frames.iter().map(|&ns| nanos_to_time(ns)).collect(),
-            model_id: self.model.manifest.model_id.clone(),
+            model_id: self.model_id.clone(),
         }))
     }
 
-    /// Class probabilities of one window.
+    /// Class probabilities of one window (the members' mean).
     pub fn probabilities(&self, window: &SceneGraph) -> Result<Vec<f32>, PredictorError> {
-        if let Some(cpu) = &self.cpu {
-            return Ok(cpu.predict_proba(window, &self.model.manifest.schema));
+        Self::mean_probabilities(&self.members, window)
+    }
+
+    fn mean_probabilities(
+        members: &[Member],
+        window: &SceneGraph,
+    ) -> Result<Vec<f32>, PredictorError> {
+        let mut mean: Vec<f32> = Vec::new();
+        for member in members {
+            let probabilities = Self::member_probabilities(member, window)?;
+            if mean.is_empty() {
+                mean = vec![0.0; probabilities.len()];
+            }
+            for (m, p) in mean.iter_mut().zip(&probabilities) {
+                *m += p / members.len() as f32;
+            }
         }
-        let net = &self.model.net;
-        let batch = net.batch(&[(window, None)], &self.model.manifest.schema);
+        Ok(mean)
+    }
+
+    fn member_probabilities(
+        member: &Member,
+        window: &SceneGraph,
+    ) -> Result<Vec<f32>, PredictorError> {
+        let schema = &member.model.manifest.schema;
+        if let Some(cpu) = &member.cpu {
+            return Ok(cpu.predict_proba(window, schema));
+        }
+        let net = &member.model.net;
+        let batch = net.batch(&[(window, None)], schema);
         let probs = net
             .predict_proba(&batch)
             .ok_or(PredictorError::NoActionHead)?;

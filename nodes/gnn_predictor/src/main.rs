@@ -11,7 +11,7 @@ use std::time::{Duration, Instant};
 use anyhow::Context as _;
 use clap::Parser;
 use manigraph_gnn_predictor::{Predictor, PredictorConfig};
-use manigraph_model::manifest::TrainedModel;
+use manigraph_model::manifest::load_models;
 use manigraph_msgs::{ActionPrediction, SceneGraph};
 use manigraph_runtime::registry::{ACTION_PREDICTION, SCENE_GRAPH};
 use manigraph_runtime::{
@@ -36,7 +36,8 @@ struct Cli {
 #[serde(deny_unknown_fields, default)]
 struct NodeConfig {
     ros: RosSettings,
-    /// Trained model folder (manifest.json + weights).
+    /// Trained model folder (manifest.json + weights), or an ensemble folder
+    /// (ensemble.json naming member folders; their mean probabilities are published).
     model: PathBuf,
     predictor: PredictorConfig,
     /// Print every prediction as one line on stdout.
@@ -76,9 +77,9 @@ fn run(cli: Cli) -> anyhow::Result<StopReason> {
     }
     // One thread: measured faster than two on the 2-core machines (docs/results.md).
     tch::set_num_threads(1);
-    let model = TrainedModel::load(&config.model)
+    let (model_id, models) = load_models(&config.model)
         .with_context(|| format!("loading the model {}", config.model.display()))?;
-    let mut predictor = Predictor::new(&config.predictor, model)?;
+    let mut predictor = Predictor::ensemble(&config.predictor, model_id, models)?;
     tracing::info!(
         model = predictor.model_id(),
         window = predictor.window(),

@@ -124,3 +124,67 @@ fn bad_and_out_of_order_messages_are_errors_and_the_predictor_goes_on() {
     let _: PredictorConfig = serde_yaml_ng::from_str("keyframes_only: false\n").expect("yaml");
     assert!(serde_yaml_ng::from_str::<PredictorConfig>("keyframe_only: false\n").is_err());
 }
+
+#[test]
+fn an_ensemble_predictor_publishes_the_mean_of_its_members() {
+    let ds = ManiacDataset::load(&maniac_dir()).expect("MANIAC");
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../../models/maniac-ours-ensemble-w4");
+    let (id, members) = manigraph_model::manifest::load_models(&dir).expect("ensemble");
+    let count = members.len();
+    let config = PredictorConfig::default();
+    let mut ensemble = Predictor::ensemble(&config, id, members).expect("ensemble predictor");
+    let (_, again) = manigraph_model::manifest::load_models(&dir).expect("ensemble");
+    let mut singles: Vec<Predictor> = again
+        .into_iter()
+        .map(|m| Predictor::new(&config, m).expect("member predictor"))
+        .collect();
+    let sequences = ds.sequences(Split::Test);
+    let mut published = 0;
+    for s in sequences.iter().take(4) {
+        for (k, g) in s.graphs.iter().enumerate() {
+            let msg = message_from_graph(
+                g,
+                &ds.schema,
+                nanos_to_time(1_000_000 * (k as i64 + 1)),
+                true,
+            );
+            let mean = ensemble.process(&msg).expect("valid message");
+            let each: Vec<_> = singles
+                .iter_mut()
+                .map(|p| p.process(&msg).expect("valid message"))
+                .collect();
+            let Some(mean) = mean else {
+                assert!(
+                    each.iter().all(Option::is_none),
+                    "members publish with the ensemble"
+                );
+                continue;
+            };
+            assert_eq!(mean.model_id, "ours-ensemble-w4");
+            for (label, &p) in mean.probabilities.iter().enumerate() {
+                let expected: f32 = each
+                    .iter()
+                    .map(|m| m.as_ref().expect("member prediction").probabilities[label])
+                    .sum::<f32>()
+                    / count as f32;
+                assert!(
+                    (p - expected).abs() < 1e-6,
+                    "label {label}: {p} vs {expected}"
+                );
+            }
+            published += 1;
+        }
+    }
+    assert!(published > 10, "{published} windows");
+    // Members of different windows cannot be averaged window by window.
+    let w2 = TrainedModel::load(
+        &std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("../../models/maniac-ours-action-w2"),
+    )
+    .expect("w2");
+    let e = Predictor::ensemble(&config, "mixed".into(), vec![committed_model(), w2])
+        .err()
+        .expect("mixed windows");
+    assert!(matches!(e, PredictorError::EnsembleMismatch(_)), "{e}");
+}

@@ -16,6 +16,64 @@ use crate::network::{NetworkShape, SceneGraphNet};
 pub const MANIFEST_FORMAT: &str = "manigraph-model/1";
 pub const MANIFEST_FILE: &str = "manifest.json";
 pub const WEIGHTS_FILE: &str = "weights.safetensors";
+pub const ENSEMBLE_FORMAT: &str = "manigraph-ensemble/1";
+pub const ENSEMBLE_FILE: &str = "ensemble.json";
+
+/// A folder of models whose mean probabilities are the prediction (`ensemble.json`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct EnsembleManifest {
+    pub format: String,
+    /// Published with every prediction instead of the members' ids.
+    pub model_id: String,
+    /// How the members were chosen, in words.
+    pub chosen_by: String,
+    /// Member model folders, relative to the ensemble's folder.
+    pub members: Vec<PathBuf>,
+}
+
+/// The models of `dir`: its members when it holds an `ensemble.json`, else the one model
+/// it holds. Members must share window, labels and schema (their outputs are averaged).
+pub fn load_models(dir: &Path) -> Result<(String, Vec<TrainedModel>)> {
+    let path = dir.join(ENSEMBLE_FILE);
+    if !path.exists() {
+        let model = TrainedModel::load(dir)?;
+        return Ok((model.manifest.model_id.clone(), vec![model]));
+    }
+    let bad = |message: String| ModelError::Manifest {
+        path: path.clone(),
+        message,
+    };
+    let text = std::fs::read_to_string(&path).map_err(|e| ModelError::io(&path, e))?;
+    let mut de = serde_json::Deserializer::from_str(&text);
+    let ensemble: EnsembleManifest = serde_path_to_error::deserialize(&mut de)
+        .map_err(|e| bad(format!("at JSON path {}: {}", e.path(), e.inner())))?;
+    if ensemble.format != ENSEMBLE_FORMAT {
+        return Err(bad(format!(
+            "format {:?}, expected {ENSEMBLE_FORMAT:?}",
+            ensemble.format
+        )));
+    }
+    if ensemble.members.is_empty() {
+        return Err(bad("no members".into()));
+    }
+    let models = ensemble
+        .members
+        .iter()
+        .map(|member| TrainedModel::load(&dir.join(member)))
+        .collect::<Result<Vec<_>>>()?;
+    let first = &models[0].manifest;
+    for (member, model) in ensemble.members.iter().zip(&models) {
+        let m = &model.manifest;
+        if m.window != first.window || m.labels != first.labels || m.schema != first.schema {
+            return Err(bad(format!(
+                "member {} differs from the first in window, labels or schema",
+                member.display()
+            )));
+        }
+    }
+    Ok((ensemble.model_id, models))
+}
 
 /// Everything needed to rebuild, check and describe a trained model.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]

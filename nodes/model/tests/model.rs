@@ -650,3 +650,80 @@ fn committed_decoder_models_reproduce_their_test_reports() {
         close(touching, "/reconstruction/relation_f1/touching");
     }
 }
+
+#[test]
+fn the_committed_ensemble_loads_its_members_and_reproduces_its_test_report() {
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../../models/maniac-ours-ensemble-w4");
+    let (id, models) = manigraph_model::manifest::load_models(&dir).expect("ensemble");
+    assert_eq!(id, "ours-ensemble-w4");
+    assert_eq!(models.len(), 6);
+    assert!(models.iter().all(|m| m.manifest.window == 4));
+    // Both kinds of member: one sees every object, one only what the hand's contacts reach.
+    let pruned = models
+        .iter()
+        .filter(|m| m.manifest.model.involved_through_hand)
+        .count();
+    assert_eq!(pruned, 3);
+    let ds = ManiacDataset::load(&maniac_dir()).expect("MANIAC loads");
+    let seqs = ds.sequences(Split::Test);
+    let planned = plan_windows(&seqs, 4, WindowMode::DemoBounded);
+    let set = manigraph_model::data::WindowSet {
+        graphs: planned
+            .iter()
+            .map(|w| materialise(&seqs, w, ds.schema.temporal_relation))
+            .collect(),
+        labels: planned.iter().map(|w| w.label).collect(),
+    };
+    let evaluations = models
+        .iter()
+        .map(|m| manigraph_model::evaluate::evaluate(&m.net, &set, &m.manifest.schema, 64))
+        .collect();
+    let evaluation =
+        manigraph_model::evaluate::ensemble(evaluations, &ds.schema).expect("same windows");
+    let report: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("test.json")).expect("test.json"))
+            .expect("json");
+    let accuracy = evaluation.classification.expect("action head").accuracy;
+    let recorded = report["accuracy"].as_f64().expect("accuracy");
+    assert!(
+        (accuracy - recorded).abs() < 1e-6,
+        "{accuracy} now, {recorded} in test.json"
+    );
+}
+
+#[test]
+fn an_ensemble_with_a_missing_or_mismatched_member_is_refused_naming_it() {
+    let tmp = tempfile::tempdir().expect("tempdir");
+    let models = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../models");
+    let write = |members: &[String]| {
+        let json = serde_json::json!({
+            "format": "manigraph-ensemble/1",
+            "model_id": "test",
+            "chosen_by": "a test",
+            "members": members,
+        });
+        std::fs::write(tmp.path().join("ensemble.json"), json.to_string()).expect("write");
+    };
+    let member = |name: &str| models.join(name).display().to_string();
+    write(&[member("maniac-ours-action-w4"), "no-such-model".to_owned()]);
+    let e = manigraph_model::manifest::load_models(tmp.path())
+        .err()
+        .expect("missing member");
+    assert!(e.to_string().contains("no-such-model"), "{e}");
+    write(&[
+        member("maniac-ours-action-w4"),
+        member("maniac-ours-action-w2"),
+    ]);
+    let e = manigraph_model::manifest::load_models(tmp.path())
+        .err()
+        .expect("other window");
+    assert!(e.to_string().contains("maniac-ours-action-w2"), "{e}");
+    assert!(e.to_string().contains("ensemble.json"), "{e}");
+    write(&[
+        member("maniac-ours-action-w4"),
+        member("maniac-ours-action-steps-w4"),
+    ]);
+    let (_, loaded) = manigraph_model::manifest::load_models(tmp.path()).expect("absolute members");
+    assert_eq!(loaded.len(), 2);
+}

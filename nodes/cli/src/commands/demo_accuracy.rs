@@ -14,7 +14,7 @@ use anyhow::{Context as _, bail};
 use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
 use manigraph_gnn_predictor::{Predictor, PredictorConfig};
-use manigraph_model::manifest::TrainedModel;
+use manigraph_model::manifest::load_models;
 use manigraph_model::metrics::{ClassificationReport, top_k};
 use manigraph_model::plot;
 use manigraph_msgs::{HandDetection, Header, Image, SceneGraph as SceneGraphMsg, Time};
@@ -35,9 +35,10 @@ use serde::{Deserialize, Serialize};
 
 #[derive(Debug, Args)]
 pub struct DemoAccuracyArgs {
-    /// Trained MANIAC model folder (manifest.json + weights).
-    #[arg(long, default_value = "models/maniac-ours-action-w4")]
-    pub model: PathBuf,
+    /// Trained MANIAC model folder (manifest.json + weights). Given more than once: the
+    /// models' mean probabilities per window (a seed ensemble; same window and labels).
+    #[arg(long, default_value = "models/maniac-ours-action-w4", num_args = 1)]
+    pub model: Vec<PathBuf>,
     /// The scene_graph_builder node's YAML (its `builder:` section is used).
     #[arg(long, default_value = "launch_scripts/config/builder_synthetic.yaml")]
     pub builder_config: PathBuf,
@@ -204,6 +205,8 @@ fn majority(predictions: &[String]) -> Option<String> {
 }
 
 struct Scored {
+    /// What the predictor published as its model id.
+    model_id: String,
     outcome: DemoOutcome,
     /// (true label id, probabilities) of every window.
     windows: Vec<(usize, Vec<f32>)>,
@@ -386,21 +389,26 @@ fn build_demo(
     })
 }
 
-/// Runs one demonstration's keyframe graphs through a predictor of the model in `model`
-/// and scores every published window.
-fn score_demo(model: &Path, demo: &DemoGraphs) -> anyhow::Result<Scored> {
-    // One model per demonstration: the predictor owns it (and a tch model is not Clone).
-    let model_path = model;
-    let model = TrainedModel::load(model_path)
-        .with_context(|| format!("loading the model {}", model_path.display()))?;
-    let label_id = model
-        .manifest
-        .labels
+/// Runs one demonstration's keyframe graphs through a predictor of the models in `models`
+/// (each a model or an ensemble folder; together, their mean probabilities) and scores
+/// every published window.
+fn score_demo(models: &[PathBuf], demo: &DemoGraphs) -> anyhow::Result<Scored> {
+    let mut loaded = Vec::new();
+    let mut ids = Vec::new();
+    for path in models {
+        // Loaded per demonstration: the predictor owns its models (a tch model is not Clone).
+        let (id, members) =
+            load_models(path).with_context(|| format!("loading the model {}", path.display()))?;
+        ids.push(id);
+        loaded.extend(members);
+    }
+    let mut predictor = Predictor::ensemble(&PredictorConfig::default(), ids.join("+"), loaded)
+        .map_err(|e| anyhow::anyhow!("{}: {e}", models_description(models)))?;
+    let labels = predictor.labels().to_vec();
+    let label_id = labels
         .iter()
         .position(|l| *l == demo.action)
-        .with_context(|| format!("the model has no label {:?}", demo.action))?;
-    let mut predictor = Predictor::new(&PredictorConfig::default(), model)
-        .map_err(|e| anyhow::anyhow!("{}: {e}", model_path.display()))?;
+        .with_context(|| format!("the models have no label {:?}", demo.action))?;
     let (mut predictions, mut windows) = (Vec::new(), Vec::new());
     for graph in &demo.keyframes {
         if let Some(prediction) = predictor
@@ -412,6 +420,7 @@ fn score_demo(model: &Path, demo: &DemoGraphs) -> anyhow::Result<Scored> {
         }
     }
     Ok(Scored {
+        model_id: predictor.model_id().to_owned(),
         outcome: DemoOutcome {
             recording_id: demo.recording_id.clone(),
             action: demo.action.clone(),
@@ -432,6 +441,14 @@ struct PerAction {
     window_accuracy: f64,
     demonstrations: usize,
     demonstration_accuracy: f64,
+}
+
+fn models_description(models: &[PathBuf]) -> String {
+    models
+        .iter()
+        .map(|m| m.display().to_string())
+        .collect::<Vec<_>>()
+        .join(" + ")
 }
 
 /// Every demonstration of `args` (its seeds, detections and builder) as keyframe graphs.
@@ -485,8 +502,10 @@ pub fn run_demo_accuracy(args: &DemoAccuracyArgs) -> anyhow::Result<()> {
     if args.count == 0 || args.width == 0 || args.height == 0 || args.fps <= 0.0 {
         bail!("--count, --width, --height and --fps must be positive");
     }
-    let model = TrainedModel::load(&args.model)
-        .with_context(|| format!("loading the model {}", args.model.display()))?;
+    let first = args.model.first().context("--model: none given")?;
+    let (_, first_models) =
+        load_models(first).with_context(|| format!("loading the model {}", first.display()))?;
+    let model = &first_models[0];
     let graphs = match &args.graphs {
         Some(path) => GraphsFile::load(path)?,
         None => build_graphs(args, &model.manifest.schema)?,
@@ -567,7 +586,7 @@ pub fn run_demo_accuracy(args: &DemoAccuracyArgs) -> anyhow::Result<()> {
     if let Some(path) = &args.json {
         let json = serde_json::json!({
             "model": args.model,
-            "model_id": model.manifest.model_id,
+            "model_id": scored.first().map(|s| s.model_id.clone()),
             "builder_config": graphs.builder_config,
             "detections_config": graphs.detections_config,
             "detections_source": graphs.detections_source,

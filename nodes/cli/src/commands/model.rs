@@ -9,7 +9,6 @@ use clap::Args;
 use manigraph_model::config::{DatasetName, TrainConfig};
 use manigraph_model::data::{WindowSet, prepare};
 use manigraph_model::evaluate::{Evaluation, evaluate};
-use manigraph_model::manifest::TrainedModel;
 use manigraph_model::train::{train, validation_report, write_history};
 use serde_json::json;
 
@@ -63,8 +62,8 @@ pub enum SplitArg {
 
 #[derive(Debug, Args)]
 pub struct EvaluateArgs {
-    /// Model folder (manifest.json + weights); repeat it to score the average of several
-    /// models' probabilities (a seed ensemble of the same configuration).
+    /// Model folder (manifest.json + weights) or ensemble folder (ensemble.json); repeat it
+    /// to score the average of several models' probabilities (a seed ensemble).
     #[arg(long, required = true)]
     pub model: Vec<PathBuf>,
     #[arg(long)]
@@ -247,13 +246,13 @@ pub fn evaluation_json(
 }
 
 pub fn run_evaluate(args: &EvaluateArgs) -> Result<()> {
-    let models = args
-        .model
-        .iter()
-        .map(|dir| {
-            TrainedModel::load(dir).with_context(|| format!("loading the model {}", dir.display()))
-        })
-        .collect::<Result<Vec<_>>>()?;
+    // An ensemble folder (ensemble.json) stands for its members.
+    let mut models = Vec::new();
+    for dir in &args.model {
+        let (_, members) = manigraph_model::manifest::load_models(dir)
+            .with_context(|| format!("loading the model {}", dir.display()))?;
+        models.extend(members);
+    }
     let model = &models[0];
     for other in &models[1..] {
         if other.manifest.window != model.manifest.window
