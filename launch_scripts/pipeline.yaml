@@ -1,6 +1,6 @@
 description: "RealSense bag -> camera_driver -> dope_pose + hand_box (ONNX networks) -> sync_listener -> scene_graph_builder -> gnn_predictor -> /action_prediction"
 # Run from the repository root, inside the private network namespace:
-#   bash launch_scripts/pipeline.sh [bag:=FILE truth:=FILE recording:=ID dope_config:=FILE hand_config:=FILE]
+#   bash launch_scripts/pipeline.sh [bag:=FILE truth:=FILE recording:=ID dope_config:=FILE hand_config:=FILE predictor_config:=FILE]
 # Default: the built-in pushing demonstration, whose objects (a small box, a cup) have
 # trained DOPE-contract networks; the hand is found by the trained OpenPose-contract hand
 # network (hand_config:=launch_scripts/config/hand_box_mediapipe.yaml runs the real
@@ -15,6 +15,8 @@ arguments:
   dope_config: launch_scripts/config/dope_pose_synthetic.yaml
   hand_config: launch_scripts/config/hand_box_synthetic.yaml
   builder_config: launch_scripts/config/builder_synthetic.yaml
+  # The Table 12 model (an ensemble); launch_scripts/config/gnn_predictor.yaml runs one model.
+  predictor_config: launch_scripts/config/gnn_predictor_synthetic.yaml
   report: runs/pipeline_report.json
   # Matched subscribers camera_driver waits for (colour, depth, camera info): depth has one
   # fewer (2) with a dope_config whose depth refinement is off.
@@ -27,7 +29,7 @@ nodes:
     on_exit: shutdown_on_failure
   - name: gnn_predictor
     executable: gnn_predictor
-    args: [--config, launch_scripts/config/gnn_predictor.yaml]
+    args: [--config, $(var predictor_config)]
   - name: scene_graph_builder
     executable: scene_graph_builder
     args: [--config, $(var builder_config), --recording-id, $(var recording)]

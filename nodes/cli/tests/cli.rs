@@ -270,18 +270,22 @@ fn train_then_evaluate_writes_model_logs_metrics_and_plots() {
     assert!(tmp.path().join("test.confusion.png").exists());
 }
 
+/// A MANIAC training config `name` in `dir`: the dataset lines, then `rest`.
+fn maniac_config(dir: &Path, name: &str, rest: &str) -> std::path::PathBuf {
+    let config = dir.join(name);
+    let text = format!("dataset: maniac\nroot: {}\n{rest}", path(&maniac_dir()));
+    std::fs::write(&config, text).expect("config");
+    config
+}
+
 #[test]
 fn a_refit_trains_the_fixed_epochs_and_marks_validation_as_not_held_out() {
     let tmp = tempfile::tempdir().expect("tempdir");
-    let config = tmp.path().join("refit.yaml");
-    std::fs::write(
-        &config,
-        format!(
-            "dataset: maniac\nroot: {}\nwindow: 2\nepochs: 4\nbatch_size: 64\n",
-            path(&maniac_dir())
-        ),
-    )
-    .expect("config");
+    let config = maniac_config(
+        tmp.path(),
+        "refit.yaml",
+        "window: 2\nepochs: 4\nbatch_size: 64\n",
+    );
     let model = tmp.path().join("refit");
     let out = manigraph(&[
         "train",
@@ -322,15 +326,11 @@ fn a_refit_trains_the_fixed_epochs_and_marks_validation_as_not_held_out() {
 #[test]
 fn detection_noise_training_is_reproducible_and_changes_what_is_learned() {
     let tmp = tempfile::tempdir().expect("tempdir");
-    let config = tmp.path().join("noise.yaml");
-    std::fs::write(
-        &config,
-        format!(
-            "dataset: maniac\nroot: {}\nwindow: 2\nepochs: 2\nbatch_size: 64\n",
-            path(&maniac_dir())
-        ),
-    )
-    .expect("config");
+    let config = maniac_config(
+        tmp.path(),
+        "noise.yaml",
+        "window: 2\nepochs: 2\nbatch_size: 64\n",
+    );
     let train = |name: &str, noise: bool| -> Vec<serde_json::Value> {
         let dir = tmp.path().join(name);
         let mut args = vec!["train", "--config", path(&config), "--out", path(&dir)];

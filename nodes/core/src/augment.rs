@@ -198,6 +198,13 @@ mod tests {
             .collect()
     }
 
+    fn noise(drop_object: f64, flip_contact: f64) -> DetectionNoise {
+        DetectionNoise {
+            drop_object,
+            flip_contact,
+        }
+    }
+
     #[test]
     fn no_noise_leaves_the_window_as_it_is() {
         let schema = Schema::maniac().expect("schema");
@@ -210,11 +217,7 @@ mod tests {
     fn every_contact_flips_both_ways_and_temporal_edges_stay() {
         let schema = Schema::maniac().expect("schema");
         let w = window(&schema);
-        let noise = DetectionNoise {
-            flip_contact: 1.0,
-            drop_object: 0.0,
-        };
-        let out = noise.apply(&w, &schema, &mut || 0.5);
+        let out = noise(0.0, 1.0).apply(&w, &schema, &mut || 0.5);
         // Only hand-box touched after the flip, in both directions and both steps.
         let mut pairs = touching_pairs(&out, &schema);
         pairs.sort();
@@ -242,11 +245,7 @@ mod tests {
     fn dropped_objects_take_their_edges_and_hands_stay() {
         let schema = Schema::maniac().expect("schema");
         let w = window(&schema);
-        let noise = DetectionNoise {
-            drop_object: 1.0,
-            flip_contact: 0.0,
-        };
-        let out = noise.apply(&w, &schema, &mut || 0.0);
+        let out = noise(1.0, 0.0).apply(&w, &schema, &mut || 0.0);
         // Every object may go, but a hand never does and a step keeps a node: the hand.
         let instances: Vec<(&str, u32)> = out
             .objects
@@ -271,19 +270,22 @@ mod tests {
             "cup",
             schema.class_id("Cup").expect("class"),
         ));
-        let noise = DetectionNoise {
-            drop_object: 1.0,
-            flip_contact: 0.0,
-        };
-        assert_eq!(noise.apply(&g, &schema, &mut || 0.0).objects.len(), 1);
+        assert_eq!(
+            noise(1.0, 0.0)
+                .apply(&g, &schema, &mut || 0.0)
+                .objects
+                .len(),
+            1
+        );
     }
 
     #[test]
     fn probabilities_outside_zero_one_are_refused() {
-        let noise = DetectionNoise {
-            drop_object: 1.5,
-            flip_contact: 0.0,
-        };
-        assert!(noise.check().expect_err("1.5").contains("drop_object"));
+        assert!(
+            noise(1.5, 0.0)
+                .check()
+                .expect_err("1.5")
+                .contains("drop_object")
+        );
     }
 }

@@ -44,10 +44,7 @@ pub fn load_models(dir: &Path) -> Result<(String, Vec<TrainedModel>)> {
         path: path.clone(),
         message,
     };
-    let text = std::fs::read_to_string(&path).map_err(|e| ModelError::io(&path, e))?;
-    let mut de = serde_json::Deserializer::from_str(&text);
-    let ensemble: EnsembleManifest = serde_path_to_error::deserialize(&mut de)
-        .map_err(|e| bad(format!("at JSON path {}: {}", e.path(), e.inner())))?;
+    let ensemble: EnsembleManifest = read_json(&path)?;
     if ensemble.format != ENSEMBLE_FORMAT {
         return Err(bad(format!(
             "format {:?}, expected {ENSEMBLE_FORMAT:?}",
@@ -100,6 +97,16 @@ pub struct Manifest {
     pub weights_sha256: String,
 }
 
+/// A JSON file as `T`; a wrong field is an error naming the file and its JSON path.
+fn read_json<T: serde::de::DeserializeOwned>(path: &Path) -> Result<T> {
+    let text = std::fs::read_to_string(path).map_err(|e| ModelError::io(path, e))?;
+    let mut de = serde_json::Deserializer::from_str(&text);
+    serde_path_to_error::deserialize(&mut de).map_err(|e| ModelError::Manifest {
+        path: path.to_path_buf(),
+        message: format!("at JSON path {}: {}", e.path(), e.inner()),
+    })
+}
+
 /// A network with its weights and manifest.
 pub struct TrainedModel {
     pub vs: VarStore,
@@ -144,10 +151,7 @@ impl TrainedModel {
             path: path.clone(),
             message,
         };
-        let text = std::fs::read_to_string(&path).map_err(|e| ModelError::io(&path, e))?;
-        let mut de = serde_json::Deserializer::from_str(&text);
-        let manifest: Manifest = serde_path_to_error::deserialize(&mut de)
-            .map_err(|e| bad(format!("at JSON path {}: {}", e.path(), e.inner())))?;
+        let manifest: Manifest = read_json(&path)?;
         if manifest.format != MANIFEST_FORMAT {
             return Err(bad(format!(
                 "format {:?}, expected {MANIFEST_FORMAT:?}",

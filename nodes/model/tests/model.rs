@@ -596,11 +596,11 @@ fn plain_rust_inference_equals_tch_for_the_committed_models() {
     }
 }
 
-#[test]
-fn committed_decoder_models_reproduce_their_test_reports() {
+/// MANIAC and its labelled demo-bounded test windows of `window` keyframes.
+fn maniac_test_windows(window: usize) -> (ManiacDataset, manigraph_model::data::WindowSet) {
     let ds = ManiacDataset::load(&maniac_dir()).expect("MANIAC loads");
     let seqs = ds.sequences(Split::Test);
-    let planned = plan_windows(&seqs, 4, WindowMode::DemoBounded);
+    let planned = plan_windows(&seqs, window, WindowMode::DemoBounded);
     let set = manigraph_model::data::WindowSet {
         graphs: planned
             .iter()
@@ -608,6 +608,12 @@ fn committed_decoder_models_reproduce_their_test_reports() {
             .collect(),
         labels: planned.iter().map(|w| w.label).collect(),
     };
+    (ds, set)
+}
+
+#[test]
+fn committed_decoder_models_reproduce_their_test_reports() {
+    let (ds, set) = maniac_test_windows(4);
     for name in ["maniac-ours-e2e-counts-w4", "maniac-ours-e2e-histogram-w4"] {
         let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
             .join("../../models")
@@ -665,16 +671,7 @@ fn the_committed_ensemble_loads_its_members_and_reproduces_its_test_report() {
         .filter(|m| m.manifest.model.involved_through_hand)
         .count();
     assert_eq!(pruned, 3);
-    let ds = ManiacDataset::load(&maniac_dir()).expect("MANIAC loads");
-    let seqs = ds.sequences(Split::Test);
-    let planned = plan_windows(&seqs, 4, WindowMode::DemoBounded);
-    let set = manigraph_model::data::WindowSet {
-        graphs: planned
-            .iter()
-            .map(|w| materialise(&seqs, w, ds.schema.temporal_relation))
-            .collect(),
-        labels: planned.iter().map(|w| w.label).collect(),
-    };
+    let (ds, set) = maniac_test_windows(4);
     let evaluations = models
         .iter()
         .map(|m| manigraph_model::evaluate::evaluate(&m.net, &set, &m.manifest.schema, 64))
