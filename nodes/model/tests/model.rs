@@ -613,7 +613,7 @@ fn maniac_test_windows(window: usize) -> (ManiacDataset, manigraph_model::data::
 
 #[test]
 fn committed_decoder_models_reproduce_their_test_reports() {
-    let (ds, set) = maniac_test_windows(4);
+    let (_, set) = maniac_test_windows(4);
     for name in ["maniac-ours-e2e-counts-w4", "maniac-ours-e2e-histogram-w4"] {
         let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
             .join("../../models")
