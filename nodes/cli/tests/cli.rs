@@ -22,6 +22,27 @@ fn stdout_json(out: &Output) -> serde_json::Value {
     serde_json::from_slice(&out.stdout).expect("stdout is JSON")
 }
 
+/// Fails the test with the command's stderr unless it succeeded.
+fn assert_success(out: &Output) {
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+}
+
+/// The command's stderr; fails the test if the command succeeded.
+fn failure_stderr(out: &Output) -> String {
+    assert!(!out.status.success(), "the command should have failed");
+    String::from_utf8_lossy(&out.stderr).into_owned()
+}
+
+/// A JSON file the command wrote.
+fn json_file(file: &Path) -> serde_json::Value {
+    let text = std::fs::read_to_string(file).unwrap_or_else(|e| panic!("{}: {e}", file.display()));
+    serde_json::from_str(&text).unwrap_or_else(|e| panic!("{}: {e}", file.display()))
+}
+
 fn path(p: &Path) -> &str {
     p.to_str().expect("utf-8 path")
 }
@@ -136,21 +157,11 @@ fn export_writes_node_link_files_and_an_index() {
         "--out",
         path(&out_dir),
     ]);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let index: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(out_dir.join("index.json")).expect("index"))
-            .expect("json");
+    assert_success(&out);
+    let index = json_file(&out_dir.join("index.json"));
     let graphs = index["graphs"].as_array().expect("list");
     assert_eq!(graphs.len(), 339);
-    let first: serde_json::Value = serde_json::from_str(
-        &std::fs::read_to_string(out_dir.join(graphs[0]["file"].as_str().expect("file")))
-            .expect("graph"),
-    )
-    .expect("json");
+    let first = json_file(&out_dir.join(graphs[0]["file"].as_str().expect("file")));
     assert_eq!(first["directed"], true);
     assert_eq!(first["graph"]["frames"].as_array().map(Vec::len), Some(2));
 }
@@ -165,8 +176,7 @@ fn bad_input_gives_a_clear_error_and_exit_code() {
         "--root",
         "/nonexistent/maniac",
     ]);
-    assert!(!out.status.success());
-    let err = String::from_utf8_lossy(&out.stderr);
+    let err = failure_stderr(&out);
     assert!(
         err.contains("error: loading MANIAC: /nonexistent/maniac"),
         "{err}"
@@ -200,11 +210,7 @@ fn train_then_evaluate_writes_model_logs_metrics_and_plots() {
     .expect("config");
     let model = tmp.path().join("model");
     let out = manigraph(&["train", "--config", path(&config), "--out", path(&model)]);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    assert_success(&out);
     for file in [
         "manifest.json",
         "weights.safetensors",
@@ -215,10 +221,7 @@ fn train_then_evaluate_writes_model_logs_metrics_and_plots() {
     ] {
         assert!(model.join(file).exists(), "missing {file}");
     }
-    let manifest: serde_json::Value = serde_json::from_str(
-        &std::fs::read_to_string(model.join("manifest.json")).expect("manifest"),
-    )
-    .expect("json");
+    let manifest = json_file(&model.join("manifest.json"));
     assert_eq!(manifest["window"], 2);
     assert_eq!(manifest["labels"].as_array().map(Vec::len), Some(8));
     assert_eq!(manifest["weights_sha256"].as_str().map(str::len), Some(64));
@@ -237,13 +240,8 @@ fn train_then_evaluate_writes_model_logs_metrics_and_plots() {
         "--json",
         path(&report),
     ]);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let v: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(&report).expect("report")).expect("json");
+    assert_success(&out);
+    let v: serde_json::Value = json_file(&report);
     assert_eq!(v["n_samples"], 339);
     for key in ["accuracy", "top3_accuracy"] {
         assert!(
@@ -297,15 +295,8 @@ fn a_refit_trains_the_fixed_epochs_and_marks_validation_as_not_held_out() {
         "--fixed-epochs",
         "2",
     ]);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let report: serde_json::Value = serde_json::from_str(
-        &std::fs::read_to_string(model.join("validation.json")).expect("validation.json"),
-    )
-    .expect("json");
+    assert_success(&out);
+    let report = json_file(&model.join("validation.json"));
     assert_eq!(report["best_epoch"], 2, "the last epoch is kept");
     assert_eq!(report["epochs_run"], 2);
     assert_eq!(report["validation"]["held_out"], false);
@@ -318,8 +309,7 @@ fn a_refit_trains_the_fixed_epochs_and_marks_validation_as_not_held_out() {
         path(&tmp.path().join("refused")),
         "--train-on-validation",
     ]);
-    assert!(!out.status.success());
-    let err = String::from_utf8_lossy(&out.stderr);
+    let err = failure_stderr(&out);
     assert!(err.contains("fixed_epochs"), "{err}");
 }
 
@@ -343,15 +333,8 @@ fn detection_noise_training_is_reproducible_and_changes_what_is_learned() {
             ]);
         }
         let out = manigraph(&args);
-        assert!(
-            out.status.success(),
-            "{}",
-            String::from_utf8_lossy(&out.stderr)
-        );
-        let log: serde_json::Value = serde_json::from_str(
-            &std::fs::read_to_string(dir.join("training_log.json")).expect("log"),
-        )
-        .expect("json");
+        assert_success(&out);
+        let log = json_file(&dir.join("training_log.json"));
         // Seconds differ between runs; the losses and scores must not.
         log.as_array()
             .expect("epochs")
@@ -388,8 +371,7 @@ fn a_config_with_an_unknown_key_is_refused_naming_the_file() {
         "--out",
         path(&tmp.path().join("m")),
     ]);
-    assert!(!out.status.success());
-    let err = String::from_utf8_lossy(&out.stderr);
+    let err = failure_stderr(&out);
     assert!(err.contains("typo.yaml") && err.contains("windw"), "{err}");
 }
 
@@ -418,13 +400,8 @@ fn evaluate_demos_scores_every_action_with_the_committed_model() {
         "--confusion-png",
         path(&png),
     ]);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let report: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(&json).expect("json")).expect("JSON");
+    assert_success(&out);
+    let report: serde_json::Value = json_file(&json);
     let demos = report["demonstrations"].as_array().expect("demonstrations");
     assert_eq!(
         demos.len(),
@@ -468,11 +445,7 @@ fn evaluate_demos_replays_saved_graphs_with_the_same_predictions() {
     args.extend(common);
     args.extend(["--save-graphs", path(&graphs), "--json", path(&built)]);
     let out = manigraph(&args);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    assert_success(&out);
     let out = manigraph(&[
         "evaluate-demos",
         "--model",
@@ -482,15 +455,8 @@ fn evaluate_demos_replays_saved_graphs_with_the_same_predictions() {
         "--json",
         path(&replayed),
     ]);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let read = |p: &std::path::Path| -> serde_json::Value {
-        serde_json::from_str(&std::fs::read_to_string(p).expect("json")).expect("JSON")
-    };
-    let (built, replayed) = (read(&built), read(&replayed));
+    assert_success(&out);
+    let (built, replayed) = (json_file(&built), json_file(&replayed));
     assert_eq!(built["demonstrations"], replayed["demonstrations"]);
     assert_eq!(built["accuracy"], replayed["accuracy"]);
     assert_eq!(built["seeds"], replayed["seeds"]);
@@ -507,11 +473,7 @@ fn evaluate_demos_replays_saved_graphs_with_the_same_predictions() {
         "--graphs",
         path(&graphs),
     ]);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    assert_success(&out);
     // A seed ensemble: the mean of two models' probabilities per window; mixed windows
     // cannot be averaged window by window.
     let ensemble = dir.path().join("ensemble.json");
@@ -526,12 +488,11 @@ fn evaluate_demos_replays_saved_graphs_with_the_same_predictions() {
         "--json",
         path(&ensemble),
     ]);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
+    assert_success(&out);
+    assert_eq!(
+        json_file(&ensemble)["model"].as_array().map(Vec::len),
+        Some(2)
     );
-    assert_eq!(read(&ensemble)["model"].as_array().map(Vec::len), Some(2));
     let out = manigraph(&[
         "evaluate-demos",
         "--model",
@@ -541,8 +502,7 @@ fn evaluate_demos_replays_saved_graphs_with_the_same_predictions() {
         "--graphs",
         path(&graphs),
     ]);
-    assert!(!out.status.success());
-    let stderr = String::from_utf8_lossy(&out.stderr);
+    let stderr = failure_stderr(&out);
     assert!(
         stderr.contains("differs from the first in window"),
         "{stderr}"
@@ -562,8 +522,7 @@ fn evaluate_demos_replays_saved_graphs_with_the_same_predictions() {
     let bad = dir.path().join("not_graphs.json");
     std::fs::write(&bad, "{\"demonstrations\": 3}").expect("write");
     let out = manigraph(&["evaluate-demos", "--model", &model, "--graphs", path(&bad)]);
-    assert!(!out.status.success());
-    let stderr = String::from_utf8_lossy(&out.stderr);
+    let stderr = failure_stderr(&out);
     assert!(stderr.contains("not_graphs.json"), "{stderr}");
 }
 
@@ -581,8 +540,7 @@ fn evaluate_demos_refuses_an_unknown_builder_key_naming_the_file() {
         "--count",
         "1",
     ]);
-    assert!(!out.status.success());
-    let stderr = String::from_utf8_lossy(&out.stderr);
+    let stderr = failure_stderr(&out);
     assert!(
         stderr.contains("builder.yaml") && stderr.contains("touching_margin"),
         "{stderr}"

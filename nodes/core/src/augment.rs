@@ -165,21 +165,22 @@ impl DetectionNoise {
 mod tests {
     use super::*;
     use crate::graph::SceneObject;
+    use crate::test_support::maniac_scene;
     use crate::window::concat_window;
 
     /// Hand, cup and box in two steps: the hand holds the cup, the cup stands on the box.
     fn window(schema: &Schema) -> SceneGraph {
-        let class = |name: &str| schema.class_id(name).expect("class");
-        let touching = schema.relation_id("touching").expect("touching");
-        let none = schema.relation_id("noconnection").expect("noconnection");
         let step = |frame| {
-            let mut g = SceneGraph::new("demo", frame);
-            for (instance, name) in [("hand", "Hand"), ("cup", "Cup"), ("box", "Box")] {
-                g.objects.push(SceneObject::new(instance, class(name)));
-            }
-            g.add_symmetric_relation(0, 1, RelationSet::single(touching));
-            g.add_symmetric_relation(1, 2, RelationSet::single(touching));
-            g.add_symmetric_relation(0, 2, RelationSet::single(none));
+            let mut g = maniac_scene(
+                schema,
+                &[("hand", "Hand"), ("cup", "Cup"), ("box", "Box")],
+                &[
+                    (0, 1, "touching"),
+                    (1, 2, "touching"),
+                    (0, 2, "noconnection"),
+                ],
+            );
+            g.frames = vec![frame];
             g
         };
         let (a, b) = (step(1), step(2));

@@ -370,6 +370,7 @@ pub fn with_previous_relations(
 mod tests {
     use super::*;
     use crate::graph::{RelationSet, SceneObject};
+    use crate::test_support::maniac_scene;
 
     #[test]
     fn featurises_one_hot_nodes_and_multi_hot_edges() {
@@ -395,22 +396,21 @@ mod tests {
     #[test]
     fn hand_contacts_mark_the_objects_a_hand_touches() {
         let schema = Schema::maniac().expect("schema");
-        let class = |name: &str| schema.class_id(name).expect("class");
-        let touching = schema.relation_id("touching").expect("touching");
-        let none = schema.relation_id("noconnection").expect("noconnection");
-        let mut g = SceneGraph::new("d", 0);
-        for (instance, name) in [
-            ("hand", "Hand"),
-            ("cup", "Cup"),
-            ("box", "Box"),
-            ("bowl", "Bowl"),
-        ] {
-            g.objects.push(SceneObject::new(instance, class(name)));
-        }
         // The hand holds the cup, the cup stands on the box, the bowl is near the hand.
-        g.add_symmetric_relation(0, 1, RelationSet::single(touching));
-        g.add_symmetric_relation(1, 2, RelationSet::single(touching));
-        g.add_symmetric_relation(0, 3, RelationSet::single(none));
+        let g = maniac_scene(
+            &schema,
+            &[
+                ("hand", "Hand"),
+                ("cup", "Cup"),
+                ("box", "Box"),
+                ("bowl", "Bowl"),
+            ],
+            &[
+                (0, 1, "touching"),
+                (1, 2, "touching"),
+                (0, 3, "noconnection"),
+            ],
+        );
         assert_eq!(hand_contacts(&g, &schema), vec![false, true, false, false]);
         let t = featurize(&g, None, &schema);
         assert_eq!(t.hand_contact, vec![0.0, 1.0, 0.0, 0.0]);
@@ -432,23 +432,24 @@ mod tests {
         use crate::window::concat_window;
         let schema = Schema::maniac().expect("schema");
         let class = |name: &str| schema.class_id(name).expect("class");
-        let touching = schema.relation_id("touching").expect("touching");
         let none = schema.relation_id("noconnection").expect("noconnection");
         // Step 0: hand, cup, box, ball, nothing touches; step 1: the cup on the box.
         let step = |cup_on_box: bool| {
-            let mut g = SceneGraph::new("d", 0);
-            for (instance, name) in [
-                ("hand", "Hand"),
-                ("cup", "Cup"),
-                ("box", "Box"),
-                ("ball", "Ball"),
-            ] {
-                g.objects.push(SceneObject::new(instance, class(name)));
-            }
-            let cup_box = if cup_on_box { touching } else { none };
-            g.add_symmetric_relation(1, 2, RelationSet::single(cup_box));
-            g.add_symmetric_relation(2, 3, RelationSet::single(none));
-            g
+            let cup_box = if cup_on_box {
+                "touching"
+            } else {
+                "noconnection"
+            };
+            maniac_scene(
+                &schema,
+                &[
+                    ("hand", "Hand"),
+                    ("cup", "Cup"),
+                    ("box", "Box"),
+                    ("ball", "Ball"),
+                ],
+                &[(1, 2, cup_box), (2, 3, "noconnection")],
+            )
         };
         let (first, second) = (step(false), step(true));
         let window = concat_window(&[&first, &second], schema.temporal_relation);
@@ -484,22 +485,18 @@ mod tests {
     #[test]
     fn only_objects_a_contact_chain_joins_to_the_hand_stay() {
         let schema = Schema::maniac().expect("schema");
-        let class = |name: &str| schema.class_id(name).expect("class");
-        let touching = schema.relation_id("touching").expect("touching");
         // The hand holds the cup, the cup stands on the box; the apple lies on the plate.
-        let mut g = SceneGraph::new("d", 0);
-        for (instance, name) in [
-            ("hand", "Hand"),
-            ("cup", "Cup"),
-            ("box", "Box"),
-            ("apple", "Apple"),
-            ("plate", "Plate"),
-        ] {
-            g.objects.push(SceneObject::new(instance, class(name)));
-        }
-        g.add_symmetric_relation(0, 1, RelationSet::single(touching));
-        g.add_symmetric_relation(1, 2, RelationSet::single(touching));
-        g.add_symmetric_relation(3, 4, RelationSet::single(touching));
+        let g = maniac_scene(
+            &schema,
+            &[
+                ("hand", "Hand"),
+                ("cup", "Cup"),
+                ("box", "Box"),
+                ("apple", "Apple"),
+                ("plate", "Plate"),
+            ],
+            &[(0, 1, "touching"), (1, 2, "touching"), (3, 4, "touching")],
+        );
         let kept = hand_connected_objects(&g, &schema);
         let names: Vec<&str> = kept.objects.iter().map(|o| o.instance.as_str()).collect();
         assert_eq!(names, ["hand", "cup", "box"]);
@@ -512,7 +509,7 @@ mod tests {
         assert_eq!(involved_objects(&g, &schema).objects.len(), 5);
         // No hand: nothing to join to, the window as it is.
         let mut no_hand = g.clone();
-        no_hand.objects[0] = SceneObject::new("hand", class("Cup"));
+        no_hand.objects[0] = SceneObject::new("hand", schema.class_id("Cup").expect("class"));
         assert_eq!(hand_connected_objects(&no_hand, &schema), no_hand);
     }
 

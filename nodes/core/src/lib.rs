@@ -14,6 +14,8 @@ pub mod graph;
 pub mod nodelink;
 pub mod schema;
 pub mod settings;
+#[cfg(test)]
+mod test_support;
 pub mod vocab;
 pub mod window;
 
