@@ -527,6 +527,118 @@ fn evaluate_demos_replays_saved_graphs_with_the_same_predictions() {
 }
 
 #[test]
+fn evaluate_demos_rebuilds_saved_detections_with_any_builder_config() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let detections = dir.path().join("detections.json");
+    let live = dir.path().join("live.json");
+    let rebuilt = dir.path().join("rebuilt.json");
+    let model = repo_file("models/maniac-ours-action-w2");
+    let builder = repo_file("launch_scripts/config/builder_synthetic.yaml");
+    let out = manigraph(&[
+        "evaluate-demos",
+        "--model",
+        &model,
+        "--count",
+        "1",
+        "--builder-config",
+        &builder,
+        "--detections-config",
+        &repo_file("launch_scripts/config/ground_truth_detections.yaml"),
+        "--save-detections",
+        path(&detections),
+        "--json",
+        path(&live),
+    ]);
+    assert_success(&out);
+    // The same builder on the saved detections: the live run's graphs and predictions.
+    let out = manigraph(&[
+        "evaluate-demos",
+        "--model",
+        &model,
+        "--detections",
+        path(&detections),
+        "--builder-config",
+        &builder,
+        "--json",
+        path(&rebuilt),
+    ]);
+    assert_success(&out);
+    let live_report = json_file(&live);
+    let rebuilt_report = json_file(&rebuilt);
+    assert_eq!(
+        live_report["demonstrations"],
+        rebuilt_report["demonstrations"]
+    );
+    assert_eq!(live_report["seeds"], rebuilt_report["seeds"]);
+    // Another builder on the same detections: objects confirmed over 3 frames first, so
+    // every demonstration's first graph (its first frame) has no node yet.
+    let tracked_config = dir.path().join("tracked.yaml");
+    let text = std::fs::read_to_string(&builder).expect("builder config");
+    std::fs::write(
+        &tracked_config,
+        text.replace(
+            "builder:\n",
+            "builder:\n  object_tracks: {max_missed_frames: 5, min_consecutive_frames: 3}\n",
+        ),
+    )
+    .expect("write");
+    let tracked = dir.path().join("tracked.json");
+    let out = manigraph(&[
+        "evaluate-demos",
+        "--model",
+        &model,
+        "--detections",
+        path(&detections),
+        "--builder-config",
+        path(&tracked_config),
+        "--json",
+        path(&tracked),
+    ]);
+    assert_success(&out);
+    let first_graphs = |report: &serde_json::Value| -> Vec<String> {
+        report["demonstrations"]
+            .as_array()
+            .expect("demonstrations")
+            .iter()
+            .map(|d| {
+                d["keyframe_graphs"][0]
+                    .as_str()
+                    .unwrap_or_default()
+                    .to_owned()
+            })
+            .collect()
+    };
+    assert!(
+        first_graphs(&json_file(&tracked))
+            .iter()
+            .all(|g| g == " | ")
+    );
+    assert!(first_graphs(&live_report).iter().all(|g| g != " | "));
+    // Detections are replayed, not detected: the networks do not go with them.
+    let out = manigraph(&[
+        "evaluate-demos",
+        "--model",
+        &model,
+        "--detections",
+        path(&detections),
+        "--dope-config",
+        &repo_file("launch_scripts/config/dope_pose_synthetic.yaml"),
+    ]);
+    assert!(!out.status.success());
+    let out = manigraph(&[
+        "evaluate-demos",
+        "--model",
+        &model,
+        "--detections",
+        path(&live),
+        "--builder-config",
+        &builder,
+    ]);
+    let stderr = failure_stderr(&out);
+    assert!(stderr.contains("not a --save-detections file"), "{stderr}");
+}
+
+#[test]
 fn evaluate_demos_refuses_an_unknown_builder_key_naming_the_file() {
     let dir = tempfile::tempdir().expect("tempdir");
     let config = dir.path().join("builder.yaml");

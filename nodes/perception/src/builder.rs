@@ -19,6 +19,7 @@ use serde::{Deserialize, Serialize};
 use crate::geometry::{Intrinsics, OrientedBox};
 use crate::keyframes::{KeyframeDetector, RelationKey};
 use crate::relations::{BoxContact, HandObservation, box_contact, hand_near_box, hand_touches};
+use crate::tracks::{ObjectTracks, TrackConfig};
 
 /// Builder settings (YAML `builder:` section; unknown keys rejected).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -36,6 +37,9 @@ pub struct BuilderConfig {
     pub hand_contact_distance_m: f64,
     /// Frames a relation change must hold before it makes a keyframe.
     pub hold_frames: usize,
+    /// Objects kept through short misses and new ones confirmed first (see
+    /// [`crate::tracks`]); the default passes the detections through.
+    pub object_tracks: TrackConfig,
     /// Detector class -> vocabulary class (e.g. `sugar_box: Box`); classes already in the
     /// vocabulary pass unchanged.
     pub class_map: IndexMap<String, String>,
@@ -59,6 +63,7 @@ impl Default for BuilderConfig {
             hand_test: HandTest::Thesis,
             hand_contact_distance_m: 0.035,
             hold_frames: 5,
+            object_tracks: TrackConfig::default(),
             class_map: IndexMap::new(),
             hand_class: "Hand".into(),
             noconnection_edges: true,
@@ -120,11 +125,26 @@ struct HandShape {
     position: [f64; 3],
 }
 
+/// The vocabulary class of a detector class (through `class_map`, else as named).
+fn vocabulary_class(
+    config: &BuilderConfig,
+    schema: &Schema,
+    detector_class: &str,
+) -> Option<String> {
+    let name = config
+        .class_map
+        .get(detector_class)
+        .map_or(detector_class, String::as_str);
+    let id = schema.objects.resolve(name).ok()?;
+    schema.objects.name(id).ok().map(str::to_owned)
+}
+
 pub struct SceneGraphBuilder {
     config: BuilderConfig,
     schema: Schema,
     camera: Option<Intrinsics>,
     keyframes: KeyframeDetector,
+    tracks: ObjectTracks,
 }
 
 impl SceneGraphBuilder {
@@ -147,6 +167,7 @@ impl SceneGraphBuilder {
         Ok(Self {
             camera: config.camera,
             keyframes: KeyframeDetector::new(config.hold_frames),
+            tracks: ObjectTracks::new(config.object_tracks),
             config,
             schema,
         })
@@ -167,20 +188,28 @@ impl SceneGraphBuilder {
 
     /// The vocabulary class of a detector class.
     fn class_of(&self, detector_class: &str) -> Option<String> {
-        let name = self
-            .config
-            .class_map
-            .get(detector_class)
-            .map_or(detector_class, String::as_str);
-        let id = self.schema.objects.resolve(name).ok()?;
-        self.schema.objects.name(id).ok().map(str::to_owned)
+        vocabulary_class(&self.config, &self.schema, detector_class)
     }
 
     /// Builds the graph of one frame.
     pub fn process(&mut self, poses: &ObjectPoseArray, hand: Option<&HandDetection>) -> BuiltGraph {
         let mut warnings = Vec::new();
         let mut nodes: Vec<Node> = Vec::new();
-        for (i, object) in poses.objects.iter().enumerate() {
+        let tracked;
+        let detected = if self.config.object_tracks.is_active() {
+            // Only what would become a node is tracked; the rest passes through and is
+            // reported below.
+            let (config, schema) = (&self.config, &self.schema);
+            tracked = self.tracks.update(&poses.objects, |o| {
+                o.score >= config.min_score
+                    && vocabulary_class(config, schema, &o.class_name).is_some()
+                    && OrientedBox::from_pose(&o.pose, &o.dimensions).is_some()
+            });
+            tracked.as_slice()
+        } else {
+            poses.objects.as_slice()
+        };
+        for (i, object) in detected.iter().enumerate() {
             if object.score < self.config.min_score {
                 continue;
             }
@@ -442,6 +471,42 @@ mod tests {
                 .all(|r| r.relation_type == "touching")
         );
         assert!(b.process(&touching, None).graph.keyframe);
+    }
+
+    #[test]
+    fn object_tracks_keep_a_flickering_object_out_of_the_keyframes() {
+        let scene = |with_bowl: bool| {
+            let mut objects = vec![object("sugar_box", "a", [0.0, 0.0, 1.0], 0.1)];
+            if with_bowl {
+                objects.push(object("Bowl", "b", [0.3, 0.0, 1.0], 0.1));
+            }
+            objects
+        };
+        // The bowl missed for 3 frames in a row, twice.
+        let seen = [
+            true, true, false, false, false, true, true, false, false, false, true,
+        ];
+        let keyframes = |tracks: TrackConfig| {
+            let mut b = builder(1);
+            b.config.object_tracks = tracks;
+            b.tracks = ObjectTracks::new(tracks);
+            seen.iter()
+                .enumerate()
+                .filter(|(k, with_bowl)| {
+                    b.process(&frame(*k as i64, scene(**with_bowl)), None)
+                        .graph
+                        .keyframe
+                })
+                .count()
+        };
+        // Every change of the node set is a keyframe without tracks (hold 1) ...
+        assert_eq!(keyframes(TrackConfig::default()), 5);
+        // ... and none is with a 3-frame hold: the bowl never leaves the graph.
+        let hold = TrackConfig {
+            max_missed_frames: 3,
+            min_consecutive_frames: 1,
+        };
+        assert_eq!(keyframes(hold), 1);
     }
 
     /// What the predictor does with a built graph: every class and relation resolves.

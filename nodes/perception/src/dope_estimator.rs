@@ -64,6 +64,9 @@ pub struct DopeEstimatorConfig {
     /// more than this share of the smaller one's volume, the lower-scoring one is dropped.
     /// Unset: no suppression.
     pub max_overlap: Option<f64>,
+    /// The networks run on this many threads at once (each network on one ONNX Runtime
+    /// thread); the output is the same for any number.
+    pub network_threads: usize,
 }
 
 impl Default for DopeEstimatorConfig {
@@ -76,6 +79,7 @@ impl Default for DopeEstimatorConfig {
             depth_refinement: DepthRefineConfig::default(),
             min_score: 0.0,
             max_overlap: None,
+            network_threads: 1,
         }
     }
 }
@@ -313,102 +317,45 @@ impl DopeEstimator {
         camera: &Intrinsics,
         depth: Option<&DepthImage<'_>>,
     ) -> Result<ObjectPoseArray, DopeEstimatorError> {
-        let refine = self.config.depth_refinement.clone();
         let input = preprocess(image, self.config.input_height)?;
-        let mut objects = Vec::new();
-        for model in &mut self.models {
-            let class = model.class_name.clone();
-            let outputs = model
-                .network
-                .run(&input.shape, &input.values)
-                .map_err(|source| DopeEstimatorError::Network {
-                    class: class.clone(),
-                    source,
-                })?;
-            let find = |channels: usize, what: &'static str| {
-                outputs
-                    .iter()
-                    .find(|o| o.shape.len() == 4 && o.shape[1] == channels)
-                    .ok_or_else(|| DopeEstimatorError::MissingOutput {
-                        class: class.clone(),
-                        what,
-                        outputs: outputs
-                            .iter()
-                            .map(|o| format!("{} {:?}", o.name, o.shape))
-                            .collect(),
-                    })
-            };
-            let beliefs = find(9, "9-channel belief map")?;
-            let affinities = find(16, "16-channel affinity field")?;
-            let detections = detect_cuboids(
-                &maps_of(beliefs),
-                &maps_of(affinities),
-                &self.config.postprocess,
-            )
-            .map_err(|e| DopeEstimatorError::Maps {
-                class: class.clone(),
-                message: e.to_string(),
-            })?;
-            let mut k = 0;
-            for mut detection in detections {
-                if detection.score < self.config.min_score {
-                    continue;
-                }
-                // Undo the resize: network pixels -> image pixels.
-                for point in detection.points.iter_mut().flatten() {
-                    *point = [point[0] / input.scale, point[1] / input.scale];
-                }
-                let Some(pose) =
-                    solve_pose_robust(&detection, model.size_m, camera, &self.config.robust_pnp)
-                else {
-                    continue;
-                };
-                let mut found = OrientedBox {
-                    center: pose.translation,
-                    rotation: pose.quaternion(),
-                    size: model.size_m,
-                };
-                if let (true, Some(depth)) = (refine.enabled, depth) {
-                    if let Some(r) = refine_along_ray(&found, depth, camera, &refine) {
-                        found = r.refined;
-                    }
-                    if refine.fit_pose
-                        && let Some(fitted) = fit_to_depth(&found, depth, camera, &refine)
-                    {
-                        found = fitted;
-                    }
-                }
-                let q = found.rotation;
-                let [x, y, z] = found.center;
-                objects.push(ObjectPose {
-                    class_name: class.clone(),
-                    instance_id: format!("{class}_{k}"),
-                    pose: Pose {
-                        position: Point { x, y, z },
-                        orientation: Quaternion {
-                            x: q[0],
-                            y: q[1],
-                            z: q[2],
-                            w: q[3],
-                        },
-                    },
-                    dimensions: Vector3 {
-                        x: model.size_m[0],
-                        y: model.size_m[1],
-                        z: model.size_m[2],
-                    },
-                    projected_cuboid: detection
-                        .points
-                        .iter()
-                        .map(|p| {
-                            let [u, v] = p.unwrap_or([f64::NAN; 2]);
-                            Point { x: u, y: v, z: 0.0 }
+        let config = &self.config;
+        let threads = config.network_threads.clamp(1, self.models.len().max(1));
+        let per_model: Vec<Result<Vec<ObjectPose>, DopeEstimatorError>> = if threads == 1 {
+            self.models
+                .iter_mut()
+                .map(|model| detect_with(model, &input, config, camera, depth))
+                .collect()
+        } else {
+            // Each thread takes a contiguous share of the networks; results are joined in
+            // model order, so the output is that of one thread.
+            let share = self.models.len().div_ceil(threads);
+            std::thread::scope(|scope| {
+                let workers: Vec<_> = self
+                    .models
+                    .chunks_mut(share)
+                    .map(|models| {
+                        let input = &input;
+                        scope.spawn(move || {
+                            models
+                                .iter_mut()
+                                .map(|model| detect_with(model, input, config, camera, depth))
+                                .collect::<Vec<_>>()
                         })
-                        .collect(),
-                    score: detection.score,
-                });
-                k += 1;
-            }
+                    })
+                    .collect();
+                workers
+                    .into_iter()
+                    .flat_map(|worker| {
+                        worker
+                            .join()
+                            .unwrap_or_else(|panic| std::panic::resume_unwind(panic))
+                    })
+                    .collect()
+            })
+        };
+        let mut objects = Vec::new();
+        for found in per_model {
+            objects.extend(found?);
         }
         if let Some(max_overlap) = self.config.max_overlap {
             objects = suppress_overlaps(objects, max_overlap);
@@ -418,6 +365,106 @@ impl DopeEstimator {
             objects,
         })
     }
+}
+
+/// The objects one network finds in the pre-processed image (DOPE's post-processing,
+/// PnP, then the depth refinement when enabled).
+fn detect_with(
+    model: &mut LoadedModel,
+    input: &NetworkInput,
+    config: &DopeEstimatorConfig,
+    camera: &Intrinsics,
+    depth: Option<&DepthImage<'_>>,
+) -> Result<Vec<ObjectPose>, DopeEstimatorError> {
+    let mut objects = Vec::new();
+    let class = model.class_name.clone();
+    let outputs = model
+        .network
+        .run(&input.shape, &input.values)
+        .map_err(|source| DopeEstimatorError::Network {
+            class: class.clone(),
+            source,
+        })?;
+    let find = |channels: usize, what: &'static str| {
+        outputs
+            .iter()
+            .find(|o| o.shape.len() == 4 && o.shape[1] == channels)
+            .ok_or_else(|| DopeEstimatorError::MissingOutput {
+                class: class.clone(),
+                what,
+                outputs: outputs
+                    .iter()
+                    .map(|o| format!("{} {:?}", o.name, o.shape))
+                    .collect(),
+            })
+    };
+    let beliefs = find(9, "9-channel belief map")?;
+    let affinities = find(16, "16-channel affinity field")?;
+    let detections = detect_cuboids(&maps_of(beliefs), &maps_of(affinities), &config.postprocess)
+        .map_err(|e| DopeEstimatorError::Maps {
+        class: class.clone(),
+        message: e.to_string(),
+    })?;
+    let mut k = 0;
+    for mut detection in detections {
+        if detection.score < config.min_score {
+            continue;
+        }
+        // Undo the resize: network pixels -> image pixels.
+        for point in detection.points.iter_mut().flatten() {
+            *point = [point[0] / input.scale, point[1] / input.scale];
+        }
+        let Some(pose) = solve_pose_robust(&detection, model.size_m, camera, &config.robust_pnp)
+        else {
+            continue;
+        };
+        let mut found = OrientedBox {
+            center: pose.translation,
+            rotation: pose.quaternion(),
+            size: model.size_m,
+        };
+        if let (true, Some(depth)) = (config.depth_refinement.enabled, depth) {
+            if let Some(r) = refine_along_ray(&found, depth, camera, &config.depth_refinement) {
+                found = r.refined;
+            }
+            if config.depth_refinement.fit_pose
+                && let Some(fitted) = fit_to_depth(&found, depth, camera, &config.depth_refinement)
+            {
+                found = fitted;
+            }
+        }
+        let q = found.rotation;
+        let [x, y, z] = found.center;
+        objects.push(ObjectPose {
+            class_name: class.clone(),
+            instance_id: format!("{class}_{k}"),
+            pose: Pose {
+                position: Point { x, y, z },
+                orientation: Quaternion {
+                    x: q[0],
+                    y: q[1],
+                    z: q[2],
+                    w: q[3],
+                },
+            },
+            dimensions: Vector3 {
+                x: model.size_m[0],
+                y: model.size_m[1],
+                z: model.size_m[2],
+            },
+            projected_cuboid: detection
+                .points
+                .iter()
+                .map(|p| {
+                    let [u, v] = p.unwrap_or([f64::NAN; 2]);
+                    Point { x: u, y: v, z: 0.0 }
+                })
+                .collect(),
+            score: detection.score,
+        });
+        k += 1;
+    }
+    Ok(objects)
 }
 
 fn maps_of(output: &crate::onnx::Output) -> Maps<'_> {

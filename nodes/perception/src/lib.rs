@@ -15,3 +15,4 @@ pub mod markers;
 pub mod onnx;
 pub mod relations;
 pub mod sync;
+pub mod tracks;

@@ -217,3 +217,72 @@ fn every_shipped_dope_pose_config_loads_its_committed_networks() {
     }
     assert!(checked >= 2, "{checked} dope_pose configs");
 }
+
+/// `network_threads` changes how the networks are scheduled, never what they find: five
+/// networks, each drawing another object, give the same poses in the same order on one,
+/// two and five threads.
+#[test]
+fn networks_on_several_threads_find_what_one_thread_finds() {
+    let camera = Intrinsics {
+        fx: 520.0,
+        fy: 520.0,
+        cx: 320.0,
+        cy: 200.0,
+    };
+    let (h, w) = (50usize, 80usize);
+    let dir = tempfile::tempdir().expect("tempdir");
+    let models: Vec<DopeModelSpec> = YCB_DIMENSIONS_CM[..5]
+        .iter()
+        .enumerate()
+        .map(|(k, (class, size_cm))| {
+            let truth = OrientedBox {
+                center: [
+                    -0.12 + 0.06 * k as f64,
+                    0.01 * k as f64,
+                    0.6 + 0.05 * k as f64,
+                ],
+                rotation: [0.0, 0.0, 0.0, 1.0],
+                size: size_cm.map(|d| d / 100.0),
+            };
+            let (beliefs, affinities) =
+                render_maps(&[truth], &camera, h, w, &DopeConfig::default());
+            let network = dir.path().join(format!("{class}.onnx"));
+            constant_dope_network(&network, beliefs, affinities, h as i64, w as i64);
+            DopeModelSpec {
+                class_name: (*class).into(),
+                network,
+                dimensions_cm: None,
+            }
+        })
+        .collect();
+    let runtime = OnnxRuntime::load(&runtime_library()).expect("ONNX Runtime");
+    let image = Image {
+        header: Header::default(),
+        height: 400,
+        width: 640,
+        encoding: "rgb8".into(),
+        is_bigendian: 0,
+        step: 640 * 3,
+        data: vec![128; 640 * 400 * 3],
+    };
+    let find = |threads: usize| {
+        let config = DopeEstimatorConfig {
+            models: models.clone(),
+            network_threads: threads,
+            ..DopeEstimatorConfig::default()
+        };
+        let mut estimator = DopeEstimator::new(config, &runtime).expect("estimator");
+        estimator.process(&image, &camera).expect("runs")
+    };
+    let one = find(1);
+    let classes: Vec<&str> = one.objects.iter().map(|o| o.class_name.as_str()).collect();
+    assert_eq!(
+        classes,
+        YCB_DIMENSIONS_CM[..5]
+            .iter()
+            .map(|(c, _)| *c)
+            .collect::<Vec<_>>()
+    );
+    assert_eq!(find(2), one);
+    assert_eq!(find(5), one);
+}

@@ -33,6 +33,10 @@ use rayon::prelude::*;
 use serde::de::DeserializeOwned;
 use serde::{Deserialize, Serialize};
 
+use super::demo_files::{
+    DemoDetections, DemoGraphs, DetectionsFile, FrameDetections, GraphsFile, SavedRun,
+};
+
 #[derive(Debug, Args)]
 pub struct DemoAccuracyArgs {
     /// Trained MANIAC model folder (manifest.json + weights). Given more than once: the
@@ -87,53 +91,17 @@ pub struct DemoAccuracyArgs {
     /// perception (minutes per demonstration with networks) runs once, and any number of
     /// models are compared on the very same graphs in seconds. The seeds, the detections
     /// and the builder are the file's.
-    #[arg(long, conflicts_with_all = ["hand_config", "dope_config"])]
+    #[arg(long, conflicts_with_all = ["hand_config", "dope_config", "detections"])]
     pub graphs: Option<PathBuf>,
-}
-
-/// One demonstration's keyframe scene graphs, as the builder published them.
-#[derive(Debug, Clone, Serialize, Deserialize)]
-struct DemoGraphs {
-    recording_id: String,
-    action: String,
-    seed: u64,
-    keyframes: Vec<SceneGraphMsg>,
-}
-
-/// A `--save-graphs` file: the graphs and what they were built from.
-#[derive(Debug, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-struct GraphsFile {
-    /// Version of this layout, checked on load.
-    format: u32,
-    detections_source: String,
-    builder_config: PathBuf,
-    detections_config: PathBuf,
-    /// First and last seed of the demonstrations.
-    seeds: [u64; 2],
-    demonstrations: Vec<DemoGraphs>,
-}
-
-const GRAPHS_FILE_FORMAT: u32 = 1;
-
-impl GraphsFile {
-    fn load(path: &Path) -> anyhow::Result<Self> {
-        let text =
-            std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
-        let file: Self = serde_json::from_str(&text)
-            .with_context(|| format!("{}: not a --save-graphs file", path.display()))?;
-        if file.format != GRAPHS_FILE_FORMAT {
-            bail!(
-                "{}: graphs file format {} (this build reads {GRAPHS_FILE_FORMAT})",
-                path.display(),
-                file.format
-            );
-        }
-        if file.demonstrations.is_empty() {
-            bail!("{}: no demonstrations", path.display());
-        }
-        Ok(file)
-    }
+    /// Also write every frame's detections (what the builder node receives) to this JSON
+    /// file, for `--detections`.
+    #[arg(long, conflicts_with_all = ["graphs", "detections"])]
+    pub save_detections: Option<PathBuf>,
+    /// Build the graphs from the detections of a `--save-detections` file with
+    /// `--builder-config`, instead of detecting: builder settings are compared on the very
+    /// same detections in seconds. The seeds and the detections are the file's.
+    #[arg(long, conflicts_with_all = ["hand_config", "dope_config"])]
+    pub detections: Option<PathBuf>,
 }
 
 /// One demonstration's outcome.
@@ -283,22 +251,20 @@ impl HandNetwork {
     }
 }
 
-/// Builds one demonstration's keyframe scene graphs: detections (ground truth, or the
-/// networks of `--hand-config` / `--dope-config` on the rendered frames) -> builder.
-fn build_demo(
+/// Every frame's detections of one demonstration: ground truth, or the networks of
+/// `--hand-config` / `--dope-config` on the rendered frames.
+fn detect_demo(
     args: &DemoAccuracyArgs,
     action: &str,
     seed: u64,
-    builder_config: &BuilderConfig,
+    touching_margin_m: f64,
     noise: &NoiseConfig,
-    schema: &manigraph_core::schema::Schema,
     runtime: Option<&OnnxRuntime>,
-) -> anyhow::Result<DemoGraphs> {
+) -> anyhow::Result<DemoDetections> {
     let camera = Camera::default_for(args.width, args.height);
     let demo = demonstration(action, seed, camera, args.fps)
         .with_context(|| format!("no script for action {action:?}"))?;
-    let margin = builder_config.touching_margin_m;
-    let mut truth = DemoTruth::new(&demo, margin);
+    let mut truth = DemoTruth::new(&demo, touching_margin_m);
     // Pixels are needed only for the occlusion counts; without a visibility threshold every
     // entity counts as seen (the hand still leaves the view: its image box is empty then).
     let unrendered = RenderedFrame {
@@ -311,18 +277,13 @@ fn build_demo(
     truth.frames = (0..demo.frame_count())
         .map(|i| {
             if noise.min_visible_pixels == 0 {
-                frame_truth(&demo, i, &unrendered, margin)
+                frame_truth(&demo, i, &unrendered, touching_margin_m)
             } else {
                 let rendered = render_frame(&demo.camera, &demo.entities, &demo.state(i));
-                frame_truth(&demo, i, &rendered, margin)
+                frame_truth(&demo, i, &rendered, touching_margin_m)
             }
         })
         .collect();
-    let mut config = builder_config.clone();
-    config.recording_id = demo.recording_id.clone();
-    config.camera = Some(demo.camera.intrinsics());
-    let mut builder = SceneGraphBuilder::new(config, schema.clone())
-        .with_context(|| format!("{}: builder config", args.builder_config.display()))?;
     let frames = truth.frames.clone();
     // Each demonstration its own noise stream, reproducible from its seed.
     let noise = NoiseConfig {
@@ -348,7 +309,7 @@ fn build_demo(
         }
         _ => None,
     };
-    let mut keyframes = Vec::new();
+    let mut detected = Vec::new();
     for frame in &frames {
         let stamp = Time::from_nanos(frame.stamp_ns);
         let Some(mut detections) = detector.process(&stamp, "camera_color_optical_frame")? else {
@@ -375,16 +336,45 @@ fn build_demo(
                 .retain(|o| !classes.contains(&o.class_name));
             detections.objects.objects.extend(found.objects);
         }
-        let built = builder.process(&detections.objects, Some(&detections.hand));
+        detected.push(FrameDetections {
+            objects: detections.objects,
+            hand: detections.hand,
+        });
+    }
+    Ok(DemoDetections {
+        recording_id: demo.recording_id,
+        action: action.into(),
+        seed,
+        camera: demo.camera.intrinsics(),
+        frames: detected,
+    })
+}
+
+/// One demonstration's keyframe scene graphs: its detections, frame by frame, through the
+/// builder.
+fn build_demo(
+    builder_config: &BuilderConfig,
+    builder_config_path: &Path,
+    schema: &manigraph_core::schema::Schema,
+    detections: &DemoDetections,
+) -> anyhow::Result<DemoGraphs> {
+    let mut config = builder_config.clone();
+    config.recording_id = detections.recording_id.clone();
+    config.camera = Some(detections.camera);
+    let mut builder = SceneGraphBuilder::new(config, schema.clone())
+        .with_context(|| format!("{}: builder config", builder_config_path.display()))?;
+    let mut keyframes = Vec::new();
+    for frame in &detections.frames {
+        let built = builder.process(&frame.objects, Some(&frame.hand));
         // The predictor reads keyframes only (its default), so they are all a replay needs.
         if built.graph.keyframe {
             keyframes.push(built.graph);
         }
     }
     Ok(DemoGraphs {
-        recording_id: demo.recording_id,
-        action: action.into(),
-        seed,
+        recording_id: detections.recording_id.clone(),
+        action: detections.action.clone(),
+        seed: detections.seed,
         keyframes,
     })
 }
@@ -451,12 +441,8 @@ fn models_description(models: &[PathBuf]) -> String {
         .join(" + ")
 }
 
-/// Every demonstration of `args` (its seeds, detections and builder) as keyframe graphs.
-fn build_graphs(
-    args: &DemoAccuracyArgs,
-    schema: &manigraph_core::schema::Schema,
-) -> anyhow::Result<GraphsFile> {
-    let builder_config: BuilderConfig = section(&args.builder_config, "builder")?;
+/// Every frame's detections of every demonstration of `args` (its seeds and detections).
+fn detect_all(args: &DemoAccuracyArgs, touching_margin_m: f64) -> anyhow::Result<DetectionsFile> {
     let noise: NoiseConfig = section(&args.detections_config, "detections")?;
     let runtime = if args.hand_config.is_some() || args.dope_config.is_some() {
         Some(OnnxRuntime::load(&runtime_library()).context("ONNX Runtime")?)
@@ -471,16 +457,15 @@ fn build_graphs(
         ProgressStyle::with_template("{bar:30} {pos}/{len} demonstrations ({elapsed})")
             .context("progress bar template")?,
     );
-    let demonstrations: Vec<DemoGraphs> = jobs
+    let demonstrations: Vec<DemoDetections> = jobs
         .par_iter()
         .map(|(action, seed)| {
-            let result = build_demo(
+            let result = detect_demo(
                 args,
                 action,
                 *seed,
-                &builder_config,
+                touching_margin_m,
                 &noise,
-                schema,
                 runtime.as_ref(),
             );
             progress.inc(1);
@@ -488,12 +473,43 @@ fn build_graphs(
         })
         .collect::<anyhow::Result<_>>()?;
     progress.finish_and_clear();
-    Ok(GraphsFile {
-        format: GRAPHS_FILE_FORMAT,
+    Ok(DetectionsFile {
+        format: DetectionsFile::FORMAT,
         detections_source: detections_source(args),
-        builder_config: args.builder_config.clone(),
         detections_config: args.detections_config.clone(),
         seeds: [args.seed, args.seed + args.count - 1],
+        demonstrations,
+    })
+}
+
+/// The keyframe graphs of every demonstration: `--graphs`, or the detections (detected
+/// now, or those of `--detections`) through the builder of `--builder-config`.
+fn demo_graphs(
+    args: &DemoAccuracyArgs,
+    schema: &manigraph_core::schema::Schema,
+) -> anyhow::Result<GraphsFile> {
+    if let Some(path) = &args.graphs {
+        return GraphsFile::load(path);
+    }
+    let builder_config: BuilderConfig = section(&args.builder_config, "builder")?;
+    let detections = match &args.detections {
+        Some(path) => DetectionsFile::load(path)?,
+        None => detect_all(args, builder_config.touching_margin_m)?,
+    };
+    if let Some(path) = &args.save_detections {
+        detections.save(path)?;
+    }
+    let demonstrations: Vec<DemoGraphs> = detections
+        .demonstrations
+        .par_iter()
+        .map(|demo| build_demo(&builder_config, &args.builder_config, schema, demo))
+        .collect::<anyhow::Result<_>>()?;
+    Ok(GraphsFile {
+        format: GraphsFile::FORMAT,
+        detections_source: detections.detections_source,
+        builder_config: args.builder_config.clone(),
+        detections_config: detections.detections_config,
+        seeds: detections.seeds,
         demonstrations,
     })
 }
@@ -506,13 +522,9 @@ pub fn run_demo_accuracy(args: &DemoAccuracyArgs) -> anyhow::Result<()> {
     let (_, first_models) =
         load_models(first).with_context(|| format!("loading the model {}", first.display()))?;
     let model = &first_models[0];
-    let graphs = match &args.graphs {
-        Some(path) => GraphsFile::load(path)?,
-        None => build_graphs(args, &model.manifest.schema)?,
-    };
+    let graphs = demo_graphs(args, &model.manifest.schema)?;
     if let Some(path) = &args.save_graphs {
-        std::fs::write(path, serde_json::to_string(&graphs)?)
-            .with_context(|| format!("writing {}", path.display()))?;
+        graphs.save(path)?;
     }
     let scored: Vec<Scored> = graphs
         .demonstrations
@@ -591,6 +603,7 @@ pub fn run_demo_accuracy(args: &DemoAccuracyArgs) -> anyhow::Result<()> {
             "detections_config": graphs.detections_config,
             "detections_source": graphs.detections_source,
             "graphs": args.graphs,
+            "detections": args.detections,
             "seeds": graphs.seeds,
             "accuracy": report.accuracy,
             "demonstration_accuracy": demonstration_accuracy,

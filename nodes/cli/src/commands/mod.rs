@@ -4,6 +4,7 @@ use clap::{Parser, Subcommand};
 
 pub mod dataset;
 pub mod demo_accuracy;
+pub mod demo_files;
 pub mod model;
 pub mod synth;
 pub mod vision;

@@ -1,0 +1,48 @@
+#!/usr/bin/env bash
+# Scores one model on saved demonstration detections (`evaluate-demos --save-detections`)
+# with the builder's object tracks at every setting given: the detections are those of one
+# perception run, so each setting costs seconds, not a run of the networks.
+#   usage: scripts/sweep_object_tracks.sh DETECTIONS_JSON MODEL_DIR OUT_DIR MISSED:CONSECUTIVE...
+#   e.g.   scripts/sweep_object_tracks.sh runs/detections/validation_networks.json \
+#            models/maniac-ours-ensemble-w4 runs/tracks 0:1 5:1 15:2
+# The base is launch_scripts/config/builder_synthetic.yaml (BUILDER_CONFIG overrides) with
+# `object_tracks` replaced. Writes OUT_DIR/tracks_<M>_<C>.{yaml,json} and prints the table.
+set -euo pipefail
+source "$(dirname "${BASH_SOURCE[0]}")/common.sh"
+cd "$REPO_ROOT"
+detections="$1"; model="$2"; out="$3"; shift 3
+[ "$#" -gt 0 ] || { echo "usage: $0 DETECTIONS_JSON MODEL_DIR OUT_DIR MISSED:CONSECUTIVE..." >&2; exit 2; }
+base="${BUILDER_CONFIG:-launch_scripts/config/builder_synthetic.yaml}"
+M="${MANIGRAPH_BIN:-./target/release/manigraph}"
+[ -x "$M" ] || bash scripts/setup.sh
+mkdir -p "$out"
+for setting in "$@"; do
+  missed="${setting%%:*}"; consecutive="${setting##*:}"
+  name="tracks_${missed}_${consecutive}"
+  # The base's own object_tracks line (if any) goes; the sweep's goes under `builder:`.
+  grep -v '^  object_tracks:' "$base" \
+    | sed "s/^builder:\$/builder:\n  object_tracks: {max_missed_frames: $missed, min_consecutive_frames: $consecutive}/" \
+    > "$out/$name.yaml"
+  grep -q "max_missed_frames: $missed," "$out/$name.yaml" \
+    || { echo "$base: no top-level 'builder:' line to put object_tracks under" >&2; exit 1; }
+  RUST_LOG=warn "$M" evaluate-demos --model "$model" --detections "$detections" \
+    --builder-config "$out/$name.yaml" --json "$out/$name.json" > "$out/$name.log" 2>&1 \
+    || { echo "$setting: failed, see $out/$name.log" >&2; exit 1; }
+done
+"$MANIGRAPH_PYTHON" - "$out" "$@" <<'PY'
+import json, pathlib, sys
+out = pathlib.Path(sys.argv[1])
+rows = []
+for setting in sys.argv[2:]:
+    missed, consecutive = setting.split(":")
+    report = json.loads((out / f"tracks_{missed}_{consecutive}.json").read_text())
+    per = {a["action"]: a["window_accuracy"] for a in report["per_action"]}
+    windows = report["windows"]["n_samples"]
+    rows.append((missed, consecutive, report["accuracy"], report["demonstration_accuracy"], windows, per))
+actions = list(rows[0][5])
+print("| max_missed_frames | min_consecutive_frames | per window | per demonstration | windows | " + " | ".join(actions) + " |")
+print("|---" * (5 + len(actions)) + "|")
+for missed, consecutive, acc, demo, windows, per in rows:
+    cells = " | ".join(f"{per[a]:.2f}" for a in actions)
+    print(f"| {missed} | {consecutive} | {acc:.3f} | {demo:.3f} | {windows} | {cells} |")
+PY
