@@ -2,8 +2,8 @@
 # Scores one model on saved demonstration detections (`evaluate-demos --save-detections`)
 # with the builder's object tracks at every setting given: the detections are those of one
 # perception run, so each setting costs seconds, not a run of the networks.
-#   usage: scripts/sweep_object_tracks.sh DETECTIONS_JSON MODEL_DIR OUT_DIR MISSED:CONSECUTIVE...
-#   e.g.   scripts/sweep_object_tracks.sh runs/detections/validation_networks.json \
+#   usage: scripts/sweep_object_tracks.sh DETECTIONS_FILE MODEL_DIR OUT_DIR MISSED:CONSECUTIVE...
+#   e.g.   scripts/sweep_object_tracks.sh runs/detections/validation_networks.cbor \
 #            models/maniac-ours-ensemble-w4 runs/tracks 0:1 5:1 15:2
 # The base is launch_scripts/config/builder_synthetic.yaml (BUILDER_CONFIG overrides) with
 # `object_tracks` replaced. Writes OUT_DIR/tracks_<M>_<C>.{yaml,json} and prints the table.
@@ -11,7 +11,7 @@ set -euo pipefail
 source "$(dirname "${BASH_SOURCE[0]}")/common.sh"
 cd "$REPO_ROOT"
 detections="$1"; model="$2"; out="$3"; shift 3
-[ "$#" -gt 0 ] || { echo "usage: $0 DETECTIONS_JSON MODEL_DIR OUT_DIR MISSED:CONSECUTIVE..." >&2; exit 2; }
+[ "$#" -gt 0 ] || { echo "usage: $0 DETECTIONS_FILE MODEL_DIR OUT_DIR MISSED:CONSECUTIVE..." >&2; exit 2; }
 base="${BUILDER_CONFIG:-launch_scripts/config/builder_synthetic.yaml}"
 M="${MANIGRAPH_BIN:-./target/release/manigraph}"
 [ -x "$M" ] || bash scripts/setup.sh

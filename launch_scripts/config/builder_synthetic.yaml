@@ -9,6 +9,10 @@ builder:
   hand_test: point_to_box
   hand_contact_distance_m: 0.035
   hold_frames: 5
+  # A network missing an object for one or two frames: the object stays at its last pose
+  # (chosen on the validation demonstrations with the networks in the loop, 0.928 per
+  # window against 0.906 without; longer holds and confirmation lost: docs/results.md).
+  object_tracks: {max_missed_frames: 2, min_consecutive_frames: 1}
   # The generator's object names -> MANIAC classes (the rest match case-insensitively).
   class_map:
     cleaver: Chopper

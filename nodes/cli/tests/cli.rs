@@ -573,7 +573,12 @@ fn evaluate_demos_rebuilds_saved_detections_with_any_builder_config() {
     // Another builder on the same detections: objects confirmed over 3 frames first, so
     // every demonstration's first graph (its first frame) has no node yet.
     let tracked_config = dir.path().join("tracked.yaml");
-    let text = std::fs::read_to_string(&builder).expect("builder config");
+    let text: String = std::fs::read_to_string(&builder)
+        .expect("builder config")
+        .lines()
+        .filter(|line| !line.starts_with("  object_tracks:"))
+        .map(|line| format!("{line}\n"))
+        .collect();
     std::fs::write(
         &tracked_config,
         text.replace(

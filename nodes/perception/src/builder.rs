@@ -37,6 +37,8 @@ pub struct BuilderConfig {
     pub hand_contact_distance_m: f64,
     /// Frames a relation change must hold before it makes a keyframe.
     pub hold_frames: usize,
+    /// Which relations' changes make keyframes (see [`KeyframeRelations`]).
+    pub keyframe_relations: KeyframeRelations,
     /// Objects kept through short misses and new ones confirmed first (see
     /// [`crate::tracks`]); the default passes the detections through.
     pub object_tracks: TrackConfig,
@@ -63,6 +65,7 @@ impl Default for BuilderConfig {
             hand_test: HandTest::Thesis,
             hand_contact_distance_m: 0.035,
             hold_frames: 5,
+            keyframe_relations: KeyframeRelations::All,
             object_tracks: TrackConfig::default(),
             class_map: IndexMap::new(),
             hand_class: "Hand".into(),
@@ -72,6 +75,19 @@ impl Default for BuilderConfig {
             camera: None,
         }
     }
+}
+
+/// The relations whose changes make keyframes.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum KeyframeRelations {
+    /// Every relation, `noconnection` included: an object appearing or leaving (a node
+    /// and its `noconnection` edges) is a change (the thesis's graphs).
+    All,
+    /// Only touching: an object that appears or leaves without touching anything, e.g. a
+    /// bystander a network finds in some frames only, is not an event (as in a SEC, whose
+    /// events are touching changes).
+    Touching,
 }
 
 /// Hand-object touching tests.
@@ -337,6 +353,9 @@ impl SceneGraphBuilder {
         if hand_without_camera {
             warnings.push("no camera intrinsics yet: hand-object relations not tested".into());
         }
+        if self.config.keyframe_relations == KeyframeRelations::Touching {
+            keys.retain(|(_, _, relation)| relation == "touching");
+        }
         let keyframe = self.keyframes.update(keys);
         let objects = nodes
             .into_iter()
@@ -507,6 +526,27 @@ mod tests {
             min_consecutive_frames: 1,
         };
         assert_eq!(keyframes(hold), 1);
+    }
+
+    #[test]
+    fn touching_keyframes_ignore_an_object_that_touches_nothing() {
+        let keyframes = |relations: KeyframeRelations| {
+            let mut b = builder(1);
+            b.config.keyframe_relations = relations;
+            let box_alone = vec![object("sugar_box", "a", [0.0, 0.0, 1.0], 0.1)];
+            let mut with_bowl = box_alone.clone();
+            with_bowl.push(object("Bowl", "b", [0.3, 0.0, 1.0], 0.1));
+            let mut bowl_touching = box_alone.clone();
+            bowl_touching.push(object("Bowl", "b", [0.105, 0.0, 1.0], 0.1));
+            [box_alone, with_bowl, bowl_touching]
+                .into_iter()
+                .enumerate()
+                .map(|(k, objects)| b.process(&frame(k as i64, objects), None).graph.keyframe)
+                .collect::<Vec<_>>()
+        };
+        assert_eq!(keyframes(KeyframeRelations::All), [true, true, true]);
+        // The bowl's arrival is no event; its touching the box is.
+        assert_eq!(keyframes(KeyframeRelations::Touching), [true, false, true]);
     }
 
     /// What the predictor does with a built graph: every class and relation resolves.

@@ -35,7 +35,7 @@ pub struct GraphsFile {
 }
 
 /// What the builder node receives for one frame.
-#[derive(Debug, Clone, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct FrameDetections {
     pub objects: ObjectPoseArray,
@@ -71,14 +71,20 @@ pub trait SavedRun: DeserializeOwned + Serialize {
     const FORMAT: u32;
     /// The option that writes it (for error messages).
     const WRITTEN_BY: &'static str;
+    /// CBOR instead of JSON: the file holds NaN (a keypoint or cuboid corner a network
+    /// did not find), which JSON cannot.
+    const BINARY: bool;
     fn format(&self) -> u32;
     fn demonstrations(&self) -> usize;
 
     fn load(path: &Path) -> anyhow::Result<Self> {
-        let text =
-            std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
-        let file: Self = serde_json::from_str(&text)
-            .with_context(|| format!("{}: not a {} file", path.display(), Self::WRITTEN_BY))?;
+        let bytes = std::fs::read(path).with_context(|| format!("reading {}", path.display()))?;
+        let not_one = || format!("{}: not a {} file", path.display(), Self::WRITTEN_BY);
+        let file: Self = if Self::BINARY {
+            ciborium::from_reader(bytes.as_slice()).with_context(not_one)?
+        } else {
+            serde_json::from_slice(&bytes).with_context(not_one)?
+        };
         if file.format() != Self::FORMAT {
             bail!(
                 "{}: {} file format {} (this build reads {})",
@@ -95,14 +101,21 @@ pub trait SavedRun: DeserializeOwned + Serialize {
     }
 
     fn save(&self, path: &Path) -> anyhow::Result<()> {
-        std::fs::write(path, serde_json::to_string(self)?)
-            .with_context(|| format!("writing {}", path.display()))
+        let bytes = if Self::BINARY {
+            let mut bytes = Vec::new();
+            ciborium::into_writer(self, &mut bytes)?;
+            bytes
+        } else {
+            serde_json::to_vec(self)?
+        };
+        std::fs::write(path, bytes).with_context(|| format!("writing {}", path.display()))
     }
 }
 
 impl SavedRun for GraphsFile {
     const FORMAT: u32 = 1;
     const WRITTEN_BY: &'static str = "--save-graphs";
+    const BINARY: bool = false;
     fn format(&self) -> u32 {
         self.format
     }
@@ -112,12 +125,66 @@ impl SavedRun for GraphsFile {
 }
 
 impl SavedRun for DetectionsFile {
-    const FORMAT: u32 = 1;
+    const FORMAT: u32 = 2;
     const WRITTEN_BY: &'static str = "--save-detections";
+    const BINARY: bool = true;
     fn format(&self) -> u32 {
         self.format
     }
     fn demonstrations(&self) -> usize {
         self.demonstrations.len()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use manigraph_msgs::{ObjectPose, Point};
+
+    #[test]
+    fn a_corner_the_network_did_not_find_survives_the_file() {
+        let point = |x: f64, y: f64| Point { x, y, z: 0.0 };
+        let file = DetectionsFile {
+            format: DetectionsFile::FORMAT,
+            detections_source: "test".into(),
+            detections_config: PathBuf::from("detections.yaml"),
+            seeds: [0, 0],
+            demonstrations: vec![DemoDetections {
+                recording_id: "r".into(),
+                action: "pushing".into(),
+                seed: 0,
+                camera: Intrinsics {
+                    fx: 600.0,
+                    fy: 600.0,
+                    cx: 320.0,
+                    cy: 240.0,
+                },
+                frames: vec![FrameDetections {
+                    objects: ObjectPoseArray {
+                        objects: vec![ObjectPose {
+                            class_name: "cup".into(),
+                            projected_cuboid: vec![point(10.0, 20.0), point(f64::NAN, 1.0)],
+                            ..ObjectPose::default()
+                        }],
+                        ..ObjectPoseArray::default()
+                    },
+                    hand: HandDetection::default(),
+                }],
+            }],
+        };
+        let dir = tempfile::tempdir().expect("tempdir");
+        let path = dir.path().join("detections.cbor");
+        file.save(&path).expect("save");
+        let back = DetectionsFile::load(&path).expect("load");
+        let corners = &back.demonstrations[0].frames[0].objects.objects[0].projected_cuboid;
+        assert_eq!(corners[0], point(10.0, 20.0));
+        assert!(corners[1].x.is_nan() && corners[1].y == 1.0);
+        // A graphs file is not a detections file, and says so.
+        std::fs::write(&path, "{}").expect("write");
+        let error = DetectionsFile::load(&path).expect_err("JSON");
+        assert!(
+            format!("{error:#}").contains("not a --save-detections file"),
+            "{error:#}"
+        );
     }
 }
