@@ -88,6 +88,10 @@ pub enum KeyframeRelations {
     /// bystander a network finds in some frames only, is not an event (as in a SEC, whose
     /// events are touching changes).
     Touching,
+    /// Touching, and the hand entering or leaving the view (MANIAC's demonstrations start
+    /// and end with keyframes without the hand); other objects that come and go without
+    /// touching anything are no events.
+    TouchingAndHand,
 }
 
 /// Hand-object touching tests.
@@ -353,8 +357,15 @@ impl SceneGraphBuilder {
         if hand_without_camera {
             warnings.push("no camera intrinsics yet: hand-object relations not tested".into());
         }
-        if self.config.keyframe_relations == KeyframeRelations::Touching {
-            keys.retain(|(_, _, relation)| relation == "touching");
+        match self.config.keyframe_relations {
+            KeyframeRelations::All => {}
+            KeyframeRelations::Touching => keys.retain(|(_, _, r)| r == "touching"),
+            KeyframeRelations::TouchingAndHand => {
+                keys.retain(|(_, _, r)| r == "touching");
+                if let Some(hand) = nodes.iter().find(|n| matches!(n.shape, Node3d::Hand(_))) {
+                    keys.insert((hand.instance_id.clone(), String::new(), "in view".into()));
+                }
+            }
         }
         let keyframe = self.keyframes.update(keys);
         let objects = nodes
@@ -529,7 +540,7 @@ mod tests {
     }
 
     #[test]
-    fn touching_keyframes_ignore_an_object_that_touches_nothing() {
+    fn touching_keyframes_ignore_an_object_that_touches_nothing_but_not_the_hand() {
         let keyframes = |relations: KeyframeRelations| {
             let mut b = builder(1);
             b.config.keyframe_relations = relations;
@@ -538,15 +549,45 @@ mod tests {
             with_bowl.push(object("Bowl", "b", [0.3, 0.0, 1.0], 0.1));
             let mut bowl_touching = box_alone.clone();
             bowl_touching.push(object("Bowl", "b", [0.105, 0.0, 1.0], 0.1));
-            [box_alone, with_bowl, bowl_touching]
+            // The hand in view far from both (at 0.5 m depth), then gone again.
+            let hand = HandDetection {
+                r#box: [300.0, 220.0, 340.0, 260.0],
+                position: point([0.0, 0.0, 0.5]),
+                position_valid: true,
+                score: 0.8,
+                ..HandDetection::default()
+            };
+            let scenes = [
+                box_alone,
+                with_bowl,
+                bowl_touching.clone(),
+                bowl_touching.clone(),
+            ];
+            let mut flags: Vec<bool> = scenes
                 .into_iter()
                 .enumerate()
-                .map(|(k, objects)| b.process(&frame(k as i64, objects), None).graph.keyframe)
-                .collect::<Vec<_>>()
+                .map(|(k, objects)| {
+                    let hand = (k == 3).then_some(&hand);
+                    b.process(&frame(k as i64, objects), hand).graph.keyframe
+                })
+                .collect();
+            flags.push(b.process(&frame(4, bowl_touching), None).graph.keyframe);
+            flags
         };
-        assert_eq!(keyframes(KeyframeRelations::All), [true, true, true]);
+        assert_eq!(
+            keyframes(KeyframeRelations::All),
+            [true, true, true, true, true]
+        );
         // The bowl's arrival is no event; its touching the box is.
-        assert_eq!(keyframes(KeyframeRelations::Touching), [true, false, true]);
+        assert_eq!(
+            keyframes(KeyframeRelations::Touching),
+            [true, false, true, false, false]
+        );
+        // The hand coming into view and leaving it are.
+        assert_eq!(
+            keyframes(KeyframeRelations::TouchingAndHand),
+            [true, false, true, true, true]
+        );
     }
 
     /// What the predictor does with a built graph: every class and relation resolves.
