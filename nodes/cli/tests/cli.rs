@@ -529,7 +529,7 @@ fn evaluate_demos_replays_saved_graphs_with_the_same_predictions() {
 #[test]
 fn evaluate_demos_rebuilds_saved_detections_with_any_builder_config() {
     let dir = tempfile::tempdir().expect("tempdir");
-    let detections = dir.path().join("detections.json");
+    let detections = dir.path().join("detections.cbor");
     let live = dir.path().join("live.json");
     let rebuilt = dir.path().join("rebuilt.json");
     let model = repo_file("models/maniac-ours-action-w2");

@@ -65,6 +65,29 @@ fn written_convolution_runs_in_onnx_runtime() {
     assert_eq!(out[0].values[9], 5.0);
 }
 
+/// The camera of the test scenes (640 x 400 images).
+fn test_camera() -> Intrinsics {
+    Intrinsics {
+        fx: 520.0,
+        fy: 520.0,
+        cx: 320.0,
+        cy: 200.0,
+    }
+}
+
+/// A uniform grey 640 x 400 rgb8 image (the test networks ignore their input).
+fn grey_image() -> Image {
+    Image {
+        header: Header::default(),
+        height: 400,
+        width: 640,
+        encoding: "rgb8".into(),
+        is_bigendian: 0,
+        step: 640 * 3,
+        data: vec![128; 640 * 400 * 3],
+    }
+}
+
 /// A network with DOPE's interface whose outputs are the given maps whatever the image.
 fn constant_dope_network(
     path: &std::path::Path,
@@ -89,12 +112,7 @@ fn constant_dope_network(
 
 #[test]
 fn dope_contract_network_through_ort_recovers_the_pose() {
-    let camera = Intrinsics {
-        fx: 520.0,
-        fy: 520.0,
-        cx: 320.0,
-        cy: 200.0,
-    };
+    let camera = test_camera();
     let size_cm = YCB_DIMENSIONS_CM[1].1;
     let truth = OrientedBox {
         center: [0.04, -0.02, 0.55],
@@ -128,15 +146,7 @@ fn dope_contract_network_through_ort_recovers_the_pose() {
         ..DopeEstimatorConfig::default()
     };
     let mut estimator = DopeEstimator::new(config, &runtime).expect("estimator");
-    let image = Image {
-        header: Header::default(),
-        height: 400,
-        width: 640,
-        encoding: "rgb8".into(),
-        is_bigendian: 0,
-        step: 640 * 3,
-        data: vec![128; 640 * 400 * 3],
-    };
+    let image = grey_image();
     let poses = estimator.process(&image, &camera).expect("runs");
     assert_eq!(poses.objects.len(), 1, "{poses:?}");
     let found = &poses.objects[0];
@@ -223,12 +233,7 @@ fn every_shipped_dope_pose_config_loads_its_committed_networks() {
 /// two and five threads.
 #[test]
 fn networks_on_several_threads_find_what_one_thread_finds() {
-    let camera = Intrinsics {
-        fx: 520.0,
-        fy: 520.0,
-        cx: 320.0,
-        cy: 200.0,
-    };
+    let camera = test_camera();
     let (h, w) = (50usize, 80usize);
     let dir = tempfile::tempdir().expect("tempdir");
     let models: Vec<DopeModelSpec> = YCB_DIMENSIONS_CM[..5]
@@ -256,15 +261,7 @@ fn networks_on_several_threads_find_what_one_thread_finds() {
         })
         .collect();
     let runtime = OnnxRuntime::load(&runtime_library()).expect("ONNX Runtime");
-    let image = Image {
-        header: Header::default(),
-        height: 400,
-        width: 640,
-        encoding: "rgb8".into(),
-        is_bigendian: 0,
-        step: 640 * 3,
-        data: vec![128; 640 * 400 * 3],
-    };
+    let image = grey_image();
     let find = |threads: usize| {
         let config = DopeEstimatorConfig {
             models: models.clone(),
