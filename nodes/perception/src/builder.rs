@@ -126,6 +126,7 @@ pub struct BuiltGraph {
     pub warnings: Vec<String>,
 }
 
+#[derive(Clone)]
 struct Node {
     class_name: String,
     instance_id: String,
@@ -135,28 +136,16 @@ struct Node {
     shape: Node3d,
 }
 
+#[derive(Clone)]
 enum Node3d {
     Object(OrientedBox),
     Hand(HandShape),
 }
 
+#[derive(Clone)]
 struct HandShape {
     observation: HandObservation,
     position: [f64; 3],
-}
-
-/// The vocabulary class of a detector class (through `class_map`, else as named).
-fn vocabulary_class(
-    config: &BuilderConfig,
-    schema: &Schema,
-    detector_class: &str,
-) -> Option<String> {
-    let name = config
-        .class_map
-        .get(detector_class)
-        .map_or(detector_class, String::as_str);
-    let id = schema.objects.resolve(name).ok()?;
-    schema.objects.name(id).ok().map(str::to_owned)
 }
 
 pub struct SceneGraphBuilder {
@@ -164,7 +153,7 @@ pub struct SceneGraphBuilder {
     schema: Schema,
     camera: Option<Intrinsics>,
     keyframes: KeyframeDetector,
-    tracks: ObjectTracks,
+    tracks: ObjectTracks<Node>,
 }
 
 impl SceneGraphBuilder {
@@ -206,30 +195,24 @@ impl SceneGraphBuilder {
         }
     }
 
-    /// The vocabulary class of a detector class.
+    /// The vocabulary class of a detector class (through `class_map`, else as named).
     fn class_of(&self, detector_class: &str) -> Option<String> {
-        vocabulary_class(&self.config, &self.schema, detector_class)
+        let name = self
+            .config
+            .class_map
+            .get(detector_class)
+            .map_or(detector_class, String::as_str);
+        let id = self.schema.objects.resolve(name).ok()?;
+        self.schema.objects.name(id).ok().map(str::to_owned)
     }
 
     /// Builds the graph of one frame.
     pub fn process(&mut self, poses: &ObjectPoseArray, hand: Option<&HandDetection>) -> BuiltGraph {
         let mut warnings = Vec::new();
         let mut nodes: Vec<Node> = Vec::new();
-        let tracked;
-        let detected = if self.config.object_tracks.is_active() {
-            // Only what would become a node is tracked; the rest passes through and is
-            // reported below.
-            let (config, schema) = (&self.config, &self.schema);
-            tracked = self.tracks.update(&poses.objects, |o| {
-                o.score >= config.min_score
-                    && vocabulary_class(config, schema, &o.class_name).is_some()
-                    && OrientedBox::from_pose(&o.pose, &o.dimensions).is_some()
-            });
-            tracked.as_slice()
-        } else {
-            poses.objects.as_slice()
-        };
-        for (i, object) in detected.iter().enumerate() {
+        // Per node, its id for the tracks (`None`: the detection had none).
+        let mut track_ids: Vec<Option<String>> = Vec::new();
+        for (i, object) in poses.objects.iter().enumerate() {
             if object.score < self.config.min_score {
                 continue;
             }
@@ -258,6 +241,7 @@ impl SceneGraphBuilder {
                 ));
                 continue;
             }
+            track_ids.push((!object.instance_id.is_empty()).then(|| instance_id.clone()));
             nodes.push(Node {
                 class_name,
                 instance_id,
@@ -266,6 +250,12 @@ impl SceneGraphBuilder {
                 confidence: object.score,
                 shape: Node3d::Object(shape),
             });
+        }
+        if self.config.object_tracks.is_active() {
+            // The tracks see validated objects only: what was left out above stays out.
+            nodes = self
+                .tracks
+                .update(track_ids.into_iter().zip(nodes).collect());
         }
         let mut stamps = vec![poses.header.stamp.clone()];
         if let Some(h) = hand {

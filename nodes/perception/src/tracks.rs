@@ -6,7 +6,6 @@
 //! row (a tracker's max age and min hits). Objects are matched by instance id.
 
 use indexmap::IndexMap;
-use manigraph_msgs::ObjectPose;
 use serde::{Deserialize, Serialize};
 
 /// Track settings (YAML `builder: object_tracks:`; unknown keys rejected). The default
@@ -37,20 +36,21 @@ impl TrackConfig {
 }
 
 #[derive(Debug, Clone)]
-struct Track {
-    last: ObjectPose,
+struct Track<T> {
+    last: T,
     consecutive: usize,
     missed: usize,
     confirmed: bool,
 }
 
+/// Tracks of any object type `T` (the builder tracks its validated nodes), keyed by id.
 #[derive(Debug, Clone)]
-pub struct ObjectTracks {
+pub struct ObjectTracks<T> {
     config: TrackConfig,
-    tracks: IndexMap<String, Track>,
+    tracks: IndexMap<String, Track<T>>,
 }
 
-impl ObjectTracks {
+impl<T: Clone> ObjectTracks<T> {
     pub fn new(config: TrackConfig) -> Self {
         Self {
             config,
@@ -58,42 +58,32 @@ impl ObjectTracks {
         }
     }
 
-    /// One frame's detections in, the objects of its graph out: the confirmed detections
-    /// in their order, then the confirmed objects missed in this frame at their last pose.
-    /// Detections `trackable` refuses (no instance id, a pose the builder will reject)
-    /// pass through untouched, so the builder still reports them.
-    pub fn update(
-        &mut self,
-        detections: &[ObjectPose],
-        trackable: impl Fn(&ObjectPose) -> bool,
-    ) -> Vec<ObjectPose> {
+    /// One frame's detections (each with its id, `None`: not trackable) in, the objects of
+    /// its graph out: the confirmed detections in their order, then the confirmed objects
+    /// missed in this frame at their last pose. Detections without an id, or with an id
+    /// seen before in the same frame, pass through untracked.
+    pub fn update(&mut self, detections: Vec<(Option<String>, T)>) -> Vec<T> {
         let mut out = Vec::with_capacity(detections.len() + self.tracks.len());
-        let mut seen = Vec::with_capacity(detections.len());
-        for detection in detections {
-            if !trackable(detection)
-                || detection.instance_id.is_empty()
-                || seen.contains(&detection.instance_id)
-            {
-                out.push(detection.clone());
+        let mut seen: Vec<String> = Vec::with_capacity(detections.len());
+        for (id, detection) in detections {
+            let Some(id) = id.filter(|id| !seen.contains(id)) else {
+                out.push(detection);
                 continue;
-            }
-            seen.push(detection.instance_id.clone());
-            let track = self
-                .tracks
-                .entry(detection.instance_id.clone())
-                .or_insert_with(|| Track {
-                    last: detection.clone(),
-                    consecutive: 0,
-                    missed: 0,
-                    confirmed: false,
-                });
+            };
+            let track = self.tracks.entry(id.clone()).or_insert_with(|| Track {
+                last: detection.clone(),
+                consecutive: 0,
+                missed: 0,
+                confirmed: false,
+            });
             track.last = detection.clone();
             track.consecutive += 1;
             track.missed = 0;
             track.confirmed |= track.consecutive >= self.config.min_consecutive_frames;
             if track.confirmed {
-                out.push(detection.clone());
+                out.push(detection);
             }
+            seen.push(id);
         }
         let max_missed = self.config.max_missed_frames;
         self.tracks.retain(|id, track| {
@@ -117,26 +107,17 @@ impl ObjectTracks {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use manigraph_msgs::{Point, Pose};
 
-    fn cup(id: &str, x: f64) -> ObjectPose {
-        ObjectPose {
-            class_name: "cup".into(),
-            instance_id: id.into(),
-            pose: Pose {
-                position: Point { x, y: 0.0, z: 1.0 },
-                ..Pose::default()
-            },
-            score: 0.9,
-            ..ObjectPose::default()
-        }
+    /// A detection: its id and its x position.
+    fn cup(id: &str, x: f64) -> (Option<String>, (String, f64)) {
+        ((!id.is_empty()).then(|| id.to_owned()), (id.to_owned(), x))
     }
 
-    fn ids(objects: &[ObjectPose]) -> Vec<(String, f64)> {
-        objects
-            .iter()
-            .map(|o| (o.instance_id.clone(), o.pose.position.x))
-            .collect()
+    fn update(
+        tracks: &mut ObjectTracks<(String, f64)>,
+        frame: &[(Option<String>, (String, f64))],
+    ) -> Vec<(String, f64)> {
+        tracks.update(frame.to_vec())
     }
 
     #[test]
@@ -144,8 +125,9 @@ mod tests {
         let mut tracks = ObjectTracks::new(TrackConfig::default());
         assert!(!TrackConfig::default().is_active());
         let frame = vec![cup("a", 0.1), cup("", 0.2), cup("b", 0.3)];
-        assert_eq!(ids(&tracks.update(&frame, |_| true)), ids(&frame));
-        assert!(tracks.update(&[], |_| true).is_empty());
+        let objects: Vec<_> = frame.iter().map(|(_, o)| o.clone()).collect();
+        assert_eq!(update(&mut tracks, &frame), objects);
+        assert!(update(&mut tracks, &[]).is_empty());
     }
 
     #[test]
@@ -154,21 +136,18 @@ mod tests {
             max_missed_frames: 2,
             min_consecutive_frames: 1,
         });
-        tracks.update(&[cup("a", 0.1), cup("b", 0.5)], |_| true);
+        update(&mut tracks, &[cup("a", 0.1), cup("b", 0.5)]);
         let a_only = [cup("a", 0.2)];
         // b missed twice: held at x = 0.5 after a's detection; the third miss drops it.
         for _ in 0..2 {
             assert_eq!(
-                ids(&tracks.update(&a_only, |_| true)),
+                update(&mut tracks, &a_only),
                 [("a".to_owned(), 0.2), ("b".to_owned(), 0.5)]
             );
         }
-        assert_eq!(
-            ids(&tracks.update(&a_only, |_| true)),
-            [("a".to_owned(), 0.2)]
-        );
+        assert_eq!(update(&mut tracks, &a_only), [("a".to_owned(), 0.2)]);
         // Seen again, it is a new track (confirmed at once here).
-        assert_eq!(ids(&tracks.update(&[cup("b", 0.6)], |_| true)).len(), 2);
+        assert_eq!(update(&mut tracks, &[cup("b", 0.6)]).len(), 2);
     }
 
     #[test]
@@ -178,32 +157,30 @@ mod tests {
             min_consecutive_frames: 3,
         });
         let frame = [cup("a", 0.1)];
-        assert!(tracks.update(&frame, |_| true).is_empty());
+        assert!(update(&mut tracks, &frame).is_empty());
         // A one-frame gap restarts the count and holds nothing: it was never confirmed.
-        assert!(tracks.update(&[], |_| true).is_empty());
-        assert!(tracks.update(&frame, |_| true).is_empty());
-        assert!(tracks.update(&frame, |_| true).is_empty());
-        assert_eq!(tracks.update(&frame, |_| true).len(), 1);
+        assert!(update(&mut tracks, &[]).is_empty());
+        assert!(update(&mut tracks, &frame).is_empty());
+        assert!(update(&mut tracks, &frame).is_empty());
+        assert_eq!(update(&mut tracks, &frame).len(), 1);
         // Once confirmed, a gap is held.
-        assert_eq!(ids(&tracks.update(&[], |_| true)), [("a".to_owned(), 0.1)]);
+        assert_eq!(update(&mut tracks, &[]), [("a".to_owned(), 0.1)]);
     }
 
     #[test]
-    fn refused_and_anonymous_detections_pass_through_untracked() {
+    fn anonymous_and_repeated_detections_pass_through_untracked() {
         let mut tracks = ObjectTracks::new(TrackConfig {
             max_missed_frames: 5,
             min_consecutive_frames: 2,
         });
-        let mut broken = cup("a", f64::NAN);
-        broken.score = 0.9;
-        let frame = [broken, cup("", 0.3)];
-        let finite = |o: &ObjectPose| o.pose.position.x.is_finite();
+        // The second "a" of the frame is not the track's; the anonymous one has none.
+        let frame = [cup("a", 0.1), cup("a", 0.2), cup("", 0.3)];
         assert_eq!(
-            tracks.update(&frame, finite).len(),
-            2,
-            "both passed through"
+            update(&mut tracks, &frame),
+            [("a".to_owned(), 0.2), (String::new(), 0.3)],
+            "the first a waits for confirmation, the others pass"
         );
-        // Nothing was tracked, so nothing is held.
-        assert!(tracks.update(&[], finite).is_empty());
+        // Only the first "a" was tracked, and it was never confirmed: nothing is held.
+        assert!(update(&mut tracks, &[]).is_empty());
     }
 }
