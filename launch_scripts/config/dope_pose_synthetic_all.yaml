@@ -74,6 +74,14 @@ dope:
     yaw_symmetric: true
   min_score: 0.5
   max_overlap: 0.3
+  # A scene holds a few of the fourteen objects, and a network costs the same whether it
+  # finds its object or not: after a full first frame, a network whose object was not found
+  # in the last 30 frames searches on every fourth frame only (staggered), so about six
+  # networks run per frame instead of fourteen. Validation (seeds 0-4): 0.921 per window
+  # against 0.928 with every network on every frame, in half the time (docs/results.md).
+  schedule:
+    search_every: 4
+    keep_running_frames: 30
 sync:
   slop_s: 0.010
   queue_size: 10

@@ -24,6 +24,9 @@ pub struct PredictorConfig {
     /// Inference engine: `plain_rust` (the trained weights in plain Rust, ~8x faster at
     /// batch 1) or `tch` (libtorch); both give the same probabilities (tests).
     pub engine: Engine,
+    /// Fill the plain-Rust engine's caches before the first graph, so that the first
+    /// predictions of a run take no longer than the rest (outputs unchanged).
+    pub warm_up: bool,
 }
 
 /// Which implementation runs the network.
@@ -41,6 +44,7 @@ impl Default for PredictorConfig {
             window: 0,
             keyframes_only: true,
             engine: Engine::PlainRust,
+            warm_up: true,
         }
     }
 }
@@ -121,14 +125,27 @@ impl Predictor {
             };
             members.push(Member { model, cpu });
         }
-        Ok(Self {
+        let predictor = Self {
             members,
             model_id,
             window: model_window.max(1),
             keyframes_only: config.keyframes_only,
             history: VecDeque::new(),
             last_stamp_ns: None,
-        })
+        };
+        if config.warm_up {
+            predictor.warm_up();
+        }
+        Ok(predictor)
+    }
+
+    /// Fills every plain-Rust member's caches (see [`CpuActionModel::warm_up`]).
+    pub fn warm_up(&self) {
+        for member in &self.members {
+            if let Some(cpu) = &member.cpu {
+                cpu.warm_up(&member.model.manifest.schema, self.window);
+            }
+        }
     }
 
     pub fn model_id(&self) -> &str {

@@ -10,7 +10,7 @@ use std::collections::HashMap;
 use std::sync::Arc;
 
 use manigraph_core::features::{GraphTensors, collate};
-use manigraph_core::{SceneGraph, Schema};
+use manigraph_core::{ClassId, RelationId, RelationSet, SceneGraph, SceneObject, Schema};
 use ndarray::{Array1, Array2};
 use tch::Tensor;
 
@@ -419,6 +419,37 @@ fn intern(ids: &mut HashMap<Vec<u32>, u32>, v: &[f32]) -> u32 {
     *ids.entry(bits(v)).or_insert(next)
 }
 
+/// A window of `steps` graphs in which every object class of `schema` appears at every step
+/// and every relation but the temporal one links some pairs: what the caches of
+/// [`CpuActionModel`] need to hold before the first real window.
+pub fn warm_up_window(schema: &Schema, steps: usize) -> SceneGraph {
+    let classes = schema.objects.len();
+    let graphs: Vec<SceneGraph> = (0..steps.max(1))
+        .map(|step| {
+            let mut graph = SceneGraph::new("warm_up", step as i64);
+            graph.objects = (0..classes)
+                .map(|class| SceneObject::new(format!("warm_up_{class}"), class as ClassId))
+                .collect();
+            let relations = (0..schema.relations.len())
+                .map(|r| r as RelationId)
+                .filter(|&r| r != schema.temporal_relation);
+            // Each relation on its own pairs (offset 1, 2, ...), both directions.
+            for (offset, relation) in relations.enumerate() {
+                for i in 0..classes {
+                    let j = (i + 1 + offset) % classes.max(1);
+                    if j != i {
+                        graph.add_relation(i, j, RelationSet::single(relation));
+                        graph.add_relation(j, i, RelationSet::single(relation));
+                    }
+                }
+            }
+            graph
+        })
+        .collect();
+    let refs: Vec<&SceneGraph> = graphs.iter().collect();
+    manigraph_core::window::concat_window(&refs, schema.temporal_relation)
+}
+
 /// The action branch of a trained network, in plain Rust, for one window at a time.
 #[derive(Debug)]
 pub struct CpuActionModel {
@@ -576,6 +607,28 @@ impl CpuActionModel {
             }
         }
         out
+    }
+
+    /// Fills the caches that the first windows of a run would otherwise fill (the edge
+    /// network's matrix per edge vector, the first layer per node input and edge vector) by
+    /// running [`warm_up_window`] once. Outputs do not change: the caches hold what any
+    /// window computes anyway.
+    pub fn warm_up(&self, schema: &Schema, steps: usize) {
+        std::hint::black_box(self.predict_proba(&warm_up_window(schema, steps), schema));
+    }
+
+    /// How many entries the caches hold (edge matrices of both convolutions, first-layer
+    /// products).
+    pub fn cached_entries(&self) -> usize {
+        let count = |m: &std::sync::Mutex<HashMap<Vec<u32>, Arc<Array2<f32>>>>| {
+            m.lock().map_or(0, |cache| cache.len())
+        };
+        count(&self.conv1.matrices)
+            + count(&self.conv2.matrices)
+            + self
+                .first_layer_cache
+                .lock()
+                .map_or(0, |cache| cache.products.len())
     }
 
     /// Action probabilities of one window (softmax over the model's labels).

@@ -724,3 +724,33 @@ fn an_ensemble_with_a_missing_or_mismatched_member_is_refused_naming_it() {
     let (_, loaded) = manigraph_model::manifest::load_models(tmp.path()).expect("absolute members");
     assert_eq!(loaded.len(), 2);
 }
+
+/// `warm_up` fills the plain-Rust engine's caches from one synthetic window with every class
+/// at every step: the committed Table 12 model then needs no new cache entry on the whole
+/// MANIAC test split, and its probabilities are bit for bit those of a cold engine.
+#[test]
+fn warm_up_fills_what_the_test_windows_need_and_changes_no_output() {
+    let (ds, set) = maniac_test_windows(4);
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../../models/maniac-ours-involved-w4");
+    let model = TrainedModel::load(&dir).expect("committed model");
+    let schema = &model.manifest.schema;
+    assert_eq!(schema, &ds.schema);
+    let cold = manigraph_model::cpu::CpuActionModel::new(&model.net, schema).expect("head");
+    let warm = manigraph_model::cpu::CpuActionModel::new(&model.net, schema).expect("head");
+    assert_eq!(warm.cached_entries(), 0);
+    warm.warm_up(schema, model.manifest.window);
+    let after_warm_up = warm.cached_entries();
+    assert!(after_warm_up > 0);
+    for window in &set.graphs {
+        assert_eq!(
+            warm.predict_proba(window, schema),
+            cold.predict_proba(window, schema)
+        );
+    }
+    assert_eq!(
+        warm.cached_entries(),
+        after_warm_up,
+        "the test windows needed more entries"
+    );
+}

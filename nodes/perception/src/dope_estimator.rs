@@ -67,6 +67,72 @@ pub struct DopeEstimatorConfig {
     /// The networks run on this many threads at once (each network on one ONNX Runtime
     /// thread); the output is the same for any number.
     pub network_threads: usize,
+    /// Which networks run on a frame (default: all of them, as DOPE).
+    pub schedule: NetworkSchedule,
+}
+
+/// Which networks run on a frame. Most objects of a catalogue are not in a given scene, and
+/// each network costs the same whether it finds its object or not: a network whose object
+/// was found in one of the last `keep_running_frames` frames runs on every frame; the others
+/// look for their object on every `search_every`-th frame only, staggered so that each
+/// frame carries about the same share of the searches. Every network runs on the first
+/// frame. `search_every: 1` runs every network on every frame.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct NetworkSchedule {
+    pub search_every: u32,
+    pub keep_running_frames: u32,
+}
+
+impl Default for NetworkSchedule {
+    fn default() -> Self {
+        Self {
+            search_every: 1,
+            keep_running_frames: 30,
+        }
+    }
+}
+
+/// When each network last found its object, and which networks run on the next frame.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct ScheduleState {
+    schedule: NetworkSchedule,
+    /// Frames processed so far.
+    frame: u64,
+    /// Per network: the frame on which it last found its object.
+    last_found: Vec<Option<u64>>,
+}
+
+impl ScheduleState {
+    pub fn new(schedule: NetworkSchedule, networks: usize) -> Self {
+        Self {
+            schedule,
+            frame: 0,
+            last_found: vec![None; networks],
+        }
+    }
+
+    /// Whether network `index` runs on the current frame.
+    pub fn runs(&self, index: usize) -> bool {
+        let every = u64::from(self.schedule.search_every.max(1));
+        let recently_found = self.last_found[index]
+            .is_some_and(|f| self.frame - f <= u64::from(self.schedule.keep_running_frames));
+        // The first frame is a full search: what is in view from the start is then in the
+        // first graph, not one to three frames later (which would read as an event).
+        self.frame == 0
+            || every == 1
+            || recently_found
+            || (self.frame + index as u64).is_multiple_of(every)
+    }
+
+    /// Records which networks found their object on the current frame and moves on to the
+    /// next one.
+    pub fn finish_frame(&mut self, found: impl IntoIterator<Item = usize>) {
+        for index in found {
+            self.last_found[index] = Some(self.frame);
+        }
+        self.frame += 1;
+    }
 }
 
 impl Default for DopeEstimatorConfig {
@@ -80,6 +146,7 @@ impl Default for DopeEstimatorConfig {
             min_score: 0.0,
             max_overlap: None,
             network_threads: 1,
+            schedule: NetworkSchedule::default(),
         }
     }
 }
@@ -188,6 +255,9 @@ struct LoadedModel {
 pub struct DopeEstimator {
     config: DopeEstimatorConfig,
     models: Vec<LoadedModel>,
+    schedule: ScheduleState,
+    /// How many networks ran on the last frame.
+    networks_run: usize,
 }
 
 /// The pre-processed network input and the resize factor.
@@ -297,7 +367,19 @@ impl DopeEstimator {
                 network,
             });
         }
-        Ok(Self { config, models })
+        let schedule = ScheduleState::new(config.schedule, models.len());
+        Ok(Self {
+            config,
+            models,
+            schedule,
+            networks_run: 0,
+        })
+    }
+
+    /// How many networks ran on the last frame (all of them unless `schedule` says
+    /// otherwise).
+    pub fn networks_run(&self) -> usize {
+        self.networks_run
     }
 
     /// Every configured object found in `image` (camera from `camera`).
@@ -319,26 +401,35 @@ impl DopeEstimator {
     ) -> Result<ObjectPoseArray, DopeEstimatorError> {
         let input = preprocess(image, self.config.input_height)?;
         let config = &self.config;
-        let threads = config.network_threads.clamp(1, self.models.len().max(1));
-        let per_model: Vec<Result<Vec<ObjectPose>, DopeEstimatorError>> = if threads == 1 {
-            self.models
+        let schedule = &self.schedule;
+        let mut running: Vec<(usize, &mut LoadedModel)> = self
+            .models
+            .iter_mut()
+            .enumerate()
+            .filter(|(index, _)| schedule.runs(*index))
+            .collect();
+        self.networks_run = running.len();
+        let threads = config.network_threads.clamp(1, running.len().max(1));
+        let per_model: Vec<(usize, Result<Vec<ObjectPose>, DopeEstimatorError>)> = if threads == 1 {
+            running
                 .iter_mut()
-                .map(|model| detect_with(model, &input, config, camera, depth))
+                .map(|(index, model)| (*index, detect_with(model, &input, config, camera, depth)))
                 .collect()
         } else {
             // Each thread takes a contiguous share of the networks; results are joined in
             // model order, so the output is that of one thread.
-            let share = self.models.len().div_ceil(threads);
+            let share = running.len().div_ceil(threads);
             std::thread::scope(|scope| {
-                let workers: Vec<_> = self
-                    .models
+                let workers: Vec<_> = running
                     .chunks_mut(share)
                     .map(|models| {
                         let input = &input;
                         scope.spawn(move || {
                             models
                                 .iter_mut()
-                                .map(|model| detect_with(model, input, config, camera, depth))
+                                .map(|(index, model)| {
+                                    (*index, detect_with(model, input, config, camera, depth))
+                                })
                                 .collect::<Vec<_>>()
                         })
                     })
@@ -353,8 +444,14 @@ impl DopeEstimator {
                     .collect()
             })
         };
+        let found_by: Vec<usize> = per_model
+            .iter()
+            .filter(|(_, found)| found.as_ref().is_ok_and(|objects| !objects.is_empty()))
+            .map(|(index, _)| *index)
+            .collect();
+        self.schedule.finish_frame(found_by);
         let mut objects = Vec::new();
-        for found in per_model {
+        for (_, found) in per_model {
             objects.extend(found?);
         }
         if let Some(max_overlap) = self.config.max_overlap {
@@ -539,6 +636,48 @@ mod tests {
             projected_cuboid: Vec::new(),
             score,
         }
+    }
+
+    #[test]
+    fn every_network_searches_once_in_search_every_frames_and_found_ones_keep_running() {
+        let schedule = NetworkSchedule {
+            search_every: 4,
+            keep_running_frames: 2,
+        };
+        let mut state = ScheduleState::new(schedule, 10);
+        assert!(
+            (0..10).all(|i| state.runs(i)),
+            "the first frame is a full search"
+        );
+        state.finish_frame([]);
+        let mut searched = [0u32; 10];
+        for _frame in 1..5 {
+            let running: Vec<usize> = (0..10).filter(|&i| state.runs(i)).collect();
+            // Ten networks over four frames: two or three search on each.
+            assert!((2..=3).contains(&running.len()), "{running:?}");
+            for &i in &running {
+                searched[i] += 1;
+            }
+            state.finish_frame([]);
+        }
+        assert_eq!(searched, [1; 10]);
+        // Frame 5: network 3 searches (5 + 3 is a multiple of 4) and finds its object.
+        assert!(state.runs(3));
+        state.finish_frame([3]);
+        let runs_3: Vec<bool> = (6..11)
+            .map(|_| {
+                let runs = state.runs(3);
+                state.finish_frame([]);
+                runs
+            })
+            .collect();
+        // Frames 6 and 7 are within two frames of the find; 8 is not; 9 is its next search;
+        // 10 neither.
+        assert_eq!(runs_3, [true, true, false, true, false]);
+        // search_every 1: everything, always.
+        let mut all = ScheduleState::new(NetworkSchedule::default(), 3);
+        all.finish_frame([]);
+        assert!((0..3).all(|i| all.runs(i)));
     }
 
     #[test]

@@ -9,7 +9,8 @@ use manigraph_msgs::{Header, Image};
 use manigraph_onnx::{Attribute, ElementType, ModelBuilder, constant_output_model};
 use manigraph_perception::dope::{DopeConfig, render_maps};
 use manigraph_perception::dope_estimator::{
-    DopeEstimator, DopeEstimatorConfig, DopeModelSpec, YCB_DIMENSIONS_CM, object_markers,
+    DopeEstimator, DopeEstimatorConfig, DopeModelSpec, NetworkSchedule, YCB_DIMENSIONS_CM,
+    object_markers,
 };
 use manigraph_perception::geometry::{Intrinsics, OrientedBox};
 use manigraph_perception::onnx::{OnnxRuntime, runtime_library};
@@ -228,15 +229,11 @@ fn every_shipped_dope_pose_config_loads_its_committed_networks() {
     assert!(checked >= 2, "{checked} dope_pose configs");
 }
 
-/// `network_threads` changes how the networks are scheduled, never what they find: five
-/// networks, each drawing another object, give the same poses in the same order on one,
-/// two and five threads.
-#[test]
-fn networks_on_several_threads_find_what_one_thread_finds() {
-    let camera = test_camera();
+/// Five constant DOPE-contract networks in `dir`, each drawing another YCB object at its
+/// own place (the first five of the YCB table, in order).
+fn five_object_networks(dir: &std::path::Path, camera: &Intrinsics) -> Vec<DopeModelSpec> {
     let (h, w) = (50usize, 80usize);
-    let dir = tempfile::tempdir().expect("tempdir");
-    let models: Vec<DopeModelSpec> = YCB_DIMENSIONS_CM[..5]
+    YCB_DIMENSIONS_CM[..5]
         .iter()
         .enumerate()
         .map(|(k, (class, size_cm))| {
@@ -249,9 +246,8 @@ fn networks_on_several_threads_find_what_one_thread_finds() {
                 rotation: [0.0, 0.0, 0.0, 1.0],
                 size: size_cm.map(|d| d / 100.0),
             };
-            let (beliefs, affinities) =
-                render_maps(&[truth], &camera, h, w, &DopeConfig::default());
-            let network = dir.path().join(format!("{class}.onnx"));
+            let (beliefs, affinities) = render_maps(&[truth], camera, h, w, &DopeConfig::default());
+            let network = dir.join(format!("{class}.onnx"));
             constant_dope_network(&network, beliefs, affinities, h as i64, w as i64);
             DopeModelSpec {
                 class_name: (*class).into(),
@@ -259,7 +255,17 @@ fn networks_on_several_threads_find_what_one_thread_finds() {
                 dimensions_cm: None,
             }
         })
-        .collect();
+        .collect()
+}
+
+/// `network_threads` changes how the networks are scheduled, never what they find: five
+/// networks, each drawing another object, give the same poses in the same order on one,
+/// two and five threads.
+#[test]
+fn networks_on_several_threads_find_what_one_thread_finds() {
+    let camera = test_camera();
+    let dir = tempfile::tempdir().expect("tempdir");
+    let models = five_object_networks(dir.path(), &camera);
     let runtime = OnnxRuntime::load(&runtime_library()).expect("ONNX Runtime");
     let image = grey_image();
     let find = |threads: usize| {
@@ -282,4 +288,57 @@ fn networks_on_several_threads_find_what_one_thread_finds() {
     );
     assert_eq!(find(2), one);
     assert_eq!(find(5), one);
+}
+
+/// `schedule`: every network runs on the first frame; after that a network that has not
+/// found its object searches only on every `search_every`-th frame (staggered by its index),
+/// one that found it keeps running. Five networks find their objects, a sixth (maps all
+/// zero) never does. With `search_every: 3` every frame has exactly the objects of the
+/// every-network estimator, and the sixth network runs on the first and then on every third
+/// frame only.
+#[test]
+fn scheduled_networks_find_what_every_network_finds_with_fewer_runs() {
+    let camera = test_camera();
+    let dir = tempfile::tempdir().expect("tempdir");
+    let mut models = five_object_networks(dir.path(), &camera);
+    let (h, w) = (50usize, 80usize);
+    let empty = dir.path().join("gelatin_box.onnx");
+    constant_dope_network(
+        &empty,
+        vec![0.0; 9 * h * w],
+        vec![0.0; 16 * h * w],
+        h as i64,
+        w as i64,
+    );
+    models.push(DopeModelSpec {
+        class_name: "gelatin_box".into(),
+        network: empty,
+        dimensions_cm: None,
+    });
+    let runtime = OnnxRuntime::load(&runtime_library()).expect("ONNX Runtime");
+    let image = grey_image();
+    let estimator = |schedule: NetworkSchedule| {
+        let config = DopeEstimatorConfig {
+            models: models.clone(),
+            schedule,
+            ..DopeEstimatorConfig::default()
+        };
+        DopeEstimator::new(config, &runtime).expect("estimator")
+    };
+    let mut every = estimator(NetworkSchedule::default());
+    let mut scheduled = estimator(NetworkSchedule {
+        search_every: 3,
+        keep_running_frames: 2,
+    });
+    let mut runs = Vec::new();
+    for frame in 0..9 {
+        let all = every.process(&image, &camera).expect("runs");
+        assert_eq!(every.networks_run(), 6);
+        assert_eq!(all.objects.len(), 5);
+        let some = scheduled.process(&image, &camera).expect("runs");
+        runs.push(scheduled.networks_run());
+        assert_eq!(some, all, "frame {frame}");
+    }
+    // The empty network (index 5) searches on frames 0 (all do), 1, 4 and 7.
+    assert_eq!(runs, vec![6, 6, 5, 5, 6, 5, 5, 6, 5]);
 }

@@ -111,13 +111,16 @@ impl Health {
         )
     }
 
-    /// Logs the counters when the period has passed (call it from the node's loop).
-    pub fn maybe_log(&mut self) {
-        if let Some(period) = self.period
-            && self.last_log.elapsed() >= period
-        {
+    /// Logs the counters when the period has passed (call it from the node's loop); says
+    /// whether it did.
+    pub fn maybe_log(&mut self) -> bool {
+        let due = self
+            .period
+            .is_some_and(|period| self.last_log.elapsed() >= period);
+        if due {
             self.log();
         }
+        due
     }
 
     /// Logs the counters now and starts a new latency period.

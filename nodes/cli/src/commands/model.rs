@@ -444,10 +444,30 @@ pub fn run_bench(args: &BenchArgs) -> Result<()> {
             std::hint::black_box(cpu.predict_proba(w, &data.schema));
         }
         let per_window = t.elapsed().as_secs_f64() * 1e3 / windows.len().max(1) as f64;
+        // The first window of a run, on a fresh engine with and without the warm-up (its
+        // caches are empty until then).
+        let first_window_ms = |warm_up: bool| -> Result<(f64, f64)> {
+            let fresh = manigraph_model::cpu::CpuActionModel::new(&outcome.model.net, &data.schema)
+                .context("the trained network has no action head")?;
+            let t = Instant::now();
+            if warm_up {
+                fresh.warm_up(&data.schema, config.window);
+            }
+            let warm_up_ms = t.elapsed().as_secs_f64() * 1e3;
+            let first = windows.first().context("no test windows")?;
+            let t = Instant::now();
+            std::hint::black_box(fresh.predict_proba(first, &data.schema));
+            Ok((warm_up_ms, t.elapsed().as_secs_f64() * 1e3))
+        };
+        let (_, first_cold_ms) = first_window_ms(false)?;
+        let (warm_up_ms, first_warmed_ms) = first_window_ms(true)?;
         let entry = json!({
             "batch1_ms_p50": percentile(&latencies, 0.5),
             "batch1_ms_p99": percentile(&latencies, 0.99),
             "sequential64_ms_per_window": per_window,
+            "first_window_cold_ms": first_cold_ms,
+            "warm_up_ms": warm_up_ms,
+            "first_window_after_warm_up_ms": first_warmed_ms,
         });
         println!("plain_rust: {entry}");
         results.insert("plain_rust".into(), entry);

@@ -12,21 +12,20 @@ use std::time::Instant;
 
 use anyhow::Context as _;
 use clap::Parser;
-use manigraph_msgs::{CameraInfo, Image};
-use manigraph_perception::color_depth::{ColorDepth, ColorDepthPart};
-use manigraph_perception::dope_estimator::{
-    DopeEstimator, DopeEstimatorConfig, intrinsics_of, object_markers,
-};
+use manigraph_perception::color_depth::ColorDepth;
+use manigraph_perception::dope_estimator::{DopeEstimator, DopeEstimatorConfig, object_markers};
 use manigraph_perception::geometry::Intrinsics;
 use manigraph_perception::onnx::{OnnxRuntime, runtime_library};
-use manigraph_perception::sync::{ApproximateSync, SyncConfig, keep_newest};
+use manigraph_perception::sync::SyncConfig;
 use manigraph_runtime::registry::{
     CAMERA_INFO, COLOR_IMAGE, DEPTH_IMAGE, OBJECT_MARKERS, OBJECT_POSES,
 };
-use manigraph_runtime::{
-    Health, Input, RosNode, RosSettings, Shutdown, StopReason, load_config, next_input,
-};
+use manigraph_runtime::{Health, Input, RosNode, RosSettings, Shutdown, StopReason, load_config};
 use serde::Deserialize;
+
+#[path = "common/camera_intake.rs"]
+mod camera_intake;
+use camera_intake::{CameraIntake, CameraStreams, Incoming};
 
 const NODE_NAME: &str = "dope_pose";
 
@@ -65,54 +64,9 @@ impl Default for NodeConfig {
     }
 }
 
-enum Incoming {
-    Part(usize, i64, ColorDepthPart),
-    Camera(Box<CameraInfo>),
-}
-
 enum Step {
     Input(Input<Incoming>),
     Stop(StopReason),
-}
-
-type FrameSet = Vec<(i64, ColorDepthPart)>;
-
-/// What one input did to the node's state.
-enum Absorbed {
-    /// Colour (+ depth) sets that became complete (maybe none).
-    Sets(Vec<FrameSet>),
-    Closed,
-}
-
-/// Files one input: camera info updates the intrinsics (unless fixed by the config),
-/// image parts go to the pairing; an undecodable message is counted and logged.
-fn absorb(
-    input: Input<Incoming>,
-    sync: &mut ApproximateSync<ColorDepthPart>,
-    health: &mut Health,
-    camera: &mut Option<Intrinsics>,
-    camera_from_topic: bool,
-) -> Absorbed {
-    match input {
-        Input::Closed => Absorbed::Closed,
-        Input::Undecodable { topic, reason } => {
-            health.errors += 1;
-            tracing::error!("undecodable message on {topic}: {reason}");
-            Absorbed::Sets(Vec::new())
-        }
-        Input::Message(Incoming::Camera(info)) => {
-            if camera_from_topic {
-                *camera = intrinsics_of(&info).or(*camera);
-            }
-            Absorbed::Sets(Vec::new())
-        }
-        Input::Message(Incoming::Part(stream, stamp, part)) => {
-            if stream == 0 {
-                health.received += 1;
-            }
-            Absorbed::Sets(sync.push(stream, stamp, part))
-        }
-    }
 }
 
 fn main() -> ExitCode {
@@ -129,8 +83,7 @@ fn run(cli: Cli) -> anyhow::Result<StopReason> {
     }
     let with_depth = config.dope.depth_refinement.enabled;
     // Colour alone, or colour + aligned depth paired by capture stamp.
-    let mut sync: ApproximateSync<ColorDepthPart> =
-        ApproximateSync::new(if with_depth { 2 } else { 1 }, config.sync);
+    let mut intake = CameraIntake::new(with_depth, config.sync, config.camera);
     let shutdown = Shutdown::install().context("installing signal handlers")?;
     let mut node = RosNode::new(NODE_NAME, &config.ros)?;
     let poses_out = node.publisher(OBJECT_POSES)?;
@@ -143,100 +96,55 @@ fn run(cli: Cli) -> anyhow::Result<StopReason> {
     };
     let camera_in = node.subscription(CAMERA_INFO)?;
     let mut health = Health::new(NODE_NAME, config.ros.health_period());
-    let mut camera = config.camera;
-    // Frames seen before any camera info (skipped: no intrinsics, no pose).
-    let mut frames_without_camera = 0u64;
+    // Network runs and frames, for the mean number of networks a frame ran (`schedule`).
+    let (mut network_runs, mut frames_run) = (0u64, 0u64);
+    let networks_per_frame = |runs: u64, frames: u64| {
+        if frames > 0 {
+            tracing::info!(
+                "networks per frame: {:.2} of {}",
+                runs as f64 / frames as f64,
+                config.dope.models.len()
+            );
+        }
+    };
 
     let stop = smol::block_on(async {
-        let mut images = pin!(images_in.async_stream());
-        let mut depths = depth_in.as_ref().map(|d| Box::pin(d.async_stream()));
-        let mut cameras = pin!(camera_in.async_stream());
-        let mut stale_frames = 0u64;
+        let mut depth_stream = depth_in.as_ref().map(|d| Box::pin(d.async_stream()));
+        let mut streams = CameraStreams {
+            colors: pin!(images_in.async_stream()),
+            depths: depth_stream.as_mut().map(|s| s.as_mut()),
+            cameras: pin!(camera_in.async_stream()),
+        };
         loop {
-            // The next input of any stream (a macro: built once to wait, then again to drain).
-            macro_rules! next_any {
-                () => {{
-                    let depth_input = async {
-                        match depths.as_mut() {
-                            Some(stream) => {
-                                next_input(&mut stream.as_mut(), DEPTH_IMAGE.name, |m: Image| {
-                                    Incoming::Part(
-                                        1,
-                                        m.header.stamp.to_nanos(),
-                                        ColorDepthPart::Depth(m),
-                                    )
-                                })
-                                .await
-                            }
-                            None => std::future::pending().await,
-                        }
-                    };
-                    smol::future::or(
-                        next_input(&mut images, COLOR_IMAGE.name, |m: Image| {
-                            Incoming::Part(0, m.header.stamp.to_nanos(), ColorDepthPart::Color(m))
-                        }),
-                        smol::future::or(
-                            depth_input,
-                            next_input(&mut cameras, CAMERA_INFO.name, |m| {
-                                Incoming::Camera(Box::new(m))
-                            }),
-                        ),
-                    )
-                }};
-            }
             let step = smol::future::or(async { Step::Stop(shutdown.wait().await) }, async {
-                Step::Input(next_any!().await)
+                Step::Input(streams.next().await)
             })
             .await;
             let received = Instant::now();
-            let camera_from_topic = config.camera.is_none();
-            let mut inputs_closed = false;
-            let mut take = |input| {
-                absorb(
-                    input,
-                    &mut sync,
-                    &mut health,
-                    &mut camera,
-                    camera_from_topic,
-                )
-            };
-            let mut sets = match step {
+            let taken = match step {
                 Step::Stop(reason) => return reason,
-                Step::Input(input) => match take(input) {
-                    Absorbed::Closed => return StopReason::InputsClosed,
-                    Absorbed::Sets(sets) => sets,
-                },
-            };
-            if config.latest_frame_only && !sets.is_empty() {
-                // Take in what is already queued without waiting; keep the newest set.
-                while let Some(input) = smol::future::poll_once(next_any!()).await {
-                    match take(input) {
-                        Absorbed::Closed => {
-                            inputs_closed = true;
-                            break;
-                        }
-                        Absorbed::Sets(more) => sets.extend(more),
-                    }
+                Step::Input(input) => {
+                    intake
+                        .take(input, &mut streams, &mut health, config.latest_frame_only)
+                        .await
                 }
-                stale_frames += keep_newest(&mut sets) as u64;
-            }
-            for set in sets {
+            };
+            for set in taken.sets {
                 let Some(pair) = ColorDepth::from_set(set) else {
                     continue;
                 };
                 let image = &pair.color;
-                let Some(intrinsics) = camera else {
-                    if frames_without_camera == 0 {
-                        tracing::warn!("no {} yet: images skipped", CAMERA_INFO.name);
-                    }
-                    frames_without_camera += 1;
+                let Some(intrinsics) = intake.intrinsics() else {
                     continue;
                 };
                 if pair.depth_unreadable {
                     tracing::warn!("depth image is not 16UC1 of the stated size: poses unrefined");
                 }
                 let depth_view = pair.depth();
-                match estimator.process_with_depth(image, &intrinsics, depth_view.as_ref()) {
+                let result = estimator.process_with_depth(image, &intrinsics, depth_view.as_ref());
+                network_runs += estimator.networks_run() as u64;
+                frames_run += 1;
+                match result {
                     Ok(poses) => {
                         let markers = object_markers(&poses);
                         match poses_out.async_publish(poses).await {
@@ -259,15 +167,16 @@ fn run(cli: Cli) -> anyhow::Result<StopReason> {
                 }
                 health.record_latency(received.elapsed());
             }
-            // Colour images the pairing gave up on, skipped as stale or for want of camera
-            // info count as dropped.
-            health.dropped = sync.dropped[0] + stale_frames + frames_without_camera;
-            health.maybe_log();
-            if inputs_closed {
+            health.dropped = intake.dropped();
+            if health.maybe_log() {
+                networks_per_frame(network_runs, frames_run);
+            }
+            if taken.closed {
                 return StopReason::InputsClosed;
             }
         }
     });
+    networks_per_frame(network_runs, frames_run);
     health.finish();
     Ok(stop)
 }

@@ -10,20 +10,20 @@ use std::time::Instant;
 
 use anyhow::Context as _;
 use clap::Parser;
-use manigraph_msgs::{CameraInfo, Image};
-use manigraph_perception::color_depth::{ColorDepth, ColorDepthPart};
-use manigraph_perception::dope_estimator::intrinsics_of;
+use manigraph_perception::color_depth::ColorDepth;
 use manigraph_perception::geometry::Intrinsics;
 use manigraph_perception::hand_backends::{
     HandBackend, HandBackendConfig, HandBoxConfig, hand_detection,
 };
 use manigraph_perception::onnx::{OnnxRuntime, runtime_library};
-use manigraph_perception::sync::{ApproximateSync, SyncConfig};
+use manigraph_perception::sync::SyncConfig;
 use manigraph_runtime::registry::{CAMERA_INFO, COLOR_IMAGE, DEPTH_IMAGE, HAND_DETECTION};
-use manigraph_runtime::{
-    Health, Input, RosNode, RosSettings, Shutdown, StopReason, load_config, next_input,
-};
+use manigraph_runtime::{Health, Input, RosNode, RosSettings, Shutdown, StopReason, load_config};
 use serde::Deserialize;
+
+#[path = "common/camera_intake.rs"]
+mod camera_intake;
+use camera_intake::{CameraIntake, CameraStreams, Incoming};
 
 const NODE_NAME: &str = "hand_box";
 
@@ -35,7 +35,7 @@ struct Cli {
     config: Option<PathBuf>,
 }
 
-#[derive(Debug, Default, Deserialize)]
+#[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 struct NodeConfig {
     ros: RosSettings,
@@ -47,11 +47,24 @@ struct NodeConfig {
     sync: SyncConfig,
     /// Fixed intrinsics; unset: from the camera info topic.
     camera: Option<Intrinsics>,
+    /// Run the network on the newest complete frame only, dropping the frames queued behind
+    /// it (default on, as `dope_pose`: once the network falls behind the camera, working
+    /// through the backlog only delays every hand detection and the pairing waits for it).
+    /// Off: every frame, in order, however late.
+    latest_frame_only: bool,
 }
 
-enum Incoming {
-    Part(usize, i64, ColorDepthPart),
-    Camera(Box<CameraInfo>),
+impl Default for NodeConfig {
+    fn default() -> Self {
+        Self {
+            ros: RosSettings::default(),
+            hand: None,
+            hand_box: HandBoxConfig::default(),
+            sync: SyncConfig::default(),
+            camera: None,
+            latest_frame_only: true,
+        }
+    }
 }
 
 enum Step {
@@ -73,7 +86,7 @@ fn run(cli: Cli) -> anyhow::Result<StopReason> {
     let runtime = OnnxRuntime::load(&runtime_library())?;
     let mut backend = HandBackend::new(&backend_config, &runtime)?;
     tracing::info!(backend = ?backend_config, "hand back-end loaded");
-    let mut sync: ApproximateSync<ColorDepthPart> = ApproximateSync::new(2, config.sync);
+    let mut intake = CameraIntake::new(true, config.sync, config.camera);
     let shutdown = Shutdown::install().context("installing signal handlers")?;
     let mut node = RosNode::new(NODE_NAME, &config.ros)?;
     let hands_out = node.publisher(HAND_DETECTION)?;
@@ -81,63 +94,35 @@ fn run(cli: Cli) -> anyhow::Result<StopReason> {
     let depth_in = node.subscription(DEPTH_IMAGE)?;
     let camera_in = node.subscription(CAMERA_INFO)?;
     let mut health = Health::new(NODE_NAME, config.ros.health_period());
-    let mut camera = config.camera;
-    // Frames seen before any camera info: without intrinsics there is no 3D position, and
-    // a detection without one would read downstream as "no hand".
-    let mut frames_without_camera = 0u64;
 
     let stop = smol::block_on(async {
-        let mut colors = pin!(color_in.async_stream());
-        let mut depths = pin!(depth_in.async_stream());
-        let mut cameras = pin!(camera_in.async_stream());
+        let mut streams = CameraStreams {
+            colors: pin!(color_in.async_stream()),
+            depths: Some(pin!(depth_in.async_stream())),
+            cameras: pin!(camera_in.async_stream()),
+        };
         loop {
-            let inputs = smol::future::or(
-                next_input(&mut colors, COLOR_IMAGE.name, |m: Image| {
-                    Incoming::Part(0, m.header.stamp.to_nanos(), ColorDepthPart::Color(m))
-                }),
-                smol::future::or(
-                    next_input(&mut depths, DEPTH_IMAGE.name, |m: Image| {
-                        Incoming::Part(1, m.header.stamp.to_nanos(), ColorDepthPart::Depth(m))
-                    }),
-                    next_input(&mut cameras, CAMERA_INFO.name, |m| {
-                        Incoming::Camera(Box::new(m))
-                    }),
-                ),
-            );
             let step = smol::future::or(async { Step::Stop(shutdown.wait().await) }, async {
-                Step::Input(inputs.await)
+                Step::Input(streams.next().await)
             })
             .await;
             let received = Instant::now();
-            let sets = match step {
+            let taken = match step {
                 Step::Stop(reason) => return reason,
-                Step::Input(Input::Closed) => return StopReason::InputsClosed,
-                Step::Input(Input::Undecodable { topic, reason }) => {
-                    health.errors += 1;
-                    tracing::error!("undecodable message on {topic}: {reason}");
-                    continue;
-                }
-                Step::Input(Input::Message(Incoming::Camera(info))) => {
-                    if config.camera.is_none() {
-                        camera = intrinsics_of(&info).or(camera);
-                    }
-                    continue;
-                }
-                Step::Input(Input::Message(Incoming::Part(stream, stamp, part))) => {
-                    health.received += 1;
-                    sync.push(stream, stamp, part)
+                Step::Input(input) => {
+                    intake
+                        .take(input, &mut streams, &mut health, config.latest_frame_only)
+                        .await
                 }
             };
-            for set in sets {
+            for set in taken.sets {
                 let Some(pair) = ColorDepth::from_set(set) else {
                     continue;
                 };
                 let color = &pair.color;
-                let Some(intrinsics) = camera.as_ref() else {
-                    if frames_without_camera == 0 {
-                        tracing::warn!("no {} yet: images skipped", CAMERA_INFO.name);
-                    }
-                    frames_without_camera += 1;
+                // Without intrinsics there is no 3D position, and a detection without one
+                // would read downstream as "no hand": the frame is skipped.
+                let Some(intrinsics) = intake.intrinsics() else {
                     continue;
                 };
                 if pair.depth_unreadable {
@@ -152,7 +137,7 @@ fn run(cli: Cli) -> anyhow::Result<StopReason> {
                             color,
                             &keypoints,
                             depth_view.as_ref(),
-                            Some(intrinsics),
+                            Some(&intrinsics),
                             &config.hand_box,
                         );
                         match hands_out.async_publish(detection).await {
@@ -174,8 +159,11 @@ fn run(cli: Cli) -> anyhow::Result<StopReason> {
                 }
                 health.record_latency(received.elapsed());
             }
-            health.dropped = sync.dropped.iter().sum::<u64>() + frames_without_camera;
+            health.dropped = intake.dropped();
             health.maybe_log();
+            if taken.closed {
+                return StopReason::InputsClosed;
+            }
         }
     });
     health.finish();
