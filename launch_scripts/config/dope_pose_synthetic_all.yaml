@@ -76,9 +76,9 @@ dope:
   max_overlap: 0.3
   # A scene holds a few of the fourteen objects, and a network costs the same whether it
   # finds its object or not: after a full first frame, a network whose object was not found
-  # in the last 30 frames searches on every fourth frame only (staggered), so about six
-  # networks run per frame instead of fourteen. Validation (seeds 0-4): 0.921 per window
-  # against 0.928 with every network on every frame, in half the time (docs/results.md).
+  # in the last 30 frames searches on every fourth frame only (staggered): 5.1 networks
+  # per frame instead of 14 on the built-in demonstration. Validation (seeds 0-4): 0.921 per
+  # window against 0.928 with every network on every frame (docs/results.md).
   schedule:
     search_every: 4
     keep_running_frames: 30
