@@ -347,6 +347,11 @@ impl SceneGraphBuilder {
         if hand_without_camera {
             warnings.push("no camera intrinsics yet: hand-object relations not tested".into());
         }
+        if self.config.object_tracks.still_objects.is_some() {
+            let moved = moved_by_hand(&nodes, &relations);
+            self.tracks
+                .mark_moved(|id| moved.iter().any(|&i| nodes[i].instance_id == id));
+        }
         match self.config.keyframe_relations {
             KeyframeRelations::All => {}
             KeyframeRelations::Touching => keys.retain(|(_, _, r)| r == "touching"),
@@ -383,6 +388,30 @@ impl SceneGraphBuilder {
             warnings,
         }
     }
+}
+
+/// The nodes something the hand moves touches: the hand's own contacts and what they touch
+/// (a tool in the hand, a cup carried onto a box).
+fn moved_by_hand(nodes: &[Node], relations: &[Relation]) -> Vec<usize> {
+    let touches = |i: usize| {
+        relations
+            .iter()
+            .filter(move |r| r.relation_type == "touching" && r.subject as usize == i)
+            .map(|r| r.object as usize)
+    };
+    let mut moved: Vec<usize> = nodes
+        .iter()
+        .enumerate()
+        .filter(|(_, n)| matches!(n.shape, Node3d::Hand(_)))
+        .flat_map(|(hand, _)| touches(hand))
+        .collect();
+    let held = moved.clone();
+    for i in held {
+        moved.extend(touches(i));
+    }
+    moved.sort_unstable();
+    moved.dedup();
+    moved
 }
 
 #[cfg(test)]
@@ -525,6 +554,7 @@ mod tests {
         let hold = TrackConfig {
             max_missed_frames: 3,
             min_consecutive_frames: 1,
+            still_objects: None,
         };
         assert_eq!(keyframes(hold), 1);
     }
@@ -592,6 +622,62 @@ mod tests {
         for r in &graph.relations {
             assert!(schema.relations.resolve(&r.relation_type).is_ok());
         }
+    }
+
+    #[test]
+    fn still_objects_are_held_longer_than_what_the_hand_moves() {
+        let mut b = builder(1);
+        let tracks = TrackConfig {
+            max_missed_frames: 1,
+            min_consecutive_frames: 1,
+            still_objects: Some(crate::tracks::StillHold {
+                max_missed_frames: 3,
+                min_detections: 2,
+            }),
+        };
+        b.config.object_tracks = tracks;
+        b.tracks = ObjectTracks::new(tracks);
+        // The hand on the cup, a spoon touching the cup, a bowl apart.
+        let scene = vec![
+            object("Cup", "cup", [0.0, 0.0, 1.0], 0.1),
+            object("Spoon", "spoon", [0.105, 0.0, 1.0], 0.1),
+            object("Bowl", "bowl", [0.4, 0.0, 1.0], 0.1),
+        ];
+        let hand = HandDetection {
+            r#box: [300.0, 220.0, 340.0, 260.0],
+            position: point([0.0, 0.0, 0.96]),
+            position_valid: true,
+            score: 0.8,
+            ..HandDetection::default()
+        };
+        let classes: Vec<Vec<String>> = (0..7)
+            .map(|k| {
+                // Seen twice, then missed by the networks.
+                let objects = if k < 2 { scene.clone() } else { Vec::new() };
+                b.process(&frame(k, objects), Some(&hand))
+                    .graph
+                    .objects
+                    .into_iter()
+                    .map(|o| o.class_name)
+                    .collect()
+            })
+            .collect();
+        let names = |n: &[&str]| n.iter().map(|s| (*s).to_owned()).collect::<Vec<_>>();
+        let all = names(&["Cup", "Spoon", "Bowl", "Hand"]);
+        // The cup (the hand's) and the spoon (touching it) are held one frame, the bowl
+        // (touched by nothing the hand moves) three.
+        assert_eq!(
+            classes,
+            [
+                all.clone(),
+                all.clone(),
+                all,
+                names(&["Bowl", "Hand"]),
+                names(&["Bowl", "Hand"]),
+                names(&["Hand"]),
+                names(&["Hand"]),
+            ]
+        );
     }
 
     #[test]

@@ -4,6 +4,10 @@
 //! object at its last pose while it is missed for up to `max_missed_frames` frames, and a new
 //! object enters the graph only once it was detected in `min_consecutive_frames` frames in a
 //! row (a tracker's max age and min hits). Objects are matched by instance id.
+//!
+//! An object nothing moves cannot leave by itself: with `still_objects`, an object that
+//! nothing the hand moves touched in its last graph (see [`ObjectTracks::mark_moved`]) is
+//! held much longer, so a bystander the network loses for seconds stays in the graph.
 
 use indexmap::IndexMap;
 use serde::{Deserialize, Serialize};
@@ -17,6 +21,20 @@ pub struct TrackConfig {
     pub max_missed_frames: usize,
     /// Consecutive detections before a new object enters the graph (1: at once).
     pub min_consecutive_frames: usize,
+    /// The longer hold of still objects; unset: `max_missed_frames` for every object.
+    pub still_objects: Option<StillHold>,
+}
+
+/// How long a still object is held (YAML `object_tracks: still_objects:`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct StillHold {
+    /// Frames an object stays after its last detection when it was not moved in its last
+    /// graph.
+    pub max_missed_frames: usize,
+    /// Detections (in all) before an object can be held that long: a false detection of a
+    /// frame or two is not.
+    pub min_detections: usize,
 }
 
 impl Default for TrackConfig {
@@ -24,6 +42,7 @@ impl Default for TrackConfig {
         Self {
             max_missed_frames: 0,
             min_consecutive_frames: 1,
+            still_objects: None,
         }
     }
 }
@@ -31,7 +50,9 @@ impl Default for TrackConfig {
 impl TrackConfig {
     /// False when the tracks would pass every detection through unchanged.
     pub fn is_active(&self) -> bool {
-        self.max_missed_frames > 0 || self.min_consecutive_frames > 1
+        self.max_missed_frames > 0
+            || self.min_consecutive_frames > 1
+            || self.still_objects.is_some_and(|s| s.max_missed_frames > 0)
     }
 }
 
@@ -41,6 +62,10 @@ struct Track<T> {
     consecutive: usize,
     missed: usize,
     confirmed: bool,
+    /// Frames it was detected in, in all.
+    detections: usize,
+    /// Whether something the hand moves touched it in its last graph.
+    moved: bool,
 }
 
 /// Tracks of any object type `T` (the builder tracks its validated nodes), keyed by id.
@@ -75,8 +100,11 @@ impl<T: Clone> ObjectTracks<T> {
                 consecutive: 0,
                 missed: 0,
                 confirmed: false,
+                detections: 0,
+                moved: false,
             });
             track.last = detection.clone();
+            track.detections += 1;
             track.consecutive += 1;
             track.missed = 0;
             track.confirmed |= track.consecutive >= self.config.min_consecutive_frames;
@@ -85,15 +113,21 @@ impl<T: Clone> ObjectTracks<T> {
             }
             seen.push(id);
         }
-        let max_missed = self.config.max_missed_frames;
+        let (max_missed, still) = (self.config.max_missed_frames, self.config.still_objects);
         self.tracks.retain(|id, track| {
             if seen.contains(id) {
                 return true;
             }
             track.consecutive = 0;
             track.missed += 1;
+            let limit = match still {
+                Some(still) if !track.moved && track.detections >= still.min_detections => {
+                    still.max_missed_frames.max(max_missed)
+                }
+                _ => max_missed,
+            };
             // An unconfirmed object is noise until it is detected again in a row.
-            track.confirmed && track.missed <= max_missed
+            track.confirmed && track.missed <= limit
         });
         for (id, track) in &self.tracks {
             if !seen.contains(id) {
@@ -101,6 +135,15 @@ impl<T: Clone> ObjectTracks<T> {
             }
         }
         out
+    }
+
+    /// After the frame's relations: which tracked objects something the hand moves touched
+    /// (held ones at their last pose included). Decides how long each is held when missed
+    /// next.
+    pub fn mark_moved(&mut self, moved: impl Fn(&str) -> bool) {
+        for (id, track) in &mut self.tracks {
+            track.moved = moved(id);
+        }
     }
 }
 
@@ -135,6 +178,7 @@ mod tests {
         let mut tracks = ObjectTracks::new(TrackConfig {
             max_missed_frames: 2,
             min_consecutive_frames: 1,
+            still_objects: None,
         });
         update(&mut tracks, &[cup("a", 0.1), cup("b", 0.5)]);
         let a_only = [cup("a", 0.2)];
@@ -155,6 +199,7 @@ mod tests {
         let mut tracks = ObjectTracks::new(TrackConfig {
             max_missed_frames: 3,
             min_consecutive_frames: 3,
+            still_objects: None,
         });
         let frame = [cup("a", 0.1)];
         assert!(update(&mut tracks, &frame).is_empty());
@@ -172,6 +217,7 @@ mod tests {
         let mut tracks = ObjectTracks::new(TrackConfig {
             max_missed_frames: 5,
             min_consecutive_frames: 2,
+            still_objects: None,
         });
         // The second "a" of the frame is not the track's; the anonymous one has none.
         let frame = [cup("a", 0.1), cup("a", 0.2), cup("", 0.3)];
@@ -181,6 +227,57 @@ mod tests {
             "the first a waits for confirmation, the others pass"
         );
         // Only the first "a" was tracked, and it was never confirmed: nothing is held.
+        assert!(update(&mut tracks, &[]).is_empty());
+    }
+
+    #[test]
+    fn a_still_object_is_held_longer_than_a_moved_one() {
+        let mut tracks = ObjectTracks::new(TrackConfig {
+            max_missed_frames: 1,
+            min_consecutive_frames: 1,
+            still_objects: Some(StillHold {
+                max_missed_frames: 4,
+                min_detections: 2,
+            }),
+        });
+        let both = [cup("bowl", 0.1), cup("cup", 0.5)];
+        for _ in 0..2 {
+            update(&mut tracks, &both);
+            // The hand moves the cup; nothing touches the bowl.
+            tracks.mark_moved(|id| id == "cup");
+        }
+        // Both missed: the moved cup goes after one frame, the still bowl after four.
+        let mut held = Vec::new();
+        for _ in 0..6 {
+            let out = update(&mut tracks, &[]);
+            tracks.mark_moved(|id| id == "cup");
+            held.push(out.into_iter().map(|(id, _)| id).collect::<Vec<_>>());
+        }
+        assert_eq!(
+            held,
+            [
+                vec!["bowl", "cup"],
+                vec!["bowl"],
+                vec!["bowl"],
+                vec!["bowl"],
+                vec![],
+                vec![],
+            ]
+        );
+        // Seen once only (a false detection, say): the short hold.
+        update(&mut tracks, &[cup("apple", 0.3)]);
+        tracks.mark_moved(|_| false);
+        assert_eq!(update(&mut tracks, &[]).len(), 1);
+        assert!(update(&mut tracks, &[]).is_empty());
+        // A held still object that the hand then touches at its last pose goes at once.
+        let mut tracks = ObjectTracks::new(tracks.config);
+        for _ in 0..2 {
+            update(&mut tracks, &[cup("bowl", 0.1)]);
+            tracks.mark_moved(|_| false);
+        }
+        assert_eq!(update(&mut tracks, &[]).len(), 1);
+        assert_eq!(update(&mut tracks, &[]).len(), 1);
+        tracks.mark_moved(|id| id == "bowl");
         assert!(update(&mut tracks, &[]).is_empty());
     }
 }
