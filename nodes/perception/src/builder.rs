@@ -452,6 +452,17 @@ mod tests {
         }
     }
 
+    /// A hand detection at the image centre, `z` metres from the camera.
+    fn hand_at(z: f64) -> HandDetection {
+        HandDetection {
+            r#box: [300.0, 220.0, 340.0, 260.0],
+            position: point([0.0, 0.0, z]),
+            position_valid: true,
+            score: 0.8,
+            ..HandDetection::default()
+        }
+    }
+
     fn frame(k: i64, objects: Vec<ObjectPose>) -> ObjectPoseArray {
         ObjectPoseArray {
             header: Header {
@@ -570,13 +581,7 @@ mod tests {
             let mut bowl_touching = box_alone.clone();
             bowl_touching.push(object("Bowl", "b", [0.105, 0.0, 1.0], 0.1));
             // The hand in view far from both (at 0.5 m depth), then gone again.
-            let hand = HandDetection {
-                r#box: [300.0, 220.0, 340.0, 260.0],
-                position: point([0.0, 0.0, 0.5]),
-                position_valid: true,
-                score: 0.8,
-                ..HandDetection::default()
-            };
+            let hand = hand_at(0.5);
             let scenes = [
                 box_alone,
                 with_bowl,
@@ -643,13 +648,7 @@ mod tests {
             object("Spoon", "spoon", [0.105, 0.0, 1.0], 0.1),
             object("Bowl", "bowl", [0.4, 0.0, 1.0], 0.1),
         ];
-        let hand = HandDetection {
-            r#box: [300.0, 220.0, 340.0, 260.0],
-            position: point([0.0, 0.0, 0.96]),
-            position_valid: true,
-            score: 0.8,
-            ..HandDetection::default()
-        };
+        let hand = hand_at(0.96);
         let classes: Vec<Vec<String>> = (0..7)
             .map(|k| {
                 // Seen twice, then missed by the networks.
@@ -690,13 +689,7 @@ mod tests {
                 object("Bowl", "bowl", [0.3, 0.0, 1.0], 0.1),
             ],
         );
-        let hand = HandDetection {
-            r#box: [300.0, 220.0, 340.0, 260.0],
-            position: point([0.0, 0.0, 0.96]),
-            position_valid: true,
-            score: 0.8,
-            ..HandDetection::default()
-        };
+        let hand = hand_at(0.96);
         let out = b.process(&objects, Some(&hand));
         assert_eq!(out.graph.objects.len(), 3);
         assert_eq!(out.graph.objects[2].class_name, "Hand");
