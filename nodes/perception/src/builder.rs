@@ -349,8 +349,7 @@ impl SceneGraphBuilder {
         }
         if self.config.object_tracks.still_objects.is_some() {
             let moved = moved_by_hand(&nodes, &relations);
-            self.tracks
-                .mark_moved(|id| moved.iter().any(|&i| nodes[i].instance_id == id));
+            self.tracks.mark_moved(|id| moved.contains(&id));
         }
         match self.config.keyframe_relations {
             KeyframeRelations::All => {}
@@ -390,9 +389,9 @@ impl SceneGraphBuilder {
     }
 }
 
-/// The nodes something the hand moves touches: the hand's own contacts and what they touch
-/// (a tool in the hand, a cup carried onto a box).
-fn moved_by_hand(nodes: &[Node], relations: &[Relation]) -> Vec<usize> {
+/// The instance ids of the nodes something the hand moves touches: the hand's own contacts
+/// and what they touch (a tool in the hand, a cup carried onto a box).
+fn moved_by_hand<'a>(nodes: &'a [Node], relations: &[Relation]) -> Vec<&'a str> {
     let touches = |i: usize| {
         relations
             .iter()
@@ -412,6 +411,9 @@ fn moved_by_hand(nodes: &[Node], relations: &[Relation]) -> Vec<usize> {
     moved.sort_unstable();
     moved.dedup();
     moved
+        .into_iter()
+        .map(|i| nodes[i].instance_id.as_str())
+        .collect()
 }
 
 #[cfg(test)]

@@ -8,7 +8,6 @@
 use std::path::PathBuf;
 use std::pin::pin;
 use std::process::ExitCode;
-use std::time::Instant;
 
 use anyhow::Context as _;
 use clap::Parser;
@@ -20,12 +19,12 @@ use manigraph_perception::sync::SyncConfig;
 use manigraph_runtime::registry::{
     CAMERA_INFO, COLOR_IMAGE, DEPTH_IMAGE, OBJECT_MARKERS, OBJECT_POSES,
 };
-use manigraph_runtime::{Health, Input, RosNode, RosSettings, Shutdown, StopReason, load_config};
+use manigraph_runtime::{Health, RosNode, RosSettings, Shutdown, StopReason, load_config};
 use serde::Deserialize;
 
 #[path = "common/camera_intake.rs"]
 mod camera_intake;
-use camera_intake::{CameraIntake, CameraStreams, Incoming};
+use camera_intake::{CameraIntake, CameraStreams};
 
 const NODE_NAME: &str = "dope_pose";
 
@@ -62,11 +61,6 @@ impl Default for NodeConfig {
             latest_frame_only: true,
         }
     }
-}
-
-enum Step {
-    Input(Input<Incoming>),
-    Stop(StopReason),
 }
 
 fn main() -> ExitCode {
@@ -116,18 +110,15 @@ fn run(cli: Cli) -> anyhow::Result<StopReason> {
             cameras: pin!(camera_in.async_stream()),
         };
         loop {
-            let step = smol::future::or(async { Step::Stop(shutdown.wait().await) }, async {
-                Step::Input(streams.next().await)
-            })
-            .await;
-            let received = Instant::now();
-            let taken = match step {
-                Step::Stop(reason) => return reason,
-                Step::Input(input) => {
-                    intake
-                        .take(input, &mut streams, &mut health, config.latest_frame_only)
-                        .await
-                }
+            let next = intake.next(
+                &mut streams,
+                &shutdown,
+                &mut health,
+                config.latest_frame_only,
+            );
+            let taken = match next.await {
+                Ok(taken) => taken,
+                Err(reason) => return reason,
             };
             for set in taken.sets {
                 let Some(pair) = ColorDepth::from_set(set) else {
@@ -165,7 +156,7 @@ fn run(cli: Cli) -> anyhow::Result<StopReason> {
                         );
                     }
                 }
-                health.record_latency(received.elapsed());
+                health.record_latency(taken.received.elapsed());
             }
             health.dropped = intake.dropped();
             if health.maybe_log() {

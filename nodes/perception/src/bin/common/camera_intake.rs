@@ -4,6 +4,7 @@
 //! (`#[path]`): it uses the DDS streams, so it is not part of the library.
 
 use std::pin::Pin;
+use std::time::Instant;
 
 use manigraph_msgs::{CameraInfo, Image};
 use manigraph_perception::color_depth::ColorDepthPart;
@@ -11,7 +12,7 @@ use manigraph_perception::dope_estimator::intrinsics_of;
 use manigraph_perception::geometry::Intrinsics;
 use manigraph_perception::sync::{ApproximateSync, SyncConfig, keep_newest};
 use manigraph_runtime::registry::{CAMERA_INFO, COLOR_IMAGE, DEPTH_IMAGE};
-use manigraph_runtime::{Health, Input, next_input};
+use manigraph_runtime::{Health, Input, Shutdown, StopReason, next_input};
 
 /// One input of the node: a colour (stream 0) or depth (stream 1) image with its stamp, or
 /// camera info.
@@ -66,9 +67,11 @@ where
     }
 }
 
-/// The sets one awaited input made complete, and whether the inputs closed.
+/// The sets one awaited input made complete, when that input arrived, and whether the
+/// inputs closed.
 pub struct Taken {
     pub sets: Vec<FrameSet>,
+    pub received: Instant,
     pub closed: bool,
 }
 
@@ -96,25 +99,32 @@ impl CameraIntake {
         }
     }
 
-    /// Files `first`; with `latest_only`, once a set is complete, also takes in what is
-    /// already queued (without waiting) and keeps only the newest set.
-    pub async fn take<Images, Infos, M, E>(
+    /// Waits for the next input of any stream (or the stop signal) and files it; with
+    /// `latest_only`, once a set is complete, also takes in what is already queued (without
+    /// waiting) and keeps only the newest set.
+    pub async fn next<Images, Infos, M, E>(
         &mut self,
-        first: Input<Incoming>,
         streams: &mut CameraStreams<'_, Images, Infos>,
+        shutdown: &Shutdown,
         health: &mut Health,
         latest_only: bool,
-    ) -> Taken
+    ) -> Result<Taken, StopReason>
     where
         E: std::fmt::Debug,
         Images: smol::stream::Stream<Item = Result<(Image, M), E>> + ?Sized,
         Infos: smol::stream::Stream<Item = Result<(CameraInfo, M), E>> + ?Sized,
     {
+        let first = smol::future::or(async { Err(shutdown.wait().await) }, async {
+            Ok(streams.next().await)
+        })
+        .await?;
+        let received = Instant::now();
         let Some(mut sets) = self.absorb(first, health) else {
-            return Taken {
+            return Ok(Taken {
                 sets: Vec::new(),
+                received,
                 closed: true,
-            };
+            });
         };
         let mut closed = false;
         if latest_only && !sets.is_empty() {
@@ -129,7 +139,11 @@ impl CameraIntake {
             }
             self.stale_frames += keep_newest(&mut sets) as u64;
         }
-        Taken { sets, closed }
+        Ok(Taken {
+            sets,
+            received,
+            closed,
+        })
     }
 
     /// Files one input: camera info updates the intrinsics (unless fixed), image parts go
@@ -217,17 +231,18 @@ mod tests {
         };
         let mut intake = CameraIntake::new(true, SyncConfig::default(), None);
         let mut health = Health::new("test", None);
+        let shutdown = Shutdown::install().expect("signal handlers");
         smol::block_on(async {
             let mut handed_out = Vec::new();
             let mut had_camera = false;
-            // Seven inputs: three colour, three depth, one camera info; then nothing is queued.
+            // Seven inputs: three colour, three depth, one camera info; then nothing is
+            // queued, and the next call would wait.
             for _ in 0..7 {
-                let Some(input) = smol::future::poll_once(streams.next()).await else {
+                let next = intake.next(&mut streams, &shutdown, &mut health, latest_only);
+                let Some(taken) = smol::future::poll_once(next).await else {
                     break;
                 };
-                let taken = intake
-                    .take(input, &mut streams, &mut health, latest_only)
-                    .await;
+                let taken = taken.expect("no stop signal");
                 assert!(!taken.closed);
                 for set in taken.sets {
                     had_camera |= intake.intrinsics().is_some();
