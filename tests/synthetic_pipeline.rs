@@ -330,8 +330,10 @@ fn trained_networks_find_the_objects_of_the_pushing_demonstration() {
 /// `launch_scripts/pipeline.yaml` with networks in the loop: dope_pose runs a DOPE-contract
 /// TEST network (constant maps of the demonstration's static box: test tensors, not a
 /// trained network) and hand_box the real MediaPipe networks (trained on real hands, not
-/// on the generator's; whatever they find is published). Checked: every node runs without errors, dope_pose reports
-/// the box in every frame it sees, and a graph comes out for >= 90 % of the frames.
+/// on the generator's; whatever they find is published). Checked: every node runs without
+/// errors, dope_pose reports the box in every frame it sees, hand_box answers at least a
+/// quarter of the frames (the newest only when it falls behind), and every frame both
+/// answered becomes a graph.
 #[test]
 fn pipeline_with_network_nodes_runs_end_to_end() {
     if !in_private_network("pipeline_with_network_nodes_runs_end_to_end") {
@@ -355,7 +357,9 @@ fn pipeline_with_network_nodes_runs_end_to_end() {
     std::fs::write(
         &dope_config,
         format!(
-            "ros: {{health_period_s: 0}}\ndope:\n  input_height: 240\n  models:\n    - class_name: box\n      network: {}\n      dimensions_cm: [{}, {}, {}]\n",
+            // Every frame: this one network keeps up with the camera, and the test checks
+            // the box in each frame. hand_box runs as shipped, on the newest frame only.
+            "ros: {{health_period_s: 0}}\nlatest_frame_only: false\ndope:\n  input_height: 240\n  models:\n    - class_name: box\n      network: {}\n      dimensions_cm: [{}, {}, {}]\n",
             network.display(),
             size_cm[0],
             size_cm[1],
@@ -379,7 +383,7 @@ fn pipeline_with_network_nodes_runs_end_to_end() {
     let graphs = number(&report, "graphs");
     let frames = truth.frames.len() as u64;
     eprintln!("{graphs} graphs of {frames} frames: {report}");
-    assert!(graphs * 100 >= frames * 90, "{report}");
+    // Every node's stats first: they say where missing frames went.
     assert_no_node_errors(
         &stats,
         &[
@@ -400,6 +404,18 @@ fn pipeline_with_network_nodes_runs_end_to_end() {
         "{dope}"
     );
     assert!(number(&dope, "dropped") <= 3, "{dope}");
+    // The MediaPipe networks take about a frame interval here, more on a loaded machine:
+    // hand_box skips the frames queued behind the newest (counted as dropped). Every frame
+    // it received is published or counted as dropped (but for a colour image still
+    // waiting for its depth when the node stopped), and it keeps up with at least a
+    // quarter of the camera.
     let hand = json(&stats.join("hand_box.json"));
-    assert!(number(&hand, "published") * 100 >= frames * 90, "{hand}");
+    let hand_published = number(&hand, "published");
+    assert!(
+        hand_published + number(&hand, "dropped") + 1 >= number(&hand, "received"),
+        "{hand}"
+    );
+    assert!(hand_published * 4 >= frames, "{hand}");
+    // Each frame with a hand detection (dope_pose answers every one) becomes a graph.
+    assert!(graphs * 100 >= hand_published * 95, "{report}");
 }

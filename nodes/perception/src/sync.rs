@@ -57,6 +57,11 @@ impl<T> ApproximateSync<T> {
         }
     }
 
+    /// Messages of stream `stream` waiting for partners.
+    pub fn queued(&self, stream: usize) -> usize {
+        self.queues.get(stream).map_or(0, VecDeque::len)
+    }
+
     /// Adds a message of stream `stream`; returns the sets that became complete, oldest
     /// first (each: one item per stream, in stream order).
     pub fn push(&mut self, stream: usize, stamp_ns: i64, item: T) -> Vec<Vec<(i64, T)>> {

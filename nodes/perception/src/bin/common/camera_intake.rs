@@ -38,8 +38,9 @@ where
     Images: smol::stream::Stream<Item = Result<(Image, M), E>> + ?Sized,
     Infos: smol::stream::Stream<Item = Result<(CameraInfo, M), E>> + ?Sized,
 {
-    /// The next input of any stream.
-    pub async fn next(&mut self) -> Input<Incoming> {
+    /// The next input of any stream; where both image streams have one ready, depth's
+    /// with `depth_first`, else colour's (the camera info's last).
+    pub async fn next(&mut self, depth_first: bool) -> Input<Incoming> {
         let depths = &mut self.depths;
         let depth = async move {
             match depths {
@@ -52,16 +53,21 @@ where
                 None => std::future::pending().await,
             }
         };
+        let color = next_input(&mut self.colors, COLOR_IMAGE.name, |m: Image| {
+            Incoming::Part(0, m.header.stamp.to_nanos(), ColorDepthPart::Color(m))
+        });
+        let images = async {
+            if depth_first {
+                smol::future::or(depth, color).await
+            } else {
+                smol::future::or(color, depth).await
+            }
+        };
         smol::future::or(
-            next_input(&mut self.colors, COLOR_IMAGE.name, |m: Image| {
-                Incoming::Part(0, m.header.stamp.to_nanos(), ColorDepthPart::Color(m))
+            images,
+            next_input(&mut self.cameras, CAMERA_INFO.name, |m| {
+                Incoming::Camera(Box::new(m))
             }),
-            smol::future::or(
-                depth,
-                next_input(&mut self.cameras, CAMERA_INFO.name, |m| {
-                    Incoming::Camera(Box::new(m))
-                }),
-            ),
         )
         .await
     }
@@ -115,7 +121,7 @@ impl CameraIntake {
         Infos: smol::stream::Stream<Item = Result<(CameraInfo, M), E>> + ?Sized,
     {
         let first = smol::future::or(async { Err(shutdown.wait().await) }, async {
-            Ok(streams.next().await)
+            Ok(streams.next(self.depth_lags()).await)
         })
         .await?;
         let received = Instant::now();
@@ -128,7 +134,7 @@ impl CameraIntake {
         };
         let mut closed = false;
         if latest_only && !sets.is_empty() {
-            while let Some(input) = smol::future::poll_once(streams.next()).await {
+            while let Some(input) = smol::future::poll_once(streams.next(self.depth_lags())).await {
                 match self.absorb(input, health) {
                     Some(more) => sets.extend(more),
                     None => {
@@ -144,6 +150,13 @@ impl CameraIntake {
             received,
             closed,
         })
+    }
+
+    /// Whether fewer depth than colour images wait in the pairing. The lagging stream is
+    /// read first: a node behind the camera, always taking colour first, would fill the
+    /// colour queue until the pairing gave up colour images whose depth was still queued.
+    fn depth_lags(&self) -> bool {
+        self.sync.queued(1) < self.sync.queued(0)
     }
 
     /// Files one input: camera info updates the intrinsics (unless fixed), image parts go
@@ -251,6 +264,46 @@ mod tests {
             }
             (handed_out, intake.dropped(), had_camera)
         })
+    }
+
+    #[test]
+    fn a_backlog_of_both_streams_is_paired_without_losing_frames() {
+        // Eight colour and eight depth images already queued and a pairing that keeps two
+        // per stream: reading the lagging stream first pairs every frame.
+        let frames: Vec<i64> = (0..8).map(|k| k * 33_000_000).collect();
+        let queued = |encoding| {
+            let images: Vec<_> = frames.iter().map(|&t| image(t, encoding)).collect();
+            smol::stream::iter(images).chain(smol::stream::pending())
+        };
+        let colors = queued("rgb8");
+        let depths = queued("16UC1");
+        let cameras = smol::stream::pending::<Result<(CameraInfo, ()), String>>();
+        let mut streams = CameraStreams {
+            colors: std::pin::pin!(colors),
+            depths: Some(std::pin::pin!(depths)),
+            cameras: std::pin::pin!(cameras),
+        };
+        let sync = SyncConfig {
+            queue_size: 2,
+            ..SyncConfig::default()
+        };
+        let mut intake = CameraIntake::new(true, sync, None);
+        let mut health = Health::new("test", None);
+        let shutdown = Shutdown::install().expect("signal handlers");
+        let paired = smol::block_on(async {
+            let mut paired = Vec::new();
+            for _ in 0..16 {
+                let next = intake.next(&mut streams, &shutdown, &mut health, false);
+                let taken = smol::future::poll_once(next)
+                    .await
+                    .expect("queued input")
+                    .expect("no stop signal");
+                paired.extend(taken.sets.iter().map(|set| set[0].0));
+            }
+            paired
+        });
+        assert_eq!(paired, frames);
+        assert_eq!(intake.sync.dropped, vec![0, 0]);
     }
 
     #[test]
