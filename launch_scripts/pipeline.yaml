@@ -15,6 +15,7 @@ arguments:
   dope_config: launch_scripts/config/dope_pose_synthetic.yaml
   hand_config: launch_scripts/config/hand_box_synthetic.yaml
   builder_config: launch_scripts/config/builder_synthetic.yaml
+  sync_config: launch_scripts/config/sync_listener.yaml
   # The Table 12 model (an ensemble); launch_scripts/config/gnn_predictor.yaml runs one model.
   predictor_config: launch_scripts/config/gnn_predictor_synthetic.yaml
   report: runs/pipeline_report.json
@@ -35,7 +36,7 @@ nodes:
     args: [--config, $(var builder_config), --recording-id, $(var recording)]
   - name: sync_listener
     executable: sync_listener
-    args: [--config, launch_scripts/config/sync_listener.yaml]
+    args: [--config, $(var sync_config)]
   - name: dope_pose
     executable: dope_pose
     args: [--config, $(var dope_config)]

@@ -229,6 +229,56 @@ mod tests {
         assert!(sync.push(5, 0, 0).is_empty(), "unknown stream ignored");
     }
 
+    /// Colour on every frame (33 ms apart); object poses and hand detections from two
+    /// network nodes that each skipped other frames. The sets made, as (colour, poses,
+    /// hand) stamps in ms, pushed in arrival order.
+    fn sets_with_skipping_networks(slop_s: f64) -> Vec<Vec<i64>> {
+        let mut sync = ApproximateSync::new(
+            3,
+            SyncConfig {
+                queue_size: 30,
+                slop_s,
+            },
+        );
+        let mut sets = Vec::new();
+        let arrivals = [
+            (0, 0),
+            (0, 33),
+            (0, 66),
+            (0, 99),
+            (0, 132),
+            (1, 0),
+            (1, 66),
+            (1, 132),
+            (2, 33),
+            (2, 66),
+            (2, 99),
+            (2, 132),
+        ];
+        for (stream, ms) in arrivals {
+            for set in sync.push(stream, ms * MS, ()) {
+                sets.push(set.iter().map(|(stamp, _)| stamp / MS).collect());
+            }
+        }
+        sets
+    }
+
+    #[test]
+    fn a_slop_over_one_frame_pairs_detections_of_neighbouring_frames() {
+        // Within 10 ms only the frames both networks answered make a set.
+        assert_eq!(
+            sets_with_skipping_networks(0.010),
+            vec![vec![66, 66, 66], vec![132, 132, 132]]
+        );
+        // Within 40 ms the frame the pose network skipped takes the neighbouring poses
+        // (each message goes into one set only), and frames both answered still pair
+        // exactly: the last poses go to frame 132, not to frame 99.
+        assert_eq!(
+            sets_with_skipping_networks(0.040),
+            vec![vec![33, 0, 33], vec![66, 66, 66], vec![132, 132, 132]]
+        );
+    }
+
     #[test]
     fn keep_newest_drops_all_but_the_last_set() {
         let mut sets = vec![1, 2, 3];
