@@ -54,6 +54,7 @@ fn help_is_available_on_every_command() {
         vec!["dataset", "--help"],
         vec!["dataset", "stats", "--help"],
         vec!["dataset", "export", "--help"],
+        vec!["plot-graph", "--help"],
     ] {
         let out = manigraph(&args);
         assert!(out.status.success(), "{args:?}");
@@ -164,6 +165,68 @@ fn export_writes_node_link_files_and_an_index() {
     let first = json_file(&out_dir.join(graphs[0]["file"].as_str().expect("file")));
     assert_eq!(first["directed"], true);
     assert_eq!(first["graph"]["frames"].as_array().map(Vec::len), Some(2));
+}
+
+#[test]
+fn plot_graph_draws_an_exported_window_and_names_bad_inputs() {
+    let tmp = tempfile::tempdir().expect("tempdir");
+    let out_dir = tmp.path().join("export");
+    assert_success(&manigraph(&[
+        "dataset",
+        "export",
+        "--dataset",
+        "maniac",
+        "--root",
+        path(&maniac_dir()),
+        "--split",
+        "test",
+        "--window",
+        "4",
+        "--out",
+        path(&out_dir),
+    ]));
+    let index = json_file(&out_dir.join("index.json"));
+    let window = out_dir.join(index["graphs"][0]["file"].as_str().expect("file"));
+    assert_success(&manigraph(&["plot-graph", path(&window)]));
+    // A PNG beside the input, as large as the layout of that graph says.
+    let png = std::fs::read(window.with_extension("png")).expect("png written");
+    assert_eq!(&png[..8], b"\x89PNG\r\n\x1a\n");
+    let width = u32::from_be_bytes(png[16..20].try_into().expect("4 bytes"));
+    let height = u32::from_be_bytes(png[20..24].try_into().expect("4 bytes"));
+    let schema = manigraph_core::Schema::maniac().expect("schema");
+    let text = std::fs::read_to_string(&window).expect("read");
+    let graph = manigraph_core::nodelink::from_node_link_str(&text, &schema)
+        .expect("parse")
+        .graph;
+    let touching = schema.relation_id("touching").expect("touching");
+    let layout = manigraph_model::plot::scene_graph_layout(&graph, &schema, &[touching]);
+    assert_eq!((width, height), (layout.width, layout.height));
+    assert_eq!(graph.frames.len(), 4);
+
+    let out = tmp.path().join("all.png");
+    assert_success(&manigraph(&[
+        "plot-graph",
+        path(&window),
+        "--relations",
+        "all",
+        "--out",
+        path(&out),
+    ]));
+    assert!(out.is_file());
+    let err = failure_stderr(&manigraph(&[
+        "plot-graph",
+        path(&window),
+        "--relations",
+        "above",
+    ]));
+    assert!(err.contains("--relations above"), "{err}");
+    let corrupt = tmp.path().join("corrupt.json");
+    std::fs::write(&corrupt, "{\"directed\": true, \"nodes\": [").expect("write");
+    let err = failure_stderr(&manigraph(&["plot-graph", path(&corrupt)]));
+    assert!(
+        err.contains(&format!("reading {}", corrupt.display())),
+        "{err}"
+    );
 }
 
 #[test]

@@ -271,7 +271,7 @@ pub(crate) fn hand_classes(schema: &Schema) -> Vec<crate::schema::ClassId> {
 }
 
 /// The relations that mean contact ("touching" in MANIAC, "contact" in Bimacs).
-pub(crate) fn contact_relations(schema: &Schema) -> Vec<RelationId> {
+pub fn contact_relations(schema: &Schema) -> Vec<RelationId> {
     ["touching", "contact"]
         .iter()
         .filter_map(|name| schema.relation_id(name).ok())

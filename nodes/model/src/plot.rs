@@ -1,9 +1,12 @@
-//! PNG plots people would rather look at than read: training curves, confusion matrices.
+//! PNG plots people would rather look at than read: training curves, confusion matrices,
+//! scene graphs.
 
 use std::path::Path;
 use std::sync::OnceLock;
 
+use manigraph_core::{ClassId, RelationId, RelationSet, SceneGraph, SceneObject, Schema};
 use plotters::prelude::*;
+use plotters::style::text_anchor::{HPos, Pos, VPos};
 
 use crate::error::{ModelError, Result};
 
@@ -191,4 +194,452 @@ pub fn confusion_matrix(
     ))
     .map_err(|e| plot_error(path, e))?;
     root.present().map_err(|e| plot_error(path, e))
+}
+
+/// Where the parts of a scene-graph picture go: one column per step; every object keeps
+/// one place on a ring in all columns (so the temporal edges need no lines, and every
+/// contact is a visible chord), its label outside the ring; the legend below.
+#[derive(Debug, Clone, PartialEq)]
+pub struct GraphLayout {
+    pub width: u32,
+    pub height: u32,
+    /// Centre of each node, in the graph's object order.
+    pub positions: Vec<(i32, i32)>,
+    /// Label of each node: the class, and the instance id where it is not just the class.
+    pub labels: Vec<String>,
+    /// Per step, the places of the objects the window has but that step lacks.
+    pub absent: Vec<Vec<(i32, i32)>>,
+    pub node_radius: i32,
+    /// Width of one step's column, and the height of the rings' centres.
+    pub step_width: i32,
+    pub centre_y: i32,
+    /// Where each legend entry starts (the drawn relations, then the absent marker).
+    pub legend: Vec<(i32, i32)>,
+}
+
+const CIRCLE_TOP: i32 = 60;
+const NODE_RADIUS: i32 = 20;
+/// Width of one character of the 13-14 px labels, roughly (DejaVu Sans).
+const CHAR_WIDTH: i32 = 8;
+const LEGEND_ROW: i32 = 24;
+
+fn node_label(object: &SceneObject, schema: &Schema) -> String {
+    let class = schema
+        .objects
+        .name(usize::from(object.class))
+        .unwrap_or("?");
+    // "cup_0" for a Cup says nothing more; MANIAC's segment numbers do.
+    if object.instance.to_lowercase().starts_with(&class.to_lowercase()) {
+        class.to_owned()
+    } else {
+        format!("{class} ({})", object.instance)
+    }
+}
+
+/// The legend's entry names: the drawn relations, then the absent marker.
+fn legend_names(schema: &Schema, drawn: &[RelationId]) -> Vec<String> {
+    drawn
+        .iter()
+        .map(|&t| {
+            schema
+                .relations
+                .name(usize::from(t))
+                .unwrap_or("?")
+                .to_owned()
+        })
+        .chain(std::iter::once("not in this step".to_owned()))
+        .collect()
+}
+
+/// The layout of `graph` with lines for the relations `drawn`: steps left to right; the
+/// window's objects (instances, in order of first appearance) clockwise from the top of each
+/// step's ring, which grows with their number so neighbours never touch; columns wide
+/// enough for the longest label on either side.
+pub fn scene_graph_layout(
+    graph: &SceneGraph,
+    schema: &Schema,
+    drawn: &[RelationId],
+) -> GraphLayout {
+    let steps = graph.frames.len().max(1);
+    let mut instances: Vec<&str> = Vec::new();
+    for o in &graph.objects {
+        if !instances.contains(&o.instance.as_str()) {
+            instances.push(&o.instance);
+        }
+    }
+    let labels: Vec<String> = graph
+        .objects
+        .iter()
+        .map(|o| node_label(o, schema))
+        .collect();
+    let longest = labels.iter().map(|l| l.chars().count()).max().unwrap_or(0) as i32;
+    let label_room = (NODE_RADIUS + 10 + longest * CHAR_WIDTH).max(60);
+    let n = instances.len().max(1);
+    // About three node radii of arc per object.
+    let ring = ((n as f64 * 3.2 * NODE_RADIUS as f64) / std::f64::consts::TAU)
+        .ceil()
+        .max(70.0) as i32;
+    let step_width = 2 * (ring + label_room);
+    let centre_y = CIRCLE_TOP + 30 + ring + NODE_RADIUS;
+    let place = |step: usize, slot: usize| {
+        let angle = std::f64::consts::TAU * slot as f64 / n as f64;
+        let radius = if n == 1 { 0.0 } else { ring as f64 };
+        (
+            step_width / 2 + step as i32 * step_width + (radius * angle.sin()).round() as i32,
+            centre_y - (radius * angle.cos()).round() as i32,
+        )
+    };
+    let slot_of = |o: &SceneObject| {
+        instances
+            .iter()
+            .position(|i| *i == o.instance)
+            .unwrap_or_default()
+    };
+    let step_of = |o: &SceneObject| (o.step as usize).min(steps - 1);
+    let positions = graph
+        .objects
+        .iter()
+        .map(|o| place(step_of(o), slot_of(o)))
+        .collect();
+    let absent = (0..steps)
+        .map(|step| {
+            (0..instances.len())
+                .filter(|&slot| {
+                    !graph
+                        .objects
+                        .iter()
+                        .any(|o| step_of(o) == step && slot_of(o) == slot)
+                })
+                .map(|slot| place(step, slot))
+                .collect()
+        })
+        .collect();
+    // The legend fills rows as wide as the picture.
+    let width = step_width * steps as i32;
+    let legend_top = centre_y + ring + NODE_RADIUS + 50;
+    let (mut x, mut y) = (10, legend_top);
+    let mut legend = Vec::new();
+    for name in legend_names(schema, drawn) {
+        let entry = 46 + CHAR_WIDTH * name.chars().count() as i32;
+        if x > 10 && x + entry > width {
+            (x, y) = (10, y + LEGEND_ROW);
+        }
+        legend.push((x, y));
+        x += entry;
+    }
+    GraphLayout {
+        width: width as u32,
+        height: (y + LEGEND_ROW + 30) as u32,
+        positions,
+        labels,
+        absent,
+        node_radius: NODE_RADIUS,
+        step_width,
+        centre_y,
+        legend,
+    }
+}
+
+/// Fill colour of an object class (a fixed palette of 20, cycled by class id: MANIAC's 21
+/// classes share one pair only).
+pub fn class_colour(class: ClassId) -> RGBColor {
+    const PALETTE: [RGBColor; 20] = [
+        RGBColor(31, 119, 180),
+        RGBColor(255, 127, 14),
+        RGBColor(44, 160, 44),
+        RGBColor(214, 39, 40),
+        RGBColor(148, 103, 189),
+        RGBColor(140, 86, 75),
+        RGBColor(227, 119, 194),
+        RGBColor(127, 127, 127),
+        RGBColor(188, 189, 34),
+        RGBColor(23, 190, 207),
+        RGBColor(174, 199, 232),
+        RGBColor(255, 187, 120),
+        RGBColor(152, 223, 138),
+        RGBColor(255, 152, 150),
+        RGBColor(197, 176, 213),
+        RGBColor(196, 156, 148),
+        RGBColor(247, 182, 210),
+        RGBColor(199, 199, 199),
+        RGBColor(219, 219, 141),
+        RGBColor(158, 218, 229),
+    ];
+    PALETTE[usize::from(class) % PALETTE.len()]
+}
+
+/// Line colour of the `k`-th drawn relation type (the first is the contact red; the
+/// palette repeats after twelve).
+pub fn relation_colour(k: usize) -> RGBColor {
+    const PALETTE: [RGBColor; 12] = [
+        RGBColor(200, 30, 30),
+        RGBColor(30, 90, 200),
+        RGBColor(20, 140, 60),
+        RGBColor(160, 60, 160),
+        RGBColor(230, 140, 0),
+        RGBColor(90, 90, 90),
+        RGBColor(0, 170, 170),
+        RGBColor(140, 90, 40),
+        RGBColor(240, 100, 170),
+        RGBColor(120, 160, 0),
+        RGBColor(60, 40, 140),
+        RGBColor(250, 200, 0),
+    ];
+    PALETTE[k % PALETTE.len()]
+}
+
+/// Outline of an object's place in a step that lacks it.
+pub const ABSENT_COLOUR: RGBColor = RGBColor(185, 185, 185);
+
+/// Draws `graph` onto `root` (sized as [`scene_graph_layout`] says): nodes in their class
+/// colour with the class name, a line per object pair in one step that has one of `drawn`
+/// (in that relation's colour); an object keeps its place in every step (a grey outline
+/// where a step lacks it), which stands for the temporal edges. Pairs without a drawn
+/// relation ("no connection" in MANIAC) get no line; a pair with several takes the colour
+/// of the first in `drawn`.
+pub fn draw_scene_graph<DB: DrawingBackend>(
+    root: &DrawingArea<DB, plotters::coord::Shift>,
+    graph: &SceneGraph,
+    schema: &Schema,
+    drawn: &[RelationId],
+    title: &str,
+) -> std::result::Result<(), DrawingAreaErrorKind<DB::ErrorType>> {
+    let layout = scene_graph_layout(graph, schema, drawn);
+    root.fill(&WHITE)?;
+    let font = |px: i32| ("sans-serif", px).into_font();
+    let centred = |s: String, (x, y): (i32, i32), px: i32, colour: RGBColor| {
+        Text::new(
+            s,
+            (x, y),
+            font(px)
+                .color(&colour)
+                .pos(Pos::new(HPos::Center, VPos::Top)),
+        )
+    };
+    root.draw(&Text::new(title.to_owned(), (10, 10), font(18)))?;
+    for (step, frame) in graph.frames.iter().enumerate() {
+        let x = layout.step_width / 2 + step as i32 * layout.step_width;
+        root.draw(&centred(
+            format!("step {step}: frame {frame}"),
+            (x, CIRCLE_TOP - 20),
+            14,
+            BLACK,
+        ))?;
+    }
+    let position = |i: usize| layout.positions[i];
+    for &(x, y) in layout.absent.iter().flatten() {
+        root.draw(&Circle::new(
+            (x, y),
+            layout.node_radius,
+            ABSENT_COLOUR.stroke_width(1),
+        ))?;
+    }
+    for r in &graph.relations {
+        let (a, b) = (&graph.objects[r.source], &graph.objects[r.target]);
+        // Each unordered pair once: the reverse edge carries the same symmetric relations
+        // or the mirrored ones; the first drawn type decides the colour.
+        if a.step != b.step || r.source > r.target {
+            continue;
+        }
+        let reverse = graph
+            .relations
+            .iter()
+            .find(|x| x.source == r.target && x.target == r.source)
+            .map_or(RelationSet::default(), |x| x.types);
+        if let Some(k) = drawn
+            .iter()
+            .position(|&t| r.types.contains(t) || reverse.contains(t))
+        {
+            root.draw(&PathElement::new(
+                vec![position(r.source), position(r.target)],
+                relation_colour(k).stroke_width(4),
+            ))?;
+        }
+    }
+    for (i, o) in graph.objects.iter().enumerate() {
+        let (x, y) = position(i);
+        root.draw(&Circle::new(
+            (x, y),
+            layout.node_radius,
+            class_colour(o.class).filled(),
+        ))?;
+        root.draw(&Circle::new(
+            (x, y),
+            layout.node_radius,
+            BLACK.stroke_width(1),
+        ))?;
+        // The label outside the ring, on the line from the ring's centre through the node.
+        let centre_x = layout.step_width / 2 + o.step as i32 * layout.step_width;
+        let (dx, dy) = ((x - centre_x) as f64, (y - layout.centre_y) as f64);
+        let length = dx.hypot(dy).max(1.0);
+        let (ux, uy) = if dx == 0.0 && dy == 0.0 {
+            (0.0, 1.0)
+        } else {
+            (dx / length, dy / length)
+        };
+        let reach = (layout.node_radius + 6) as f64;
+        let anchor = (
+            x + (ux * reach).round() as i32,
+            y + (uy * reach).round() as i32,
+        );
+        let horizontal = if ux > 0.3 {
+            HPos::Left
+        } else if ux < -0.3 {
+            HPos::Right
+        } else {
+            HPos::Center
+        };
+        let vertical = if uy > 0.3 {
+            VPos::Top
+        } else if uy < -0.3 {
+            VPos::Bottom
+        } else {
+            VPos::Center
+        };
+        let label = layout.labels[i].clone();
+        root.draw(&Text::new(
+            label,
+            anchor,
+            font(13).color(&BLACK).pos(Pos::new(horizontal, vertical)),
+        ))?;
+    }
+    let names = legend_names(schema, drawn);
+    for (k, (name, &(x, y))) in names.iter().zip(&layout.legend).enumerate() {
+        if k < drawn.len() {
+            root.draw(&PathElement::new(
+                vec![(x, y + 8), (x + 30, y + 8)],
+                relation_colour(k).stroke_width(4),
+            ))?;
+        } else {
+            root.draw(&Circle::new(
+                (x + 15, y + 8),
+                8,
+                ABSENT_COLOUR.stroke_width(1),
+            ))?;
+        }
+        root.draw(&Text::new(name.clone(), (x + 36, y), font(14)))?;
+    }
+    let last_row = layout.legend.last().map_or(0, |p| p.1);
+    root.draw(&Text::new(
+        "An object keeps its place in every step; no line: none of these relations.".to_owned(),
+        (10, last_row + LEGEND_ROW),
+        font(12).color(&RGBColor(110, 110, 110)),
+    ))?;
+    Ok(())
+}
+
+/// [`draw_scene_graph`] into a PNG file.
+pub fn scene_graph_png(
+    path: &Path,
+    graph: &SceneGraph,
+    schema: &Schema,
+    drawn: &[RelationId],
+    title: &str,
+) -> Result<()> {
+    ensure_font()?;
+    let layout = scene_graph_layout(graph, schema, drawn);
+    let root = BitMapBackend::new(path, (layout.width, layout.height)).into_drawing_area();
+    draw_scene_graph(&root, graph, schema, drawn, title).map_err(|e| plot_error(path, e))?;
+    root.present().map_err(|e| plot_error(path, e))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Two steps: Hand, Cup, Box, then Hand and Cup (the box left the view); the hand
+    /// touches the cup in step 0 only; every pair of a step is related (MANIAC's complete
+    /// keyframe graphs), and the temporal edges link each object to itself in step 1.
+    fn two_steps(schema: &Schema) -> SceneGraph {
+        let touching = schema.relation_id("touching").expect("touching");
+        let unrelated = schema.relation_id("noconnection").expect("noconnection");
+        let mut graph = SceneGraph::new("demo", 10);
+        graph.frames.push(20);
+        for (step, classes) in [(0, &["Hand", "Cup", "Box"][..]), (1, &["Hand", "Cup"][..])] {
+            for class in classes {
+                let mut o =
+                    SceneObject::new(class.to_lowercase(), schema.class_id(class).expect("class"));
+                o.step = step;
+                graph.objects.push(o);
+            }
+        }
+        graph.add_symmetric_relation(0, 1, RelationSet::single(touching));
+        graph.add_symmetric_relation(0, 2, RelationSet::single(unrelated));
+        graph.add_symmetric_relation(1, 2, RelationSet::single(unrelated));
+        graph.add_symmetric_relation(3, 4, RelationSet::single(unrelated));
+        for k in 0..2 {
+            graph.add_symmetric_relation(k, k + 3, RelationSet::single(schema.temporal_relation));
+        }
+        graph.relations.sort_by_key(|r| (r.source, r.target));
+        graph
+    }
+
+    #[test]
+    fn the_layout_puts_each_step_in_its_column_with_distinct_nodes() {
+        let schema = Schema::maniac().expect("schema");
+        let graph = two_steps(&schema);
+        let touching = schema.relation_id("touching").expect("touching");
+        let layout = scene_graph_layout(&graph, &schema, &[touching]);
+        assert_eq!(layout.labels, ["Hand", "Cup", "Box", "Hand", "Cup"]);
+        let step_width = layout.step_width;
+        assert_eq!(layout.width, 2 * step_width as u32);
+        for (o, &(x, y)) in graph.objects.iter().zip(&layout.positions) {
+            let column = o.step as i32 * step_width;
+            assert!((column..column + step_width).contains(&x), "{x}");
+            assert!((0..layout.height as i32).contains(&y), "{y}");
+        }
+        for (i, a) in layout.positions.iter().enumerate() {
+            for b in &layout.positions[i + 1..] {
+                let d2 = (a.0 - b.0).pow(2) + (a.1 - b.1).pow(2);
+                assert!(d2 > (2 * layout.node_radius).pow(2), "{a:?} {b:?} overlap");
+            }
+        }
+        // Each object keeps its place one column to the right; the box's place in step 1
+        // is marked absent.
+        for k in 0..2 {
+            let (a, b) = (layout.positions[k], layout.positions[k + 3]);
+            assert_eq!((b.0 - a.0, b.1), (step_width, a.1));
+        }
+        let box_place = layout.positions[2];
+        assert_eq!(
+            layout.absent,
+            vec![vec![], vec![(box_place.0 + step_width, box_place.1)]]
+        );
+    }
+
+    #[test]
+    fn the_picture_shows_the_contacts_and_leaves_unrelated_pairs_blank() {
+        ensure_font().expect("font (fonts-dejavu-core)");
+        let schema = Schema::maniac().expect("schema");
+        let graph = two_steps(&schema);
+        let touching = schema.relation_id("touching").expect("touching");
+        let layout = scene_graph_layout(&graph, &schema, &[touching]);
+        let (w, h) = (layout.width, layout.height);
+        let mut pixels = vec![0u8; (w * h * 3) as usize];
+        {
+            let root = BitMapBackend::with_buffer(&mut pixels, (w, h)).into_drawing_area();
+            draw_scene_graph(&root, &graph, &schema, &[touching], "demo").expect("draw");
+            root.present().expect("present");
+        }
+        let at = |(x, y): (i32, i32)| {
+            let i = ((y as u32 * w + x as u32) * 3) as usize;
+            RGBColor(pixels[i], pixels[i + 1], pixels[i + 2])
+        };
+        let middle = |a: usize, b: usize| {
+            let (p, q) = (layout.positions[a], layout.positions[b]);
+            ((p.0 + q.0) / 2, (p.1 + q.1) / 2)
+        };
+        // Nodes in their class colour.
+        for (i, o) in graph.objects.iter().enumerate() {
+            assert_eq!(at(layout.positions[i]), class_colour(o.class), "node {i}");
+        }
+        // Hand - cup touching in step 0: a contact line; not in step 1.
+        assert_eq!(at(middle(0, 1)), relation_colour(0));
+        assert_eq!(at(middle(3, 4)), WHITE);
+        // No connection: no line.
+        assert_eq!(at(middle(1, 2)), WHITE);
+        // The box's empty place in step 1: a grey outline at its top.
+        let (x, y) = layout.absent[1][0];
+        assert_eq!(at((x, y - layout.node_radius)), ABSENT_COLOUR);
+    }
 }

@@ -6,6 +6,7 @@ pub mod dataset;
 pub mod demo_accuracy;
 pub mod demo_files;
 pub mod model;
+pub mod plot_graph;
 pub mod synth;
 pub mod vision;
 pub mod vision_hand;
@@ -37,6 +38,8 @@ pub enum Command {
     /// Score `/action_prediction` on synthetic demonstrations of every action (the thesis's
     /// Table 12 analogue), through the builder and predictor logic, no middleware.
     EvaluateDemos(demo_accuracy::DemoAccuracyArgs),
+    /// Draw scene graphs (node-link JSON, as `dataset export` writes) as PNG pictures.
+    PlotGraph(plot_graph::PlotGraphArgs),
     /// Train and evaluate the perception networks on synthetic images.
     Vision {
         #[command(subcommand)]
@@ -52,6 +55,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Bench(args) => model::run_bench(&args),
         Command::Synth(args) => synth::run_synth(&args),
         Command::EvaluateDemos(args) => demo_accuracy::run_demo_accuracy(&args),
+        Command::PlotGraph(args) => plot_graph::run_plot_graph(&args),
         Command::Vision { command } => vision::run(command),
     }
 }
