@@ -199,7 +199,7 @@ fn plot_graph_draws_an_exported_window_and_names_bad_inputs() {
         .expect("parse")
         .graph;
     let touching = schema.relation_id("touching").expect("touching");
-    let layout = manigraph_model::plot::scene_graph_layout(&graph, &schema, &[touching]);
+    let layout = manigraph_model::plot::scene_graph_layout(&graph, &schema, &[touching], 0);
     assert_eq!((width, height), (layout.width, layout.height));
     assert_eq!(graph.frames.len(), 4);
 
@@ -462,6 +462,8 @@ fn evaluate_demos_scores_every_action_with_the_committed_model() {
         path(&json),
         "--confusion-png",
         path(&png),
+        "--plot-dir",
+        path(&dir.path().join("keyframes")),
     ]);
     assert_success(&out);
     let report: serde_json::Value = json_file(&json);
@@ -471,6 +473,14 @@ fn evaluate_demos_scores_every_action_with_the_committed_model() {
         16,
         "2 held-out demonstrations of each of 8 actions"
     );
+    // One keyframe picture per demonstration.
+    for demo in demos {
+        let id = demo["recording_id"].as_str().expect("recording id");
+        let picture = dir.path().join("keyframes").join(format!("{id}.png"));
+        let bytes =
+            std::fs::read(&picture).unwrap_or_else(|e| panic!("{}: {e}", picture.display()));
+        assert_eq!(&bytes[..4], b"\x89PNG");
+    }
     for demo in demos {
         assert!(
             !demo["predictions"]

@@ -210,11 +210,27 @@ pub struct GraphLayout {
     /// Per step, the places of the objects the window has but that step lacks.
     pub absent: Vec<Vec<(i32, i32)>>,
     pub node_radius: i32,
-    /// Width of one step's column, and the height of the rings' centres.
+    /// Width of one step's column.
     pub step_width: i32,
-    pub centre_y: i32,
+    /// Centre of each step's ring (steps wrap into rows of `columns`).
+    pub centres: Vec<(i32, i32)>,
     /// Where each legend entry starts (the drawn relations, then the absent marker).
     pub legend: Vec<(i32, i32)>,
+}
+
+/// What a scene-graph picture shows besides the graph.
+#[derive(Debug, Clone, Copy)]
+pub struct GraphPicture<'a> {
+    pub title: &'a str,
+    /// Relation types drawn as lines, in legend order.
+    pub drawn: &'a [RelationId],
+    /// Each step's header (empty: "step k: frame f").
+    pub step_headers: &'a [String],
+    /// A line under each step's header (e.g. the action predicted there), with its colour;
+    /// steps past the end get none.
+    pub step_captions: &'a [(String, RGBColor)],
+    /// Steps per row (0: all in one row).
+    pub columns: usize,
 }
 
 const CIRCLE_TOP: i32 = 60;
@@ -229,7 +245,11 @@ fn node_label(object: &SceneObject, schema: &Schema) -> String {
         .name(usize::from(object.class))
         .unwrap_or("?");
     // "cup_0" for a Cup says nothing more; MANIAC's segment numbers do.
-    if object.instance.to_lowercase().starts_with(&class.to_lowercase()) {
+    if object
+        .instance
+        .to_lowercase()
+        .starts_with(&class.to_lowercase())
+    {
         class.to_owned()
     } else {
         format!("{class} ({})", object.instance)
@@ -251,14 +271,15 @@ fn legend_names(schema: &Schema, drawn: &[RelationId]) -> Vec<String> {
         .collect()
 }
 
-/// The layout of `graph` with lines for the relations `drawn`: steps left to right; the
-/// window's objects (instances, in order of first appearance) clockwise from the top of each
-/// step's ring, which grows with their number so neighbours never touch; columns wide
-/// enough for the longest label on either side.
+/// The layout of `graph` with lines for the relations `drawn`: steps left to right, in rows
+/// of `columns` (0: one row); the window's objects (instances, in order of first
+/// appearance) clockwise from the top of each step's ring, which grows with their number so
+/// neighbours never touch; columns wide enough for the longest label on either side.
 pub fn scene_graph_layout(
     graph: &SceneGraph,
     schema: &Schema,
     drawn: &[RelationId],
+    columns: usize,
 ) -> GraphLayout {
     let steps = graph.frames.len().max(1);
     let mut instances: Vec<&str> = Vec::new();
@@ -280,13 +301,29 @@ pub fn scene_graph_layout(
         .ceil()
         .max(70.0) as i32;
     let step_width = 2 * (ring + label_room);
-    let centre_y = CIRCLE_TOP + 30 + ring + NODE_RADIUS;
+    let columns = if columns == 0 {
+        steps
+    } else {
+        columns.min(steps)
+    };
+    // Header and caption above the ring, labels below it.
+    let row_height = 2 * (ring + NODE_RADIUS) + 90;
+    let centres: Vec<(i32, i32)> = (0..steps)
+        .map(|step| {
+            let (row, column) = ((step / columns) as i32, (step % columns) as i32);
+            (
+                step_width / 2 + column * step_width,
+                CIRCLE_TOP + row * row_height + 45 + ring + NODE_RADIUS,
+            )
+        })
+        .collect();
     let place = |step: usize, slot: usize| {
         let angle = std::f64::consts::TAU * slot as f64 / n as f64;
         let radius = if n == 1 { 0.0 } else { ring as f64 };
+        let (x, y) = centres[step];
         (
-            step_width / 2 + step as i32 * step_width + (radius * angle.sin()).round() as i32,
-            centre_y - (radius * angle.cos()).round() as i32,
+            x + (radius * angle.sin()).round() as i32,
+            y - (radius * angle.cos()).round() as i32,
         )
     };
     let slot_of = |o: &SceneObject| {
@@ -315,8 +352,9 @@ pub fn scene_graph_layout(
         })
         .collect();
     // The legend fills rows as wide as the picture.
-    let width = step_width * steps as i32;
-    let legend_top = centre_y + ring + NODE_RADIUS + 50;
+    let width = step_width * columns as i32;
+    let rows = steps.div_ceil(columns) as i32;
+    let legend_top = CIRCLE_TOP + rows * row_height + 10;
     let (mut x, mut y) = (10, legend_top);
     let mut legend = Vec::new();
     for name in legend_names(schema, drawn) {
@@ -335,7 +373,7 @@ pub fn scene_graph_layout(
         absent,
         node_radius: NODE_RADIUS,
         step_width,
-        centre_y,
+        centres,
         legend,
     }
 }
@@ -401,10 +439,10 @@ pub fn draw_scene_graph<DB: DrawingBackend>(
     root: &DrawingArea<DB, plotters::coord::Shift>,
     graph: &SceneGraph,
     schema: &Schema,
-    drawn: &[RelationId],
-    title: &str,
+    picture: &GraphPicture,
 ) -> std::result::Result<(), DrawingAreaErrorKind<DB::ErrorType>> {
-    let layout = scene_graph_layout(graph, schema, drawn);
+    let drawn = picture.drawn;
+    let layout = scene_graph_layout(graph, schema, drawn, picture.columns);
     root.fill(&WHITE)?;
     let font = |px: i32| ("sans-serif", px).into_font();
     let centred = |s: String, (x, y): (i32, i32), px: i32, colour: RGBColor| {
@@ -416,15 +454,30 @@ pub fn draw_scene_graph<DB: DrawingBackend>(
                 .pos(Pos::new(HPos::Center, VPos::Top)),
         )
     };
-    root.draw(&Text::new(title.to_owned(), (10, 10), font(18)))?;
+    root.draw(&Text::new(picture.title.to_owned(), (10, 10), font(18)))?;
+    let ring_top = |step: usize| {
+        let (x, y) = layout.centres[step];
+        let ring = layout
+            .positions
+            .iter()
+            .zip(&graph.objects)
+            .filter(|(_, o)| o.step as usize == step)
+            .map(|(p, _)| y - p.1)
+            .max()
+            .unwrap_or(0);
+        (x, y - ring.max(0) - layout.node_radius)
+    };
     for (step, frame) in graph.frames.iter().enumerate() {
-        let x = layout.step_width / 2 + step as i32 * layout.step_width;
-        root.draw(&centred(
-            format!("step {step}: frame {frame}"),
-            (x, CIRCLE_TOP - 20),
-            14,
-            BLACK,
-        ))?;
+        let (x, top) = ring_top(step);
+        let header = picture
+            .step_headers
+            .get(step)
+            .cloned()
+            .unwrap_or_else(|| format!("step {step}: frame {frame}"));
+        root.draw(&centred(header, (x, top - 62), 14, BLACK))?;
+        if let Some((caption, colour)) = picture.step_captions.get(step) {
+            root.draw(&centred(caption.clone(), (x, top - 44), 14, *colour))?;
+        }
     }
     let position = |i: usize| layout.positions[i];
     for &(x, y) in layout.absent.iter().flatten() {
@@ -469,8 +522,8 @@ pub fn draw_scene_graph<DB: DrawingBackend>(
             BLACK.stroke_width(1),
         ))?;
         // The label outside the ring, on the line from the ring's centre through the node.
-        let centre_x = layout.step_width / 2 + o.step as i32 * layout.step_width;
-        let (dx, dy) = ((x - centre_x) as f64, (y - layout.centre_y) as f64);
+        let (centre_x, centre_y) = layout.centres[(o.step as usize).min(layout.centres.len() - 1)];
+        let (dx, dy) = ((x - centre_x) as f64, (y - centre_y) as f64);
         let length = dx.hypot(dy).max(1.0);
         let (ux, uy) = if dx == 0.0 && dy == 0.0 {
             (0.0, 1.0)
@@ -533,13 +586,12 @@ pub fn scene_graph_png(
     path: &Path,
     graph: &SceneGraph,
     schema: &Schema,
-    drawn: &[RelationId],
-    title: &str,
+    picture: &GraphPicture,
 ) -> Result<()> {
     ensure_font()?;
-    let layout = scene_graph_layout(graph, schema, drawn);
+    let layout = scene_graph_layout(graph, schema, picture.drawn, picture.columns);
     let root = BitMapBackend::new(path, (layout.width, layout.height)).into_drawing_area();
-    draw_scene_graph(&root, graph, schema, drawn, title).map_err(|e| plot_error(path, e))?;
+    draw_scene_graph(&root, graph, schema, picture).map_err(|e| plot_error(path, e))?;
     root.present().map_err(|e| plot_error(path, e))
 }
 
@@ -579,7 +631,7 @@ mod tests {
         let schema = Schema::maniac().expect("schema");
         let graph = two_steps(&schema);
         let touching = schema.relation_id("touching").expect("touching");
-        let layout = scene_graph_layout(&graph, &schema, &[touching]);
+        let layout = scene_graph_layout(&graph, &schema, &[touching], 0);
         assert_eq!(layout.labels, ["Hand", "Cup", "Box", "Hand", "Cup"]);
         let step_width = layout.step_width;
         assert_eq!(layout.width, 2 * step_width as u32);
@@ -613,12 +665,19 @@ mod tests {
         let schema = Schema::maniac().expect("schema");
         let graph = two_steps(&schema);
         let touching = schema.relation_id("touching").expect("touching");
-        let layout = scene_graph_layout(&graph, &schema, &[touching]);
+        let layout = scene_graph_layout(&graph, &schema, &[touching], 0);
         let (w, h) = (layout.width, layout.height);
         let mut pixels = vec![0u8; (w * h * 3) as usize];
         {
             let root = BitMapBackend::with_buffer(&mut pixels, (w, h)).into_drawing_area();
-            draw_scene_graph(&root, &graph, &schema, &[touching], "demo").expect("draw");
+            let picture = GraphPicture {
+                title: "demo",
+                drawn: &[touching],
+                step_headers: &[],
+                step_captions: &[],
+                columns: 0,
+            };
+            draw_scene_graph(&root, &graph, &schema, &picture).expect("draw");
             root.present().expect("present");
         }
         let at = |(x, y): (i32, i32)| {

@@ -83,6 +83,11 @@ pub struct DemoAccuracyArgs {
     /// Confusion matrix of the per-window predictions as PNG.
     #[arg(long)]
     pub confusion_png: Option<PathBuf>,
+    /// Draw every demonstration's keyframe graphs into this folder (created), one PNG per
+    /// demonstration: the keyframes in rows of six, each under the action predicted for the
+    /// window it ends (green: right, red: wrong).
+    #[arg(long)]
+    pub plot_dir: Option<PathBuf>,
     /// Also write every demonstration's keyframe scene graphs (what the builder published;
     /// the predictor reads keyframes only) to this JSON file, for `--graphs`.
     #[arg(long, conflicts_with = "graphs")]
@@ -178,6 +183,8 @@ struct Scored {
     outcome: DemoOutcome,
     /// (true label id, probabilities) of every window.
     windows: Vec<(usize, Vec<f32>)>,
+    /// The keyframe each prediction followed (index into the demonstration's keyframes).
+    predicted_at: Vec<usize>,
 }
 
 /// Where the detections of a run come from, in words (for its JSON).
@@ -399,14 +406,15 @@ fn score_demo(models: &[PathBuf], demo: &DemoGraphs) -> anyhow::Result<Scored> {
         .iter()
         .position(|l| *l == demo.action)
         .with_context(|| format!("the models have no label {:?}", demo.action))?;
-    let (mut predictions, mut windows) = (Vec::new(), Vec::new());
-    for graph in &demo.keyframes {
+    let (mut predictions, mut windows, mut predicted_at) = (Vec::new(), Vec::new(), Vec::new());
+    for (k, graph) in demo.keyframes.iter().enumerate() {
         if let Some(prediction) = predictor
             .process(graph)
             .map_err(|e| anyhow::anyhow!("{}: {e}", demo.recording_id))?
         {
             predictions.push(prediction.action.clone());
             windows.push((label_id, prediction.probabilities));
+            predicted_at.push(k);
         }
     }
     Ok(Scored {
@@ -421,6 +429,7 @@ fn score_demo(models: &[PathBuf], demo: &DemoGraphs) -> anyhow::Result<Scored> {
             predictions,
         },
         windows,
+        predicted_at,
     })
 }
 
@@ -614,6 +623,9 @@ pub fn run_demo_accuracy(args: &DemoAccuracyArgs) -> anyhow::Result<()> {
         std::fs::write(path, serde_json::to_string_pretty(&json)?)
             .with_context(|| format!("writing {}", path.display()))?;
     }
+    if let Some(dir) = &args.plot_dir {
+        plot_demonstrations(dir, &graphs.demonstrations, &scored, &model.manifest.schema)?;
+    }
     if let Some(path) = &args.confusion_png {
         plot::confusion_matrix(
             path,
@@ -623,6 +635,67 @@ pub fn run_demo_accuracy(args: &DemoAccuracyArgs) -> anyhow::Result<()> {
         )
         .with_context(|| format!("writing {}", path.display()))?;
     }
+    Ok(())
+}
+
+/// One PNG per demonstration: its keyframe graphs, each under the prediction published
+/// after it (`--plot-dir`).
+fn plot_demonstrations(
+    dir: &Path,
+    demonstrations: &[DemoGraphs],
+    scored: &[Scored],
+    schema: &manigraph_core::Schema,
+) -> anyhow::Result<()> {
+    std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+    let drawn = super::plot_graph::drawn_relations(schema, &[])?;
+    for (demo, score) in demonstrations.iter().zip(scored) {
+        let graphs = demo
+            .keyframes
+            .iter()
+            .map(|msg| manigraph_bridge::graph_from_message(msg, schema))
+            .collect::<Result<Vec<_>, _>>()
+            .with_context(|| format!("{}: keyframe graphs", demo.recording_id))?;
+        let Some(first) = graphs.first() else {
+            continue;
+        };
+        let start = first.last_frame().unwrap_or_default();
+        let headers: Vec<String> = graphs
+            .iter()
+            .enumerate()
+            .map(|(k, g)| {
+                let seconds = (g.last_frame().unwrap_or_default() - start) as f64 / 1e9;
+                format!("keyframe {k}: {seconds:.2} s")
+            })
+            .collect();
+        let mut captions = vec![(String::new(), plotters::style::BLACK); graphs.len()];
+        for (&k, action) in score.predicted_at.iter().zip(&score.outcome.predictions) {
+            let colour = if *action == demo.action {
+                plotters::style::RGBColor(20, 140, 60)
+            } else {
+                plotters::style::RGBColor(200, 30, 30)
+            };
+            captions[k] = (format!("predicted: {action}"), colour);
+        }
+        let refs: Vec<&manigraph_core::SceneGraph> = graphs.iter().collect();
+        let window = manigraph_core::window::concat_window(&refs, schema.temporal_relation);
+        let title = format!(
+            "{} ({}), {} keyframes",
+            demo.recording_id,
+            demo.action,
+            graphs.len()
+        );
+        let picture = plot::GraphPicture {
+            title: &title,
+            drawn: &drawn,
+            step_headers: &headers,
+            step_captions: &captions,
+            columns: 6,
+        };
+        let path = dir.join(format!("{}.png", demo.recording_id));
+        plot::scene_graph_png(&path, &window, schema, &picture)
+            .with_context(|| format!("drawing {}", path.display()))?;
+    }
+    tracing::info!(dir = %dir.display(), demonstrations = demonstrations.len(), "keyframe graphs drawn");
     Ok(())
 }
 

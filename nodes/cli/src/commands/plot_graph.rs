@@ -7,6 +7,7 @@ use clap::Args;
 use manigraph_core::features::contact_relations;
 use manigraph_core::nodelink::{LabelledGraph, from_node_link};
 use manigraph_core::{RelationId, Schema};
+use manigraph_model::plot::{GraphPicture, scene_graph_png};
 
 #[derive(Debug, Args)]
 pub struct PlotGraphArgs {
@@ -21,6 +22,9 @@ pub struct PlotGraphArgs {
     /// relation and MANIAC's `noconnection`); default: the contact relation of the schema.
     #[arg(long, value_delimiter = ',')]
     pub relations: Vec<String>,
+    /// Steps per row (0: all in one row).
+    #[arg(long, default_value_t = 0)]
+    pub columns: usize,
 }
 
 pub fn run_plot_graph(args: &PlotGraphArgs) -> Result<()> {
@@ -36,7 +40,14 @@ pub fn run_plot_graph(args: &PlotGraphArgs) -> Result<()> {
             .clone()
             .unwrap_or_else(|| input.with_extension("png"));
         let title = title_of(&labelled, &schema);
-        manigraph_model::plot::scene_graph_png(&out, &labelled.graph, &schema, &drawn, &title)
+        let picture = GraphPicture {
+            title: &title,
+            drawn: &drawn,
+            step_headers: &[],
+            step_captions: &[],
+            columns: args.columns,
+        };
+        scene_graph_png(&out, &labelled.graph, &schema, &picture)
             .with_context(|| format!("drawing {}", input.display()))?;
         tracing::info!(input = %input.display(), png = %out.display(), "scene graph drawn");
     }
@@ -57,7 +68,7 @@ fn read_graph(path: &Path) -> Result<(LabelledGraph, Schema)> {
     Ok((labelled, schema))
 }
 
-fn drawn_relations(schema: &Schema, requested: &[String]) -> Result<Vec<RelationId>> {
+pub(crate) fn drawn_relations(schema: &Schema, requested: &[String]) -> Result<Vec<RelationId>> {
     let every = || {
         (0..schema.relations.len())
             .filter_map(|id| RelationId::try_from(id).ok())
