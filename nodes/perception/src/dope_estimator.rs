@@ -60,6 +60,9 @@ pub struct DopeEstimatorConfig {
     /// Detections scoring below this (the centroid's belief) are dropped (0: DOPE's
     /// behaviour, every detection the post-processing finds).
     pub min_score: f32,
+    /// Keeping an object already found: a detection below `min_score` is kept when its
+    /// network found an object near it on a recent frame (off by default).
+    pub tracked: TrackedScore,
     /// Two objects cannot share space: when two detected boxes (any classes) overlap by
     /// more than this share of the smaller one's volume, the lower-scoring one is dropped.
     /// Unset: no suppression.
@@ -69,6 +72,76 @@ pub struct DopeEstimatorConfig {
     pub network_threads: usize,
     /// Which networks run on a frame (default: all of them, as DOPE).
     pub schedule: NetworkSchedule,
+}
+
+/// A lower score for an object already being found (hysteresis, as trackers keep a track on
+/// weaker detections than the ones that start it): a detection scoring at least `min_score`
+/// (below the estimator's `min_score`) is kept when the same network kept a detection within
+/// `radius_m` of it on one of the last `frames` frames. A network's belief in an object it
+/// has been finding sinks when another object comes close (a cup put down beside the bowl:
+/// 0.49 for a bowl in plain view), and dropping it there reads as the object leaving.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct TrackedScore {
+    /// Unset: off (every detection needs the estimator's `min_score`).
+    pub min_score: Option<f32>,
+    pub radius_m: f64,
+    pub frames: u32,
+}
+
+impl Default for TrackedScore {
+    fn default() -> Self {
+        Self {
+            min_score: None,
+            radius_m: 0.05,
+            frames: 30,
+        }
+    }
+}
+
+/// Where each network kept detections lately (for [`TrackedScore`]).
+#[derive(Debug, Clone, Default, PartialEq)]
+struct KeptPositions {
+    /// Per network: (position, frame) of the detections it kept.
+    recent: Vec<Vec<([f64; 3], u64)>>,
+}
+
+impl KeptPositions {
+    fn new(networks: usize) -> Self {
+        Self {
+            recent: vec![Vec::new(); networks],
+        }
+    }
+
+    /// Of network `index`'s detections on `frame`, those that pass `min_score`, or the lower
+    /// tracked score near one of its recent positions; the kept ones become its recent
+    /// positions.
+    fn keep(
+        &mut self,
+        index: usize,
+        frame: u64,
+        detections: Vec<ObjectPose>,
+        min_score: f32,
+        tracked: &TrackedScore,
+    ) -> Vec<ObjectPose> {
+        let recent = &mut self.recent[index];
+        recent.retain(|(_, seen)| frame - seen <= u64::from(tracked.frames));
+        let position = |o: &ObjectPose| [o.pose.position.x, o.pose.position.y, o.pose.position.z];
+        let kept: Vec<ObjectPose> = detections
+            .into_iter()
+            .filter(|o| {
+                o.score >= min_score
+                    || tracked.min_score.is_some_and(|low| o.score >= low)
+                        && recent.iter().any(|(p, _)| {
+                            let q = position(o);
+                            let d2: f64 = (0..3).map(|k| (p[k] - q[k]).powi(2)).sum();
+                            d2.sqrt() <= tracked.radius_m
+                        })
+            })
+            .collect();
+        recent.extend(kept.iter().map(|o| (position(o), frame)));
+        kept
+    }
 }
 
 /// Which networks run on a frame. Most objects of a catalogue are not in a given scene, and
@@ -97,7 +170,7 @@ impl Default for NetworkSchedule {
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct ScheduleState {
     schedule: NetworkSchedule,
-    /// Frames processed so far.
+    /// Frames processed so far (the number of the current one).
     frame: u64,
     /// Per network: the frame on which it last found its object.
     last_found: Vec<Option<u64>>,
@@ -144,6 +217,7 @@ impl Default for DopeEstimatorConfig {
             robust_pnp: RobustPnpConfig::default(),
             depth_refinement: DepthRefineConfig::default(),
             min_score: 0.0,
+            tracked: TrackedScore::default(),
             max_overlap: None,
             network_threads: 1,
             schedule: NetworkSchedule::default(),
@@ -256,6 +330,7 @@ pub struct DopeEstimator {
     config: DopeEstimatorConfig,
     models: Vec<LoadedModel>,
     schedule: ScheduleState,
+    kept: KeptPositions,
     /// How many networks ran on the last frame.
     networks_run: usize,
 }
@@ -368,10 +443,12 @@ impl DopeEstimator {
             });
         }
         let schedule = ScheduleState::new(config.schedule, models.len());
+        let kept = KeptPositions::new(models.len());
         Ok(Self {
             config,
             models,
             schedule,
+            kept,
             networks_run: 0,
         })
     }
@@ -444,16 +521,23 @@ impl DopeEstimator {
                     .collect()
             })
         };
-        let found_by: Vec<usize> = per_model
-            .iter()
-            .filter(|(_, found)| found.as_ref().is_ok_and(|objects| !objects.is_empty()))
-            .map(|(index, _)| *index)
-            .collect();
-        self.schedule.finish_frame(found_by);
+        let frame = self.schedule.frame;
         let mut objects = Vec::new();
-        for (_, found) in per_model {
-            objects.extend(found?);
+        let mut found_by = Vec::new();
+        for (index, found) in per_model {
+            let kept = self.kept.keep(
+                index,
+                frame,
+                found?,
+                self.config.min_score,
+                &self.config.tracked,
+            );
+            if !kept.is_empty() {
+                found_by.push(index);
+            }
+            objects.extend(kept);
         }
+        self.schedule.finish_frame(found_by);
         if let Some(max_overlap) = self.config.max_overlap {
             objects = suppress_overlaps(objects, max_overlap);
         }
@@ -502,9 +586,14 @@ fn detect_with(
         class: class.clone(),
         message: e.to_string(),
     })?;
+    // The score filter itself is `KeptPositions::keep`, which knows the recent positions.
+    let lowest = config
+        .tracked
+        .min_score
+        .map_or(config.min_score, |low| low.min(config.min_score));
     let mut k = 0;
     for mut detection in detections {
-        if detection.score < config.min_score {
+        if detection.score < lowest {
             continue;
         }
         // Undo the resize: network pixels -> image pixels.
@@ -636,6 +725,55 @@ mod tests {
             projected_cuboid: Vec::new(),
             score,
         }
+    }
+
+    #[test]
+    fn a_weaker_detection_is_kept_only_near_an_object_the_network_was_finding() {
+        let tracked = TrackedScore {
+            min_score: Some(0.4),
+            radius_m: 0.05,
+            frames: 3,
+        };
+        let mut kept = KeptPositions::new(2);
+        let scores = |found: &[ObjectPose]| found.iter().map(|o| o.score).collect::<Vec<_>>();
+        // Frame 0: nothing found yet, so 0.45 is too weak; 0.6 starts the object.
+        let found = kept.keep(0, 0, vec![pose("bowl", 0.0, 0.15, 0.45)], 0.5, &tracked);
+        assert!(found.is_empty());
+        let found = kept.keep(0, 1, vec![pose("bowl", 0.0, 0.15, 0.6)], 0.5, &tracked);
+        assert_eq!(scores(&found), [0.6]);
+        // Next frames: 0.45 two cm away is kept (and keeps the object going); 0.45 twenty
+        // cm away, or below the tracked score, is not; another network has no object yet.
+        let found = kept.keep(
+            0,
+            2,
+            vec![
+                pose("bowl", 0.02, 0.15, 0.45),
+                pose("bowl", 0.2, 0.15, 0.45),
+                pose("bowl", 0.0, 0.15, 0.3),
+            ],
+            0.5,
+            &tracked,
+        );
+        assert_eq!(found.len(), 1);
+        assert_eq!(found[0].pose.position.x, 0.02);
+        assert!(
+            kept.keep(1, 2, vec![pose("apple", 0.0, 0.06, 0.45)], 0.5, &tracked)
+                .is_empty()
+        );
+        let found = kept.keep(0, 5, vec![pose("bowl", 0.03, 0.15, 0.45)], 0.5, &tracked);
+        assert_eq!(scores(&found), [0.45]);
+        // More than `frames` frames without a kept detection: the object has to start again.
+        let found = kept.keep(0, 9, vec![pose("bowl", 0.03, 0.15, 0.45)], 0.5, &tracked);
+        assert!(found.is_empty());
+        // Off (the default): the plain min_score.
+        let mut plain = KeptPositions::new(1);
+        let off = TrackedScore::default();
+        plain.keep(0, 0, vec![pose("bowl", 0.0, 0.15, 0.6)], 0.5, &off);
+        assert!(
+            plain
+                .keep(0, 1, vec![pose("bowl", 0.0, 0.15, 0.45)], 0.5, &off)
+                .is_empty()
+        );
     }
 
     #[test]
