@@ -138,11 +138,9 @@ fn bimacs_stats_lists_frames_per_subject_take_and_hand() {
     );
 }
 
-#[test]
-fn export_writes_node_link_files_and_an_index() {
-    let tmp = tempfile::tempdir().expect("tempdir");
-    let out_dir = tmp.path().join("export");
-    let out = manigraph(&[
+/// `dataset export` of MANIAC's test split in windows of `window` graphs into `out_dir`.
+fn export_maniac_test(out_dir: &Path, window: usize) -> Output {
+    manigraph(&[
         "dataset",
         "export",
         "--dataset",
@@ -154,11 +152,17 @@ fn export_writes_node_link_files_and_an_index() {
         "--split",
         "test",
         "--window",
-        "2",
+        &window.to_string(),
         "--out",
-        path(&out_dir),
-    ]);
-    assert_success(&out);
+        path(out_dir),
+    ])
+}
+
+#[test]
+fn export_writes_node_link_files_and_an_index() {
+    let tmp = tempfile::tempdir().expect("tempdir");
+    let out_dir = tmp.path().join("export");
+    assert_success(&export_maniac_test(&out_dir, 2));
     let index = json_file(&out_dir.join("index.json"));
     let graphs = index["graphs"].as_array().expect("list");
     assert_eq!(graphs.len(), 339);
@@ -171,20 +175,7 @@ fn export_writes_node_link_files_and_an_index() {
 fn plot_graph_draws_an_exported_window_and_names_bad_inputs() {
     let tmp = tempfile::tempdir().expect("tempdir");
     let out_dir = tmp.path().join("export");
-    assert_success(&manigraph(&[
-        "dataset",
-        "export",
-        "--dataset",
-        "maniac",
-        "--root",
-        path(&maniac_dir()),
-        "--split",
-        "test",
-        "--window",
-        "4",
-        "--out",
-        path(&out_dir),
-    ]));
+    assert_success(&export_maniac_test(&out_dir, 4));
     let index = json_file(&out_dir.join("index.json"));
     let window = out_dir.join(index["graphs"][0]["file"].as_str().expect("file"));
     assert_success(&manigraph(&["plot-graph", path(&window)]));

@@ -212,8 +212,9 @@ pub struct GraphLayout {
     pub node_radius: i32,
     /// Width of one step's column.
     pub step_width: i32,
-    /// Centre of each step's ring (steps wrap into rows of `columns`).
+    /// Centre of each step's ring (steps wrap into rows of `columns`), and its radius.
     pub centres: Vec<(i32, i32)>,
+    pub ring: i32,
     /// Where each legend entry starts (the drawn relations, then the absent marker).
     pub legend: Vec<(i32, i32)>,
 }
@@ -374,6 +375,7 @@ pub fn scene_graph_layout(
         node_radius: NODE_RADIUS,
         step_width,
         centres,
+        ring,
         legend,
     }
 }
@@ -457,15 +459,7 @@ pub fn draw_scene_graph<DB: DrawingBackend>(
     root.draw(&Text::new(picture.title.to_owned(), (10, 10), font(18)))?;
     let ring_top = |step: usize| {
         let (x, y) = layout.centres[step];
-        let ring = layout
-            .positions
-            .iter()
-            .zip(&graph.objects)
-            .filter(|(_, o)| o.step as usize == step)
-            .map(|(p, _)| y - p.1)
-            .max()
-            .unwrap_or(0);
-        (x, y - ring.max(0) - layout.node_radius)
+        (x, y - layout.ring - layout.node_radius)
     };
     for (step, frame) in graph.frames.iter().enumerate() {
         let (x, top) = ring_top(step);
