@@ -1,7 +1,9 @@
 # dope_pose with every DOPE-contract network trained on the generator's objects (14 of its 15;
-# models/README.md; held-out detection per object in docs/results.md), for bowl, cucumber,
-# knife, carrot, sausage, cleaver, bread and plate the continued ones
-# (models/dope-<object>-continued*, the last continuation of each).
+# models/README.md; held-out detection per object in docs/results.md), for cucumber, knife,
+# carrot, sausage, cleaver, bread and plate the continued ones (models/dope-<object>-continued*,
+# the last continuation of each), for bowl and apple the ones also trained on demonstration
+# frames (models/dope-<object>-demo-scenes: they lost the bowl beside the apple and the apple
+# half hidden behind a stack; validation demonstrations 0.921 -> 0.930 per window).
 # What the Table 12 analogue runs with `--dope-config`; the default pipeline
 # (dope_pose_synthetic.yaml) runs only the networks of its demonstration's objects (each
 # network costs ~4-9 ms per frame on this CPU).
@@ -23,10 +25,10 @@ dope:
       network: models/dope-big_box/model.onnx
       dimensions_cm: [11.0, 11.0, 6.0]
     - class_name: bowl
-      network: models/dope-bowl-continued/model.onnx
+      network: models/dope-bowl-demo-scenes/model.onnx
       dimensions_cm: [15.0, 15.0, 7.0]
     - class_name: apple
-      network: models/dope-apple/model.onnx
+      network: models/dope-apple-demo-scenes/model.onnx
       dimensions_cm: [6.5, 6.5, 5.5]
     - class_name: ball
       network: models/dope-ball/model.onnx

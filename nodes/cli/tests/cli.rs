@@ -727,3 +727,103 @@ fn evaluate_demos_refuses_an_unknown_builder_key_naming_the_file() {
         "{stderr}"
     );
 }
+
+/// `manigraph` run from the repository root, where the node configs' model paths start.
+fn manigraph_in_repo(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_manigraph"))
+        .args(args)
+        .current_dir(repo_file(""))
+        .env("RUST_LOG", "warn")
+        .output()
+        .expect("run manigraph")
+}
+
+#[test]
+fn demo_scores_gives_each_network_its_score_with_and_without_the_other_objects() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let json = dir.path().join("scores.json");
+    let config = repo_file("launch_scripts/config/dope_pose_synthetic.yaml");
+    let out = manigraph_in_repo(&[
+        "vision",
+        "demo-scores",
+        "--dope-config",
+        &config,
+        "--actions",
+        "pushing",
+        "--frames",
+        "0,0.5",
+        "--width",
+        "320",
+        "--height",
+        "240",
+        "--json",
+        path(&json),
+    ]);
+    assert_success(&out);
+    let report = json_file(&json);
+    let rows = report["objects"].as_array().expect("objects");
+    // The pushing scene holds the small box and a cup, both with a network in the config.
+    for object in ["small_box_0", "cup_0"] {
+        let of: Vec<_> = rows.iter().filter(|r| r["object"] == object).collect();
+        assert_eq!(of.len(), 2, "{object}: one row per frame: {rows:?}");
+        for r in of {
+            let (pixels, alone) = (
+                r["visible_pixels"].as_u64().expect("pixels"),
+                r["visible_pixels_alone"].as_u64().expect("pixels"),
+            );
+            assert!(pixels <= alone, "the others can only hide it: {r}");
+            let score = r["score_alone"].as_f64().expect("score");
+            assert!((0.0..1.5).contains(&score), "{r}");
+        }
+    }
+    // In the first frame (no hand yet) the networks find both objects on their own.
+    let first_alone: Vec<f64> = rows
+        .iter()
+        .filter(|r| r["frame"] == 0)
+        .map(|r| r["score_alone"].as_f64().expect("score"))
+        .collect();
+    assert!(first_alone.iter().all(|s| *s >= 0.5), "{first_alone:?}");
+    assert!(report["found_per_class"]["small_box"]["in_view"].as_u64() >= Some(1));
+    // A frame share outside [0, 1] is refused, naming the option.
+    let out = manigraph_in_repo(&[
+        "vision",
+        "demo-scores",
+        "--dope-config",
+        &config,
+        "--frames",
+        "1.5",
+    ]);
+    let stderr = failure_stderr(&out);
+    assert!(stderr.contains("--frames"), "{stderr}");
+}
+
+#[test]
+fn synth_draws_the_preview_frames_asked_for_and_refuses_one_past_the_end() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let synth = |frames: &str| {
+        manigraph(&[
+            "synth",
+            "--actions",
+            "pushing",
+            "--no-bag",
+            "--width",
+            "160",
+            "--height",
+            "120",
+            "--preview-frames",
+            frames,
+            "--out",
+            path(dir.path()),
+        ])
+    };
+    assert_success(&synth("0,10"));
+    for file in [
+        "synth_pushing_0.preview.png",
+        "synth_pushing_0.preview_10.png",
+    ] {
+        let png = std::fs::read(dir.path().join(file)).unwrap_or_else(|e| panic!("{file}: {e}"));
+        assert!(png.starts_with(b"\x89PNG"), "{file}");
+    }
+    let stderr = failure_stderr(&synth("100000"));
+    assert!(stderr.contains("--preview-frames"), "{stderr}");
+}

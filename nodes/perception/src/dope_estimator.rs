@@ -78,8 +78,8 @@ pub struct DopeEstimatorConfig {
 /// weaker detections than the ones that start it): a detection scoring at least `min_score`
 /// (below the estimator's `min_score`) is kept when the same network kept a detection within
 /// `radius_m` of it on one of the last `frames` frames. A network's belief in an object it
-/// has been finding sinks when another object comes close (a cup put down beside the bowl:
-/// 0.49 for a bowl in plain view), and dropping it there reads as the object leaving.
+/// has been finding sinks when another object comes close (the apple beside the bowl: 0.49
+/// for a bowl in plain view), and dropping it there reads as the object leaving.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct TrackedScore {

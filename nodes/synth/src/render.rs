@@ -9,8 +9,8 @@ use crate::hand_model::camera_parts;
 use crate::scene::{Camera, Entity, SceneState, camera_box};
 
 /// Half extents of the table top (world x, y; metres) around its centre.
-const TABLE_HALF: [f64; 2] = [0.45, 0.35];
-const TABLE_CENTRE_Y: f64 = 0.1;
+pub(crate) const TABLE_HALF: [f64; 2] = [0.45, 0.35];
+pub(crate) const TABLE_CENTRE_Y: f64 = 0.1;
 /// How a frame looks apart from its geometry (randomised for training data).
 #[derive(Debug, Clone, PartialEq)]
 pub struct RenderStyle {

@@ -15,12 +15,12 @@ use nalgebra::{Quaternion, UnitQuaternion, Vector3};
 use serde::{Deserialize, Serialize};
 
 use crate::hand_model::{HAND_KEYPOINTS, HandPose, camera_keypoints, project_keypoints};
-use crate::render::{RenderStyle, RenderedFrame, render_styled};
+use crate::render::{RenderStyle, RenderedFrame, TABLE_CENTRE_Y, TABLE_HALF, render_styled};
 use crate::scene::{
-    Camera, Entity, OBJECT_MODELS, Placement, SceneState, TRAINING_DISTRACTORS, camera_box,
-    object_model,
+    Camera, Entity, OBJECT_MODELS, ObjectModel, Placement, SceneState, TRAINING_DISTRACTORS,
+    camera_box, object_model,
 };
-use crate::script::{HAND_SIZE, SeededRandom};
+use crate::script::{ACTIONS, Demonstration, HAND_SIZE, SeededRandom, demonstration};
 
 /// One training image with its object.
 #[derive(Debug, Clone)]
@@ -76,6 +76,134 @@ pub struct SceneOptions {
     pub stacked_fraction: f64,
     /// The hand over the object is the articulated hand (random pose), not its cuboid.
     pub articulated_hand: bool,
+    /// Share of images where another catalogue object stands on the table right next to the
+    /// target as the camera sees it (beside it or just below it in the image): the bowl
+    /// network lost a fully visible bowl once a cup was put down beside it.
+    pub neighbour_fraction: f64,
+    /// Share of images that are a random frame of a scripted demonstration holding the
+    /// object (demonstration seeds from [`DEMO_SCENE_SEEDS`], which no evaluation uses),
+    /// with the same colour, lighting and camera randomisation: the demonstrations' layouts
+    /// (a back row of bystanders 5 cm apart, objects in the hand) that the single-object
+    /// scenes do not show.
+    pub demo_scene_fraction: f64,
+}
+
+/// First demonstration seed of [`SceneOptions::demo_scene_fraction`]'s images: seed `s` of a
+/// training image shows demonstration seed `DEMO_SCENE_SEEDS + s`, far from the seeds the
+/// Table 12 analogue scores (validation 0+, held-out 1,000,000+ and 2,000,000+).
+pub const DEMO_SCENE_SEEDS: u64 = 50_000_000;
+
+/// A random frame of a demonstration holding `model` once, styled and seen as the other
+/// training images; `None` when no action's demonstration of this seed holds it.
+fn demo_scene_sample(
+    model: &str,
+    seed: u64,
+    width: u32,
+    height: u32,
+    rng: &mut SeededRandom,
+) -> Option<TrainingSample> {
+    let camera = jittered_camera(rng, width, height);
+    let style = random_style(rng);
+    let demo_seed = DEMO_SCENE_SEEDS.wrapping_add(seed);
+    let holding: Vec<Demonstration> = ACTIONS
+        .iter()
+        .filter_map(|action| demonstration(action, demo_seed, camera.clone(), 30.0))
+        .filter(|demo| {
+            demo.entities
+                .iter()
+                .filter(|e| e.class_name == model)
+                .count()
+                == 1
+        })
+        .collect();
+    if holding.is_empty() {
+        return None;
+    }
+    let demo = &holding[(rng.next_u64() % holding.len() as u64) as usize];
+    let index = (rng.next_u64() % demo.frame_count().max(1) as u64) as usize;
+    let target = demo.entities.iter().position(|e| e.class_name == model)?;
+    let entities: Vec<Entity> = demo
+        .entities
+        .iter()
+        .map(|e| Entity {
+            color: jitter_color(rng, e.color, 40.0),
+            ..e.clone()
+        })
+        .collect();
+    let state = demo.state(index);
+    let frame = render_styled(&camera, &entities, &state, &style);
+    let object = camera_box(&camera, &entities[target], &state.placements[target]);
+    let visible_pixels = frame.visible_pixels[target];
+    Some(TrainingSample {
+        frame,
+        camera,
+        object,
+        visible_pixels,
+    })
+}
+
+/// Half the diagonal of an object's footprint: no two footprints closer than the sum of
+/// theirs overlap, whatever their yaws.
+fn footprint_radius(size: [f64; 3]) -> f64 {
+    size[0].hypot(size[1]) / 2.0
+}
+
+/// Where a neighbour of `size` stands next to the target at `target`, seen from `eye`: on
+/// the table, clear of the target and of `others`; `None` if the draw has no room.
+fn neighbour_position(
+    rng: &mut SeededRandom,
+    eye: [f64; 3],
+    target: &Placement,
+    target_size: [f64; 3],
+    size: [f64; 3],
+    others: &[(Placement, [f64; 3])],
+) -> Option<[f64; 3]> {
+    let towards = [eye[0] - target.position[0], eye[1] - target.position[1]];
+    let length = towards[0].hypot(towards[1]);
+    if length < 1e-6 {
+        return None;
+    }
+    let (along, across) = (
+        [towards[0] / length, towards[1] / length],
+        [-towards[1] / length, towards[0] / length],
+    );
+    let reach = footprint_radius(target_size) + footprint_radius(size);
+    // Up to 25 cm nearer the camera and beside the target by a fifth to a bit over the two
+    // footprints: from the camera's height it then stands next to the target in the image
+    // (a put-down cup beside the bowl), or just below it.
+    let ahead = 0.25 * rng.unit();
+    let side = if rng.unit() < 0.5 { -1.0 } else { 1.0 };
+    let aside = side * (0.2 + rng.unit()) * reach;
+    let position = [
+        target.position[0] + ahead * along[0] + aside * across[0],
+        target.position[1] + ahead * along[1] + aside * across[1],
+        size[2] / 2.0,
+    ];
+    let radius = footprint_radius(size);
+    let on_table = position[0].abs() + radius <= TABLE_HALF[0]
+        && (position[1] - TABLE_CENTRE_Y).abs() + radius <= TABLE_HALF[1];
+    let clear = std::iter::once((target, &target_size))
+        .chain(others.iter().map(|(p, s)| (p, s)))
+        .all(|(placement, other_size)| {
+            let gap =
+                (position[0] - placement.position[0]).hypot(position[1] - placement.position[1]);
+            gap > footprint_radius(*other_size) + radius + 0.005
+        });
+    (on_table && clear).then_some(position)
+}
+
+/// Adds an object to a training scene, before the hand if it has one (the hand is the last
+/// entity of every scene).
+fn insert_before_hand(
+    entities: &mut Vec<Entity>,
+    placements: &mut Vec<Placement>,
+    hand_present: bool,
+    entity: Entity,
+    placement: Placement,
+) {
+    let at = entities.len() - usize::from(hand_present);
+    entities.insert(at, entity);
+    placements.insert(at, placement);
 }
 
 /// The sample of `seed` for catalogue object `model`; `None` for an unknown model.
@@ -92,6 +220,15 @@ pub fn training_sample_with(
     options: &SceneOptions,
 ) -> Option<TrainingSample> {
     let spec = object_model(model)?;
+    if options.demo_scene_fraction > 0.0 {
+        // Its own random stream: with the option off every other image is as it was.
+        let mut demo_rng = SeededRandom::new(seed ^ 0x5C_E4_E0_D3);
+        if demo_rng.unit() < options.demo_scene_fraction
+            && let Some(sample) = demo_scene_sample(model, seed, width, height, &mut demo_rng)
+        {
+            return Some(sample);
+        }
+    }
     let mut rng = SeededRandom::new(seed ^ 0xD0_0E_5A_11);
     let camera = jittered_camera(&mut rng, width, height);
     let style = random_style(&mut rng);
@@ -187,20 +324,58 @@ pub fn training_sample_with(
         };
         let stack_top =
             (target.position[2] + spec.size[2] / 2.0).max(extra.position[2] + other.size[2] / 2.0);
-        let at = entities.len() - usize::from(hand_present);
-        entities.insert(
-            at,
-            Entity {
-                instance_id: format!("{}_stacked", other.name),
-                class_name: other.name.into(),
-                size: other.size,
-                color: jitter_color(&mut rng, other.color, 40.0),
-            },
-        );
-        placements.insert(at, extra);
+        let entity = Entity {
+            instance_id: format!("{}_stacked", other.name),
+            class_name: other.name.into(),
+            size: other.size,
+            color: jitter_color(&mut rng, other.color, 40.0),
+        };
+        insert_before_hand(&mut entities, &mut placements, hand_present, entity, extra);
         if hand_present && let Some(hand) = placements.last_mut() {
             // The hand stays above the stack.
             hand.position[2] = hand.position[2].max(stack_top + HAND_SIZE[2] / 2.0 + 0.003);
+        }
+    }
+    if options.neighbour_fraction > 0.0 && rng.unit() < options.neighbour_fraction {
+        let candidates: Vec<&ObjectModel> = OBJECT_MODELS
+            .iter()
+            .filter(|m| m.name != model && m.name != "liquid")
+            .collect();
+        let other = candidates[(rng.next_u64() % candidates.len() as u64) as usize];
+        let yaw = rng.jitter(std::f64::consts::PI);
+        let others: Vec<(Placement, [f64; 3])> = placements
+            .iter()
+            .zip(&entities)
+            .filter(|(_, entity)| entity.class_name != "hand")
+            .map(|(placement, entity)| (*placement, entity.size))
+            .collect();
+        // A few tries: near the table's front edge or among distractors a draw may not fit.
+        let position = (0..4).find_map(|_| {
+            neighbour_position(
+                &mut rng,
+                camera.eye,
+                &placements[0],
+                spec.size,
+                other.size,
+                &others,
+            )
+        });
+        let color = jitter_color(&mut rng, other.color, 40.0);
+        if let Some(position) = position {
+            let entity = Entity {
+                instance_id: format!("{}_in_front", other.name),
+                class_name: other.name.into(),
+                size: other.size,
+                color,
+            };
+            let placement = Placement { position, yaw };
+            insert_before_hand(
+                &mut entities,
+                &mut placements,
+                hand_present,
+                entity,
+                placement,
+            );
         }
     }
     let hand_pose = (options.articulated_hand && hand_present).then(|| HandPose {
@@ -407,6 +582,7 @@ mod tests {
         let stacked = SceneOptions {
             stacked_fraction: 1.0,
             articulated_hand: true,
+            ..SceneOptions::default()
         };
         let mut raised = 0;
         for seed in 0..10 {
@@ -419,6 +595,103 @@ mod tests {
         let other = training_sample("small_box", 8, 160, 120).expect("known model");
         assert_ne!(a.frame.color, other.frame.color);
         assert!(training_sample("teapot", 1, 16, 12).is_none());
+    }
+
+    #[test]
+    fn a_neighbour_stands_beside_or_in_front_of_the_target() {
+        let eye = Camera::default_for(160, 120).eye;
+        let (bowl, cup) = ([0.15, 0.15, 0.07], [0.09, 0.09, 0.08]);
+        let target = Placement {
+            position: [0.02, 0.2, 0.035],
+            yaw: 0.3,
+        };
+        let horizontal = |a: [f64; 3], b: [f64; 3]| (a[0] - b[0]).hypot(a[1] - b[1]);
+        let mut rng = SeededRandom::new(3);
+        for _ in 0..50 {
+            let at = (0..8)
+                .find_map(|_| neighbour_position(&mut rng, eye, &target, bowl, cup, &[]))
+                .expect("room on an empty table");
+            let (gap, reach) = (
+                horizontal(at, target.position),
+                footprint_radius(bowl) + footprint_radius(cup),
+            );
+            assert!(gap > reach, "clear: {gap}");
+            assert!(gap < 0.25f64.hypot(1.2 * reach), "close: {gap}");
+            assert!(
+                horizontal(at, eye) < horizontal(target.position, eye) + 1.2 * reach,
+                "not behind it"
+            );
+            assert_eq!(at[2], cup[2] / 2.0, "standing on the table");
+        }
+        // An object already standing there leaves no room.
+        let blocking = (
+            Placement {
+                position: [0.02, -0.1, 0.1],
+                yaw: 0.0,
+            },
+            [0.5, 0.2, 0.2],
+        );
+        assert!(neighbour_position(&mut rng, eye, &target, bowl, cup, &[blocking]).is_none());
+
+        // In the scenes: the target and its pose are unchanged (its draws come last), and
+        // the neighbour is drawn in most.
+        let options = SceneOptions {
+            neighbour_fraction: 1.0,
+            ..SceneOptions::default()
+        };
+        let mut drawn = 0;
+        for seed in 0..30 {
+            let plain = training_sample("bowl", seed, 160, 120).expect("known model");
+            let s = training_sample_with("bowl", seed, 160, 120, &options).expect("known");
+            assert_eq!(s.object, plain.object, "seed {seed}");
+            assert!(s.visible_pixels <= plain.visible_pixels, "seed {seed}");
+            drawn += usize::from(s.frame.visible_pixels.len() > plain.frame.visible_pixels.len());
+        }
+        assert!(drawn >= 15, "most scenes have room for it: {drawn}/30");
+    }
+
+    #[test]
+    fn demo_scenes_show_the_object_in_a_scripted_demonstration() {
+        let options = SceneOptions {
+            demo_scene_fraction: 1.0,
+            ..SceneOptions::default()
+        };
+        let mut visible = 0;
+        for seed in 0..12 {
+            let s = training_sample_with("bowl", seed, 160, 120, &options).expect("known");
+            let again = training_sample_with("bowl", seed, 160, 120, &options).expect("known");
+            assert_eq!(s.frame, again.frame, "deterministic");
+            let plain = training_sample("bowl", seed, 160, 120).expect("known model");
+            assert_ne!(
+                s.object, plain.object,
+                "seed {seed}: a demonstration's bowl"
+            );
+            // More objects than the single-object scenes' target, distractors and hand.
+            assert!(s.frame.visible_pixels.len() >= 3, "seed {seed}");
+            visible += usize::from(s.visible_pixels >= 20);
+        }
+        assert!(
+            visible >= 9,
+            "the bowl is in view in most frames: {visible}/12"
+        );
+        // Half of them: the others are the single-object scenes, unchanged.
+        let half = SceneOptions {
+            demo_scene_fraction: 0.5,
+            ..SceneOptions::default()
+        };
+        let unchanged = (0..20)
+            .filter(|&seed| {
+                let s = training_sample_with("bowl", seed, 160, 120, &half).expect("known");
+                s.frame
+                    == training_sample("bowl", seed, 160, 120)
+                        .expect("known")
+                        .frame
+            })
+            .count();
+        assert!(
+            (4..=16).contains(&unchanged),
+            "about half unchanged: {unchanged}/20"
+        );
     }
 
     #[test]

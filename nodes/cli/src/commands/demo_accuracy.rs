@@ -204,7 +204,7 @@ fn detections_source(args: &DemoAccuracyArgs) -> String {
 }
 
 /// A rendered frame as the camera driver would publish it.
-fn rgb_image(frame: &RenderedFrame, header: &Header) -> Image {
+pub(crate) fn rgb_image(frame: &RenderedFrame, header: &Header) -> Image {
     Image {
         header: header.clone(),
         height: frame.height,

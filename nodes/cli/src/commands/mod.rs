@@ -9,6 +9,7 @@ pub mod model;
 pub mod plot_graph;
 pub mod synth;
 pub mod vision;
+pub mod vision_demo_scores;
 pub mod vision_hand;
 
 /// Offline tools of manigraph: scene-graph datasets (and, later, training and evaluation).

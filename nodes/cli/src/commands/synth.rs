@@ -37,6 +37,10 @@ pub struct SynthArgs {
     /// SAT margin of the ground-truth touching relation (metres; the builder's default).
     #[arg(long, default_value_t = 0.02)]
     pub touching_margin: f64,
+    /// Frames drawn as previews (`<recording>.preview.png` for the first, `.preview_<frame>.png`
+    /// for the others; comma separated; default: the middle frame).
+    #[arg(long, value_delimiter = ',')]
+    pub preview_frames: Vec<usize>,
     /// Ground truth and previews only, no `.bag`.
     #[arg(long)]
     pub no_bag: bool,
@@ -60,7 +64,7 @@ fn default_python() -> PathBuf {
     cache.join("venv").join("bin").join("python")
 }
 
-fn selected_actions(list: &str) -> anyhow::Result<Vec<&'static str>> {
+pub(crate) fn selected_actions(list: &str) -> anyhow::Result<Vec<&'static str>> {
     if list == "all" {
         return Ok(ACTIONS.to_vec());
     }
@@ -137,10 +141,26 @@ pub fn run_synth(args: &SynthArgs) -> anyhow::Result<()> {
         let stem = args.out.join(&demo.recording_id);
         let truth_path = stem.with_extension("truth.json");
         truth.save(&truth_path)?;
-        save_preview(
-            &stem.with_extension("preview.png"),
-            &frames[frames.len() / 2],
-        )?;
+        let previews = if args.preview_frames.is_empty() {
+            vec![frames.len() / 2]
+        } else {
+            args.preview_frames.clone()
+        };
+        for (k, &frame) in previews.iter().enumerate() {
+            let Some(rendered) = frames.get(frame) else {
+                bail!(
+                    "--preview-frames: {} has {} frames, no frame {frame}",
+                    demo.recording_id,
+                    frames.len()
+                );
+            };
+            let path = if k == 0 {
+                stem.with_extension("preview.png")
+            } else {
+                stem.with_extension(format!("preview_{frame}.png"))
+            };
+            save_preview(&path, rendered)?;
+        }
         let bag = stem.with_extension("bag");
         if !args.no_bag {
             write_realsense_bag(

@@ -19,6 +19,65 @@ use manigraph_synth::{
 };
 use nalgebra::{Quaternion, UnitQuaternion};
 
+/// How many images `evaluate-dope --preview-png` draws (in rows of 4).
+const PREVIEW_IMAGES: usize = 12;
+
+/// One held-out image with where the object is and where the network put it (pixels).
+struct PreviewImage {
+    frame: manigraph_synth::RenderedFrame,
+    truth: Option<[f64; 2]>,
+    truth_center: [f64; 3],
+    found: Option<([f64; 2], [f64; 3])>,
+}
+
+/// The preview images in rows of 4, each with a green ring on the true centre and a
+/// white (within 5 cm) or red (farther) cross on the pose found.
+fn save_previews(path: &std::path::Path, images: &[PreviewImage]) -> anyhow::Result<()> {
+    use plotters::prelude::*;
+    let columns = 4usize;
+    let Some(first) = images.first() else {
+        bail!(
+            "no image with the object in view to draw into {}",
+            path.display()
+        );
+    };
+    let (w, h) = (first.frame.width, first.frame.height);
+    let rows = images.len().div_ceil(columns) as u32;
+    let root = BitMapBackend::new(path, (columns as u32 * w, rows * h)).into_drawing_area();
+    let draw_error =
+        |e: DrawingAreaErrorKind<_>| anyhow::anyhow!("drawing {}: {e}", path.display());
+    for (i, image) in images.iter().enumerate() {
+        let (ox, oy) = (
+            (i % columns) as i32 * w as i32,
+            (i / columns) as i32 * h as i32,
+        );
+        for y in 0..h {
+            for x in 0..w {
+                let k = (y * w + x) as usize * 3;
+                let c = &image.frame.color[k..k + 3];
+                root.draw_pixel((ox + x as i32, oy + y as i32), &RGBColor(c[0], c[1], c[2]))
+                    .map_err(draw_error)?;
+            }
+        }
+        let at = |p: [f64; 2]| (ox + p[0].round() as i32, oy + p[1].round() as i32);
+        if let Some(truth) = image.truth {
+            root.draw(&Circle::new(at(truth), 6, GREEN.stroke_width(2)))
+                .map_err(draw_error)?;
+        }
+        if let Some((pixel, position)) = image.found {
+            let off = (0..3)
+                .map(|a| (position[a] - image.truth_center[a]).powi(2))
+                .sum::<f64>()
+                .sqrt();
+            let colour = if off <= 0.05 { WHITE } else { RED };
+            root.draw(&Cross::new(at(pixel), 5, colour.stroke_width(2)))
+                .map_err(draw_error)?;
+        }
+    }
+    root.present().map_err(draw_error)?;
+    Ok(())
+}
+
 #[derive(Debug, Subcommand)]
 pub enum VisionCommand {
     /// Train a DOPE-contract network (YAML config; writes weights, model.onnx, manifest).
@@ -29,6 +88,9 @@ pub enum VisionCommand {
     TrainHand(TrainNetworkArgs),
     /// Hand detection rate, keypoint (px) and 3D position (cm) errors on held-out seeds.
     EvaluateHand(super::vision_hand::EvaluateHandArgs),
+    /// Each object network's score in frames of the scripted demonstrations, as rendered and
+    /// with the other objects taken out (which neighbours weaken a network).
+    DemoScores(super::vision_demo_scores::DemoScoresArgs),
 }
 
 /// Arguments of both training commands.
@@ -77,6 +139,16 @@ pub struct EvaluateDopeArgs {
     /// The occluding hand is the articulated one.
     #[arg(long)]
     pub articulated_hand: bool,
+    /// Overrides the share of scenes with another object just in front of the target.
+    #[arg(long)]
+    pub neighbour_fraction: Option<f64>,
+    /// Overrides the share of images that are frames of scripted demonstrations.
+    #[arg(long)]
+    pub demo_scene_fraction: Option<f64>,
+    /// Draw the first 12 images with the object in view, the true centre (green) and the
+    /// pose found nearest to it (white if within 5 cm, red if not), into this PNG.
+    #[arg(long)]
+    pub preview_png: Option<PathBuf>,
     /// Give the depth a stereo sensor's errors (`DepthNoise`: distance-squared noise,
     /// correlated in blocks, lost pixels at edges) instead of the generator's exact depth.
     #[arg(long)]
@@ -94,6 +166,7 @@ pub fn run(command: VisionCommand) -> anyhow::Result<()> {
         VisionCommand::EvaluateDope(args) => evaluate(&args),
         VisionCommand::TrainHand(args) => super::vision_hand::train(&args),
         VisionCommand::EvaluateHand(args) => super::vision_hand::evaluate(&args),
+        VisionCommand::DemoScores(args) => super::vision_demo_scores::run(&args),
     }
 }
 
@@ -190,7 +263,14 @@ fn evaluate(args: &EvaluateDopeArgs) -> anyhow::Result<()> {
     if let Some(fraction) = args.stacked_fraction {
         scenes.stacked_fraction = fraction;
     }
+    if let Some(fraction) = args.neighbour_fraction {
+        scenes.neighbour_fraction = fraction;
+    }
+    if let Some(fraction) = args.demo_scene_fraction {
+        scenes.demo_scene_fraction = fraction;
+    }
     scenes.articulated_hand |= args.articulated_hand;
+    let mut previews: Vec<PreviewImage> = Vec::new();
     let min_score = settings.min_score;
     let depth_noise = (args.depth_noise || args.depth_noise_subpixel.is_some()).then(|| {
         let mut noise = DepthNoise::default();
@@ -261,6 +341,15 @@ fn evaluate(args: &EvaluateDopeArgs) -> anyhow::Result<()> {
             };
             d(a).total_cmp(&d(b))
         });
+        let found = best.map(|b| [b.pose.position.x, b.pose.position.y, b.pose.position.z]);
+        if args.preview_png.is_some() && previews.len() < PREVIEW_IMAGES {
+            previews.push(PreviewImage {
+                truth: camera.project(truth.center),
+                found: found.and_then(|f| camera.project(f).map(|px| (px, f))),
+                truth_center: truth.center,
+                frame: sample.frame.clone(),
+            });
+        }
         let Some(best) = best else {
             missed_no_pose += 1;
             continue;
@@ -316,6 +405,9 @@ fn evaluate(args: &EvaluateDopeArgs) -> anyhow::Result<()> {
         reprojection.push(best_pixels);
     }
     progress.finish_and_clear();
+    if let Some(path) = &args.preview_png {
+        save_previews(path, &previews)?;
+    }
     let mean = |v: &[f64]| {
         if v.is_empty() {
             f64::NAN
