@@ -827,3 +827,68 @@ fn synth_draws_the_preview_frames_asked_for_and_refuses_one_past_the_end() {
     let stderr = failure_stderr(&synth("100000"));
     assert!(stderr.contains("--preview-frames"), "{stderr}");
 }
+
+#[test]
+fn cross_validation_scores_every_demonstration_once_and_pools_the_folds() {
+    let tmp = tempfile::tempdir().expect("tempdir");
+    let config = maniac_config(
+        tmp.path(),
+        "cv.yaml",
+        "window: 2\nepochs: 2\nbatch_size: 64\n",
+    );
+    let candidates = tmp.path().join("candidates.txt");
+    std::fs::write(
+        &candidates,
+        format!(
+            "# a comment\nplain {c}\nhidden {c} model.class_dropout=0.5 model.class_dropout_per_object=true\n",
+            c = path(&config)
+        ),
+    )
+    .expect("candidates");
+    let out_dir = tmp.path().join("cv");
+    let out = Command::new("bash")
+        .arg(repo_file("scripts/cross_validate.sh"))
+        .args([path(&candidates), path(&out_dir), "2"])
+        .env("MANIGRAPH_BIN", env!("CARGO_BIN_EXE_manigraph"))
+        .env("FOLDS", "2")
+        .env("WINDOW", "2")
+        .output()
+        .expect("run the cross-validation");
+    assert_success(&out);
+    let table = String::from_utf8_lossy(&out.stdout);
+    // Every training and validation window is held out once: 1,806 at W = 2.
+    for name in ["plain", "hidden"] {
+        let row = table
+            .lines()
+            .find(|l| l.starts_with(&format!("| {name} |")))
+            .unwrap_or_else(|| panic!("no row for {name} in\n{table}"));
+        assert!(row.contains("| 1 | 2 | 1806 |"), "{row}");
+    }
+    let fold = json_file(&out_dir.join("plain/seed0/fold1/held_out.json"));
+    let scored: u64 = fold["confusion"]
+        .as_array()
+        .expect("confusion")
+        .iter()
+        .flat_map(|r| r.as_array().expect("row").iter())
+        .filter_map(serde_json::Value::as_u64)
+        .sum();
+    assert_eq!(Some(scored), fold["n_samples"].as_u64());
+    assert!(scored > 0 && scored < 1806, "{scored} windows in one fold");
+    // The pooled scores against a hand-computed case: truth 0 0 1 1, predicted 0 1 1 1.
+    // Class 0: P 1, R 0.5, F1 2/3; class 1: P 2/3, R 1, F1 0.8; weighted = macro = 11/15.
+    let check = Command::new("python3")
+        .args([
+            "-c",
+            "import summarize_cross_validation as s\n\
+             r = s.scores([[1, 1], [0, 2]])\n\
+             assert r['accuracy'] == 0.75 and r['windows'] == 4, r\n\
+             assert abs(r['weighted_f1'] - 11 / 15) < 1e-12, r\n\
+             assert abs(r['macro_f1'] - 11 / 15) < 1e-12 and r['recall'] == [0.5, 1.0], r\n\
+             r = s.scores([[3, 0, 0], [0, 0, 0], [1, 0, 0]])\n\
+             assert abs(r['macro_f1'] - (6 / 7) / 2) < 1e-12, r  # an absent class is left out\n",
+        ])
+        .env("PYTHONPATH", repo_file("scripts"))
+        .output()
+        .expect("python3");
+    assert_success(&check);
+}

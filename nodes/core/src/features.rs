@@ -259,7 +259,7 @@ fn keep_instances(window: &SceneGraph, involved: &std::collections::HashSet<&str
 }
 
 /// The object classes that are hands (their names contain "hand").
-pub(crate) fn hand_classes(schema: &Schema) -> Vec<crate::schema::ClassId> {
+pub fn hand_classes(schema: &Schema) -> Vec<crate::schema::ClassId> {
     schema
         .objects
         .names()

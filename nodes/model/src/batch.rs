@@ -43,6 +43,12 @@ pub struct Batch {
     pub y: Tensor,
     /// `[N]` time step of each node in its window.
     pub node_step: Tensor,
+    /// `[N]` which physical object (window and instance) each node is, numbered across the
+    /// batch, so a per-object draw reaches every step of that object; `num_objects` of them.
+    pub node_object: Tensor,
+    pub num_objects: i64,
+    /// `[N, 1]` 1 where the node is a hand.
+    pub node_is_hand: Tensor,
     /// Host copies used to build targets and metrics.
     pub host: GraphTensors,
     /// Index of each node inside its graph.
@@ -149,6 +155,20 @@ impl Batch {
         let hand_contact = hand_contact.unsqueeze(1);
         let y = Tensor::from_slice(&host.y);
         let node_step = Tensor::from_slice(&host.node_step);
+        let hands = manigraph_core::features::hand_classes(schema);
+        let (mut node_object, mut is_hand) = (Vec::with_capacity(host.num_nodes), Vec::new());
+        let mut num_objects = 0i64;
+        for (g, _) in graphs {
+            let mut instances = std::collections::HashMap::new();
+            for o in &g.objects {
+                let next = num_objects + instances.len() as i64;
+                node_object.push(*instances.entry(o.instance.as_str()).or_insert(next));
+                is_hand.push(if hands.contains(&o.class) { 1f32 } else { 0.0 });
+            }
+            num_objects += instances.len() as i64;
+        }
+        let node_object = Tensor::from_slice(&node_object);
+        let node_is_hand = Tensor::from_slice(&is_hand).unsqueeze(1);
         Self {
             num_graphs: b,
             num_nodes: n,
@@ -173,6 +193,9 @@ impl Batch {
             handled_per_graph,
             y,
             node_step,
+            node_object,
+            num_objects,
+            node_is_hand,
             host,
             node_slot,
             graph_sizes,

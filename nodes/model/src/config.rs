@@ -144,6 +144,11 @@ pub struct ModelConfig {
     /// Training only: probability of hiding a node's class (an "unknown object"), so the
     /// network also learns from relations, not only from which objects are present.
     pub class_dropout: f64,
+    /// With `class_dropout`: one draw per object and window instead of per node, and never
+    /// for a hand, so a hidden object stays unknown in every step (as an object the
+    /// training demonstrations never showed would be) instead of being named by its own
+    /// node one step away (ours).
+    pub class_dropout_per_object: bool,
     /// Treat object classes never seen in training as unknown (zero class vector) instead
     /// of feeding their untrained weights; the known set is saved with the weights.
     pub unknown_unseen_classes: bool,
@@ -179,6 +184,7 @@ impl Default for ModelConfig {
             drop_uninvolved_objects: false,
             involved_through_hand: false,
             class_dropout: 0.0,
+            class_dropout_per_object: false,
             unknown_unseen_classes: false,
         }
     }
@@ -268,6 +274,14 @@ pub struct TrainConfig {
     /// Train exactly this many epochs of the `epochs`-long schedule and keep the last one
     /// instead of the best on validation (0 = early stopping on validation).
     pub fixed_epochs: usize,
+    /// MANIAC: k-fold cross-validation over the training and validation demonstrations
+    /// together (0 = the fixed split). Each action's demonstrations, in number order, go to
+    /// fold `index % folds`; fold `cross_validation_fold` is validated on and the others are
+    /// trained on. The pooled out-of-fold scores rank choices on 13 demonstrations per
+    /// action instead of 3; the test split is untouched.
+    pub cross_validation_folds: usize,
+    /// The held-out fold (0-based) when `cross_validation_folds` > 0.
+    pub cross_validation_fold: usize,
     /// Training only: detection noise drawn afresh for every training window in every
     /// epoch (objects missed in a step, contacts flipped), so the model learns on graphs
     /// as imperfect as the ones our perception networks build (ours; default off).
@@ -315,6 +329,8 @@ impl Default for TrainConfig {
             training_demonstrations: 0,
             train_on_validation: false,
             fixed_epochs: 0,
+            cross_validation_folds: 0,
+            cross_validation_fold: 0,
             detection_noise: manigraph_core::augment::DetectionNoise::default(),
             model: ModelConfig::default(),
         }
@@ -372,6 +388,9 @@ impl TrainConfig {
                 self.fixed_epochs, self.epochs
             ));
         }
+        if self.model.class_dropout_per_object && self.model.class_dropout <= 0.0 {
+            return invalid("model.class_dropout_per_object needs model.class_dropout > 0".into());
+        }
         if self.model.involved_through_hand && !self.model.drop_uninvolved_objects {
             return invalid(
                 "model.involved_through_hand needs model.drop_uninvolved_objects: true".into(),
@@ -380,12 +399,31 @@ impl TrainConfig {
         self.detection_noise
             .check()
             .or_else(|m| invalid(format!("detection_noise: {m}")))?;
-        let demo_options = self.train_on_validation || self.training_demonstrations > 0;
+        let cross_validated = self.cross_validation_folds > 0;
+        if cross_validated {
+            if self.cross_validation_folds < 2 {
+                return invalid("cross_validation_folds must be 0 (off) or at least 2".into());
+            }
+            if self.cross_validation_fold >= self.cross_validation_folds {
+                return invalid(format!(
+                    "cross_validation_fold ({}) must be below cross_validation_folds ({})",
+                    self.cross_validation_fold, self.cross_validation_folds
+                ));
+            }
+            if self.train_on_validation || self.training_demonstrations > 0 {
+                return invalid(
+                    "cross_validation_folds cannot be combined with train_on_validation or training_demonstrations"
+                        .into(),
+                );
+            }
+        }
+        let demo_options =
+            self.train_on_validation || self.training_demonstrations > 0 || cross_validated;
         if demo_options
             && (self.dataset != DatasetName::Maniac || self.window_mode != WindowMode::DemoBounded)
         {
             return invalid(
-                "train_on_validation and training_demonstrations: MANIAC demo-bounded windows only"
+                "train_on_validation, training_demonstrations and cross_validation_folds: MANIAC demo-bounded windows only"
                     .into(),
             );
         }

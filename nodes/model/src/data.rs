@@ -133,6 +133,31 @@ fn first_demonstrations(
     sequences
 }
 
+/// `sequences` (one per demonstration) split for k-fold cross-validation: each action's
+/// demonstrations in number order go to fold `index % folds`; returns (the other folds,
+/// fold `fold`).
+fn cross_validation_split(
+    mut sequences: Vec<LabelledSequence>,
+    folds: usize,
+    fold: usize,
+) -> (Vec<LabelledSequence>, Vec<LabelledSequence>) {
+    sequences.sort_by(|a, b| a.id.cmp(&b.id));
+    let mut seen = std::collections::BTreeMap::<Option<ActionId>, usize>::new();
+    let (mut train, mut held_out) = (Vec::new(), Vec::new());
+    for sequence in sequences {
+        let index = seen
+            .entry(sequence.labels.first().copied().flatten())
+            .or_default();
+        if *index % folds == fold {
+            held_out.push(sequence);
+        } else {
+            train.push(sequence);
+        }
+        *index += 1;
+    }
+    (train, held_out)
+}
+
 /// Loads the dataset of `config` and cuts its windows.
 pub fn prepare(config: &TrainConfig) -> Result<PreparedData> {
     config.check()?;
@@ -148,6 +173,29 @@ pub fn prepare(config: &TrainConfig) -> Result<PreparedData> {
             let set =
                 |split| WindowSet::from_sequences(&sequences(split), size, mode, &ds.schema, &[]);
             let pairs = reversed_pairs(config, &ds.schema)?;
+            if config.cross_validation_folds > 0 {
+                let mut pooled = ds.sequences(Split::Training);
+                pooled.extend(ds.sequences(Split::Validation));
+                let (mut training, held_out) = cross_validation_split(
+                    pooled,
+                    config.cross_validation_folds,
+                    config.cross_validation_fold,
+                );
+                if !pairs.is_empty() {
+                    training = add_time_reversed(training, &pairs);
+                }
+                return Ok(PreparedData {
+                    train: WindowSet::from_sequences(&training, size, mode, &ds.schema, &[]),
+                    validation: WindowSet::from_sequences(&held_out, size, mode, &ds.schema, &[]),
+                    test: set(Split::Test),
+                    description: format!(
+                        "MANIAC training + validation demonstrations, cross-validation fold {} of {}, {size}-graph windows ({mode:?})",
+                        config.cross_validation_fold + 1,
+                        config.cross_validation_folds
+                    ),
+                    schema: ds.schema,
+                });
+            }
             let mut training = match mode {
                 WindowMode::DemoBounded => first_demonstrations(
                     ds.sequences(Split::Training),
@@ -292,6 +340,80 @@ mod tests {
             5,
             "0 keeps all"
         );
+    }
+
+    #[test]
+    fn cross_validation_folds_cover_every_demonstration_once_per_action() {
+        let sequence = |id: &str, label: ActionId| LabelledSequence {
+            id: id.into(),
+            graphs: vec![SceneGraph::new(id, 0)],
+            labels: vec![Some(label)],
+        };
+        let all: Vec<LabelledSequence> = (1..=5)
+            .flat_map(|n| {
+                [
+                    sequence(&format!("Cut_{n:02}"), 1),
+                    sequence(&format!("Chop_{n:02}"), 0),
+                ]
+            })
+            .collect();
+        let ids = |v: &[LabelledSequence]| v.iter().map(|s| s.id.clone()).collect::<Vec<_>>();
+        let (train, held_out) = cross_validation_split(all.clone(), 3, 1);
+        assert_eq!(ids(&held_out), ["Chop_02", "Chop_05", "Cut_02", "Cut_05"]);
+        assert_eq!(train.len(), 6);
+        let mut every: Vec<String> = (0..3)
+            .flat_map(|f| ids(&cross_validation_split(all.clone(), 3, f).1))
+            .collect();
+        every.sort();
+        assert_eq!(
+            every.len(),
+            10,
+            "each demonstration is held out exactly once"
+        );
+        every.dedup();
+        assert_eq!(every.len(), 10);
+    }
+
+    #[test]
+    fn a_cross_validation_fold_holds_out_demonstrations_of_training_and_validation() {
+        let base = TrainConfig {
+            root: manigraph_core::settings::maniac_dir(),
+            window: 4,
+            ..TrainConfig::default()
+        };
+        let plain = prepare(&base).expect("MANIAC loads");
+        let folds: Vec<PreparedData> = (0..4)
+            .map(|fold| {
+                prepare(&TrainConfig {
+                    cross_validation_folds: 4,
+                    cross_validation_fold: fold,
+                    ..base.clone()
+                })
+                .expect("fold")
+            })
+            .collect();
+        let held_out: usize = folds.iter().map(|f| f.validation.len()).sum();
+        assert_eq!(held_out, plain.train.len() + plain.validation.len());
+        for fold in &folds {
+            assert_eq!(
+                fold.train.len() + fold.validation.len(),
+                held_out,
+                "{}",
+                fold.description
+            );
+            assert_eq!(
+                fold.test.len(),
+                plain.test.len(),
+                "the test split is untouched"
+            );
+        }
+        let err = prepare(&TrainConfig {
+            cross_validation_folds: 4,
+            cross_validation_fold: 4,
+            ..base
+        })
+        .expect_err("refused");
+        assert!(err.to_string().contains("cross_validation_fold"), "{err}");
     }
 
     #[test]

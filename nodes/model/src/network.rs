@@ -439,8 +439,15 @@ impl SceneGraphNet {
             classes = &classes * known;
         }
         if train && self.config.class_dropout > 0.0 {
-            let keep = Tensor::ones([batch.num_nodes, 1], (Kind::Float, tch::Device::Cpu))
-                .bernoulli_float_(1.0 - self.config.class_dropout);
+            let keep = if self.config.class_dropout_per_object {
+                Tensor::ones([batch.num_objects, 1], (Kind::Float, tch::Device::Cpu))
+                    .bernoulli_float_(1.0 - self.config.class_dropout)
+                    .index_select(0, &batch.node_object)
+                    .maximum(&batch.node_is_hand)
+            } else {
+                Tensor::ones([batch.num_nodes, 1], (Kind::Float, tch::Device::Cpu))
+                    .bernoulli_float_(1.0 - self.config.class_dropout)
+            };
             classes = &classes * keep;
         }
         let node_input = if self.config.step_features {

@@ -440,6 +440,66 @@ fn every_shipped_config_parses() {
 }
 
 #[test]
+fn every_cross_validation_candidate_applies_to_its_config() {
+    // configs/cross_validation/<name>.txt: lines "name CONFIG key=value ...".
+    let repo = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
+    let mut checked = 0;
+    for entry in std::fs::read_dir(repo.join("configs/cross_validation")).expect("folder") {
+        let path = entry.expect("entry").path();
+        let text = std::fs::read_to_string(&path).expect("candidates");
+        for line in text
+            .lines()
+            .filter(|l| !l.trim().is_empty() && !l.starts_with('#'))
+        {
+            let mut words = line.split_whitespace().skip(1);
+            let config = repo.join(words.next().expect("a config path"));
+            let mut sets: Vec<String> = words.map(str::to_owned).collect();
+            sets.extend([
+                "cross_validation_folds=4".into(),
+                "cross_validation_fold=3".into(),
+            ]);
+            let config = TrainConfig::from_yaml_file_with(&config, &sets)
+                .unwrap_or_else(|e| panic!("{}: `{line}`: {e}", path.display()));
+            config.check().unwrap_or_else(|e| panic!("`{line}`: {e}"));
+            checked += 1;
+        }
+    }
+    assert!(checked >= 2, "{checked} candidates");
+}
+
+#[test]
+fn a_batch_numbers_each_object_once_per_window_and_marks_the_hands() {
+    let (schema, data) = windows(4, 6);
+    let refs: Vec<_> = data.iter().map(|(g, l)| (g, Some(*l))).collect();
+    let batch = Batch::new(&refs, &schema, 52);
+    let object = Vec::<i64>::try_from(&batch.node_object).expect("ids");
+    let hand = Vec::<f32>::try_from(&batch.node_is_hand.squeeze_dim(1)).expect("mask");
+    let mut expected = std::collections::HashMap::new();
+    let mut node = 0;
+    for (w, (g, _)) in data.iter().enumerate() {
+        for o in &g.objects {
+            let id = *expected
+                .entry((w, o.instance.clone()))
+                .or_insert(object[node]);
+            assert_eq!(object[node], id, "one id for {} in every step", o.instance);
+            let name = schema.objects.names()[o.class as usize].to_lowercase();
+            assert_eq!(hand[node] == 1.0, name.contains("hand"), "{name}");
+            node += 1;
+        }
+    }
+    assert_eq!(batch.num_objects as usize, expected.len());
+    let mut distinct: Vec<i64> = expected.values().copied().collect();
+    distinct.sort_unstable();
+    distinct.dedup();
+    assert_eq!(
+        distinct.len(),
+        expected.len(),
+        "windows never share an object id"
+    );
+    assert!(hand.contains(&1.0) && hand.contains(&0.0));
+}
+
+#[test]
 fn every_sweep_candidate_applies_to_its_base_config() {
     // configs/sweeps/<name>.txt holds candidates for configs/maniac_<name>.yaml.
     let configs = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../configs");

@@ -1,0 +1,44 @@
+#!/usr/bin/env bash
+# K-fold cross-validation on MANIAC's training + validation demonstrations: every candidate
+# of CANDIDATES (lines "name CONFIG key=value ...", see configs/cross_validation/) is trained
+# once per fold and seed with that fold held out, scored on it, and the out-of-fold windows
+# are pooled per candidate (scripts/summarize_cross_validation.py). Nothing here reads the
+# test split.
+#   usage: scripts/cross_validate.sh CANDIDATES OUT_DIR [JOBS (default 2)]
+#   FOLDS (default 4), WINDOW (default 4) and SEEDS (default "0") as environment variables.
+set -euo pipefail
+source "$(dirname "${BASH_SOURCE[0]}")/common.sh"
+cd "$REPO_ROOT"
+candidates="$1"; out="$2"; jobs="${3:-2}"
+M="${MANIGRAPH_BIN:-./target/release/manigraph}"
+[ -x "$M" ] || bash scripts/setup.sh
+folds="${FOLDS:-4}"
+window="${WINDOW:-4}"
+seeds="${SEEDS:-0}"
+tasks=()
+while read -r name config sets; do
+  [[ -z "$name" || "$name" == \#* ]] && continue
+  [ -f "$config" ] || { log "$candidates: $name: no config $config"; exit 2; }
+  for seed in $seeds; do
+    for fold in $(seq 0 $((folds - 1))); do tasks+=("$name $config $seed $fold $sets"); done
+  done
+done < "$candidates"
+fold_one() {
+  set -euo pipefail
+  read -r name config seed fold sets <<<"$1"
+  dir="$out/$name/seed$seed/fold$fold"
+  [ -f "$dir/held_out.json" ] && return 0
+  mkdir -p "$(dirname "$dir")"
+  args=(--set "cross_validation_folds=$folds" --set "cross_validation_fold=$fold")
+  for s in $sets; do args+=(--set "$s"); done
+  RUST_LOG=warn "$M" train --config "$config" --window "$window" --seed "$seed" --out "$dir" \
+    --model-id "cv-$name-w$window-seed$seed-fold$fold" "${args[@]}" > "$dir.log" 2>&1
+  # The model's manifest carries the fold, so `--split validation` is the held-out fold.
+  "$M" evaluate --model "$dir" --dataset maniac --root "$MANIGRAPH_SHARED/datasets/maniac" \
+    --split validation --json "$dir/held_out.json" >> "$dir.log" 2>&1
+  grep "best epoch" "$dir.log" | cut -c1-160
+}
+export -f fold_one
+export out M window folds MANIGRAPH_SHARED
+printf '%s\n' "${tasks[@]}" | xargs -P "$jobs" -I{} bash -c 'fold_one "$@"' _ {}
+"$MANIGRAPH_PYTHON" scripts/summarize_cross_validation.py "$out"

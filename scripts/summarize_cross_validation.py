@@ -1,0 +1,97 @@
+"""Tabulates a scripts/cross_validate.sh run: per candidate, the out-of-fold windows of all
+folds pooled into one confusion matrix per seed, and its accuracy, weighted and macro F1
+(mean (min-max) over seeds) and per-action recall; best epochs give the refit's epoch count.
+
+Usage: summarize_cross_validation.py CV_DIR  -> Markdown tables, best mean weighted F1 first
+(stdlib only). `confusion[true][predicted]`, as `manigraph evaluate` writes it.
+"""
+
+import json
+import pathlib
+import statistics
+import sys
+
+
+def scores(confusion):
+    """Accuracy, weighted F1, macro F1 and per-class recall of one confusion matrix (over
+    the labels present as truth or prediction, as `manigraph evaluate` does)."""
+    n = len(confusion)
+    total = sum(map(sum, confusion))
+    support = [sum(row) for row in confusion]
+    predicted = [sum(confusion[t][p] for t in range(n)) for p in range(n)]
+    f1s, recalls = [], []
+    for c in range(n):
+        tp = confusion[c][c]
+        precision = tp / predicted[c] if predicted[c] else 0.0
+        recall = tp / support[c] if support[c] else 0.0
+        f1s.append(2 * precision * recall / (precision + recall) if precision + recall else 0.0)
+        recalls.append(recall)
+    present = [c for c in range(n) if support[c] or predicted[c]]
+    return {
+        "accuracy": sum(confusion[c][c] for c in range(n)) / total,
+        "weighted_f1": sum(f1s[c] * support[c] for c in range(n)) / total,
+        "macro_f1": statistics.mean(f1s[c] for c in present),
+        "recall": recalls,
+        "windows": total,
+    }
+
+
+def pooled(seed_dir):
+    """The summed confusion of every fold of one seed, the labels and the best epochs."""
+    confusion, labels, epochs = None, None, []
+    reports = sorted(seed_dir.glob("fold*/held_out.json"))
+    if not reports:
+        return None, None, []
+    manifest = json.loads((reports[0].parent / "manifest.json").read_text())
+    if len(reports) < manifest["training"]["cross_validation_folds"]:
+        return None, None, []  # still running: a partial pool would not be comparable
+    for fold in reports:
+        report = json.loads(fold.read_text())
+        labels = labels or report["labels"]
+        if report["labels"] != labels:
+            raise SystemExit(f"{fold}: labels differ from the other folds")
+        m = report["confusion"]
+        confusion = m if confusion is None else [[a + b for a, b in zip(r, s)] for r, s in zip(confusion, m)]
+        epochs.append(json.loads((fold.parent / "validation.json").read_text())["best_epoch"])
+    return confusion, labels, epochs
+
+
+def cell(values):
+    return f"{statistics.mean(values):.3f} ({min(values):.3f}-{max(values):.3f})"
+
+
+def main() -> int:
+    root = pathlib.Path(sys.argv[1])
+    rows = []
+    for candidate in sorted(p for p in root.iterdir() if p.is_dir()):
+        per_seed, labels, epochs, folds = [], None, [], set()
+        for seed_dir in sorted(candidate.glob("seed*")):
+            confusion, labels, seed_epochs = pooled(seed_dir)
+            if confusion is None:
+                continue
+            per_seed.append(scores(confusion))
+            epochs += seed_epochs
+            folds.add(len(seed_epochs))
+        if per_seed:
+            rows.append((statistics.mean(s["weighted_f1"] for s in per_seed), candidate.name, per_seed, labels, epochs, folds))
+    rows.sort(key=lambda r: -r[0])
+    print("| candidate | seeds | folds | out-of-fold windows | accuracy | weighted F1 | macro F1 | best epochs (median) |")
+    print("|---|---|---|---|---|---|---|---|")
+    for _, name, per_seed, _, epochs, folds in rows:
+        metric = lambda k: [s[k] for s in per_seed]
+        print(f"| {name} | {len(per_seed)} | {'/'.join(map(str, sorted(folds)))} | {per_seed[0]['windows']} | "
+              f"{cell(metric('accuracy'))} | {cell(metric('weighted_f1'))} | {cell(metric('macro_f1'))} | "
+              f"{statistics.median(epochs):g} |")
+    if rows:
+        labels = rows[0][3]
+        print()
+        print("| candidate | " + " | ".join(labels) + " |")
+        print("|---|" + "---|" * len(labels))
+        for _, name, per_seed, _, _, _ in rows:
+            recall = [statistics.mean(s["recall"][c] for s in per_seed) for c in range(len(labels))]
+            print(f"| {name} | " + " | ".join(f"{r:.2f}" for r in recall) + " |")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
