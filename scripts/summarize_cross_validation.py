@@ -11,6 +11,8 @@ import pathlib
 import statistics
 import sys
 
+from summarize_sweep import cell  # mean (min-max), as in the sweep tables
+
 
 def scores(confusion):
     """Accuracy, weighted F1, macro F1 and per-class recall of one confusion matrix (over
@@ -54,10 +56,6 @@ def pooled(seed_dir):
         confusion = m if confusion is None else [[a + b for a, b in zip(r, s)] for r, s in zip(confusion, m)]
         epochs.append(json.loads((fold.parent / "validation.json").read_text())["best_epoch"])
     return confusion, labels, epochs
-
-
-def cell(values):
-    return f"{statistics.mean(values):.3f} ({min(values):.3f}-{max(values):.3f})"
 
 
 def main() -> int:
