@@ -189,9 +189,9 @@ pub fn prepare(config: &TrainConfig) -> Result<PreparedData> {
                     validation: WindowSet::from_sequences(&held_out, size, mode, &ds.schema, &[]),
                     test: set(Split::Test),
                     description: format!(
-                        "MANIAC training + validation demonstrations, cross-validation fold {} of {}, {size}-graph windows ({mode:?})",
-                        config.cross_validation_fold + 1,
-                        config.cross_validation_folds
+                        "MANIAC {}-fold cross-validation on training + validation (fold {} held out), {size}-graph windows ({mode:?})",
+                        config.cross_validation_folds,
+                        config.cross_validation_fold + 1
                     ),
                     schema: ds.schema,
                 });

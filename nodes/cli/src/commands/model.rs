@@ -275,7 +275,7 @@ pub fn run_evaluate(args: &EvaluateArgs) -> Result<()> {
         config.window_mode = mode.into();
     }
     let data = prepare(&config).context("preparing the evaluation windows")?;
-    let (schema, set, description) = pick_split(data, args.split);
+    let (schema, set, data_description) = pick_split(data, args.split);
     if schema != model.manifest.schema {
         bail!(
             "the dataset's schema ({}) is not the model's ({})",
@@ -291,12 +291,12 @@ pub fn run_evaluate(args: &EvaluateArgs) -> Result<()> {
         .context("the models scored different windows")?;
     let description = if models.len() > 1 {
         format!(
-            "{description}, split {:?}, ensemble of {} models",
+            "{data_description}, split {:?}, ensemble of {} models",
             args.split,
             models.len()
         )
     } else {
-        format!("{description}, split {:?}", args.split)
+        format!("{data_description}, split {:?}", args.split)
     };
     let model_id = models
         .iter()
@@ -310,23 +310,25 @@ pub fn run_evaluate(args: &EvaluateArgs) -> Result<()> {
     }
     std::fs::write(&args.json, serde_json::to_string_pretty(&v)?)
         .with_context(|| format!("writing {}", args.json.display()))?;
+    // Several `--model`s are scored as one: say so rather than name only the first.
+    let shown_name = if models.len() > 1 {
+        format!("ensemble of {} models", models.len())
+    } else {
+        model.manifest.model_id.clone()
+    };
     if let Some(c) = &evaluation.classification {
         let png = args.json.with_extension("confusion.png");
         manigraph_model::plot::confusion_matrix(
             &png,
-            &format!("{} - {description}", model.manifest.model_id),
+            // The split first: a long data description is cut at the picture's edge.
+            &format!("{shown_name}, split {:?} - {data_description}", args.split),
             &c.labels,
             &c.confusion,
         )
         .context("drawing the confusion matrix")?;
         println!(
             "{}: accuracy {:.4}, weighted F1 {:.4}, macro F1 {:.4}, top-3 {:.4} on {} windows",
-            model.manifest.model_id,
-            c.accuracy,
-            c.weighted.f1,
-            c.macro_avg.f1,
-            c.top3_accuracy,
-            c.n_samples
+            shown_name, c.accuracy, c.weighted.f1, c.macro_avg.f1, c.top3_accuracy, c.n_samples
         );
     }
     if let Some(r) = &evaluation.reconstruction {
