@@ -1,6 +1,7 @@
 """Tabulates a scripts/cross_validate.sh run: per candidate, the out-of-fold windows of all
 folds pooled into one confusion matrix per seed, and its accuracy, weighted and macro F1
 (mean (min-max) over seeds) and per-action recall; best epochs give the refit's epoch count.
+An ensemble's folds (scripts/cross_validate_ensemble.sh) have no best epoch: '-'.
 
 Usage: summarize_cross_validation.py CV_DIR  -> Markdown tables, best mean weighted F1 first
 (stdlib only). `confusion[true][predicted]`, as `manigraph evaluate` writes it.
@@ -39,14 +40,15 @@ def scores(confusion):
 
 
 def pooled(seed_dir):
-    """The summed confusion of every fold of one seed, the labels and the best epochs."""
+    """The summed confusion of every fold of one seed, the labels, the number of folds and
+    the best epochs (none for an ensemble of scripts/cross_validate_ensemble.sh)."""
     confusion, labels, epochs = None, None, []
     reports = sorted(seed_dir.glob("fold*/held_out.json"))
     if not reports:
-        return None, None, []
+        return None, None, 0, []
     manifest = json.loads((reports[0].parent / "manifest.json").read_text())
     if len(reports) < manifest["training"]["cross_validation_folds"]:
-        return None, None, []  # still running: a partial pool would not be comparable
+        return None, None, 0, []  # still running: a partial pool would not be comparable
     for fold in reports:
         report = json.loads(fold.read_text())
         labels = labels or report["labels"]
@@ -54,8 +56,10 @@ def pooled(seed_dir):
             raise SystemExit(f"{fold}: labels differ from the other folds")
         m = report["confusion"]
         confusion = m if confusion is None else [[a + b for a, b in zip(r, s)] for r, s in zip(confusion, m)]
-        epochs.append(json.loads((fold.parent / "validation.json").read_text())["best_epoch"])
-    return confusion, labels, epochs
+        log = fold.parent / "validation.json"
+        if log.exists():
+            epochs.append(json.loads(log.read_text())["best_epoch"])
+    return confusion, labels, len(reports), epochs
 
 
 def main() -> int:
@@ -64,12 +68,12 @@ def main() -> int:
     for candidate in sorted(p for p in root.iterdir() if p.is_dir()):
         per_seed, labels, epochs, folds = [], None, [], set()
         for seed_dir in sorted(candidate.glob("seed*")):
-            confusion, labels, seed_epochs = pooled(seed_dir)
+            confusion, labels, fold_count, seed_epochs = pooled(seed_dir)
             if confusion is None:
                 continue
             per_seed.append(scores(confusion))
             epochs += seed_epochs
-            folds.add(len(seed_epochs))
+            folds.add(fold_count)
         if per_seed:
             rows.append((statistics.mean(s["weighted_f1"] for s in per_seed), candidate.name, per_seed, labels, epochs, folds))
     rows.sort(key=lambda r: -r[0])
@@ -79,7 +83,7 @@ def main() -> int:
         metric = lambda k: [s[k] for s in per_seed]
         print(f"| {name} | {len(per_seed)} | {'/'.join(map(str, sorted(folds)))} | {per_seed[0]['windows']} | "
               f"{cell(metric('accuracy'))} | {cell(metric('weighted_f1'))} | {cell(metric('macro_f1'))} | "
-              f"{statistics.median(epochs):g} |")
+              f"{format(statistics.median(epochs), 'g') if epochs else '-'} |")
     if rows:
         labels = rows[0][3]
         print()

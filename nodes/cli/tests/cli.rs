@@ -874,6 +874,49 @@ fn cross_validation_scores_every_demonstration_once_and_pools_the_folds() {
         .sum();
     assert_eq!(Some(scored), fold["n_samples"].as_u64());
     assert!(scored > 0 && scored < 1806, "{scored} windows in one fold");
+    // The two candidates' models of each fold as one ensemble, scored on that fold: every
+    // window again once, and no best epoch to report.
+    let out = Command::new("bash")
+        .arg(repo_file("scripts/cross_validate_ensemble.sh"))
+        .args([path(&out_dir), "both", "plain", "hidden"])
+        .env("MANIGRAPH_BIN", env!("CARGO_BIN_EXE_manigraph"))
+        .output()
+        .expect("run the ensemble cross-validation");
+    assert_success(&out);
+    let table = String::from_utf8_lossy(&out.stdout);
+    let row = table
+        .lines()
+        .find(|l| l.starts_with("| both |"))
+        .unwrap_or_else(|| panic!("no row for the ensemble in\n{table}"));
+    assert!(
+        row.contains("| 1 | 2 | 1806 |") && row.ends_with("| - |"),
+        "{row}"
+    );
+    let ensemble = json_file(&out_dir.join("both/seed0/fold1/held_out.json"));
+    assert_eq!(ensemble["n_samples"], fold["n_samples"]);
+    assert!(
+        ensemble["data"]
+            .as_str()
+            .is_some_and(|m| m.contains("ensemble of 2 models")),
+        "{ensemble}"
+    );
+    // Models that held out different folds cannot score a validation split together.
+    let mixed = Command::new(env!("CARGO_BIN_EXE_manigraph"))
+        .args(["evaluate", "--model"])
+        .arg(out_dir.join("plain/seed0/fold0"))
+        .arg("--model")
+        .arg(out_dir.join("plain/seed0/fold1"))
+        .args(["--dataset", "maniac", "--root"])
+        .arg(maniac_dir())
+        .args(["--split", "validation", "--json"])
+        .arg(tmp.path().join("mixed.json"))
+        .output()
+        .expect("evaluate");
+    let stderr = failure_stderr(&mixed);
+    assert!(
+        stderr.contains("different cross-validation folds"),
+        "{stderr}"
+    );
     // The pooled scores against a hand-computed case: truth 0 0 1 1, predicted 0 1 1 1.
     // Class 0: P 1, R 0.5, F1 2/3; class 1: P 2/3, R 1, F1 0.8; weighted = macro = 11/15.
     let check = Command::new("python3")

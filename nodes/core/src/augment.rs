@@ -3,9 +3,9 @@
 //! where there is one), applied at random so a model trained on clean keyframe graphs
 //! does not break on the graphs our networks build.
 
-use std::collections::HashMap;
+use std::collections::{HashMap, HashSet};
 
-use crate::features::{contact_relations, hand_classes};
+use crate::features::{contact_relations, hand_classes, involved_instances, keep_instances};
 use crate::graph::{Relation, RelationSet, SceneGraph};
 use crate::schema::Schema;
 
@@ -18,11 +18,16 @@ pub struct DetectionNoise {
     pub drop_object: f64,
     /// Each pair of objects in one step has its contact flipped (touching <-> not).
     pub flip_contact: f64,
+    /// Each bystander (an instance that is not a hand and touches nothing in any step of
+    /// the window) leaves every step of it: scenes differ in what else stands on the
+    /// table, and a detector only sees its catalogue, so the action must not hang on the
+    /// bystanders (one draw per instance, before the other noise).
+    pub drop_bystander: f64,
 }
 
 impl DetectionNoise {
     pub fn is_off(&self) -> bool {
-        self.drop_object <= 0.0 && self.flip_contact <= 0.0
+        self.drop_object <= 0.0 && self.flip_contact <= 0.0 && self.drop_bystander <= 0.0
     }
 
     /// Both probabilities in [0, 1].
@@ -30,6 +35,7 @@ impl DetectionNoise {
         for (name, p) in [
             ("drop_object", self.drop_object),
             ("flip_contact", self.flip_contact),
+            ("drop_bystander", self.drop_bystander),
         ] {
             if !(0.0..=1.0).contains(&p) {
                 return Err(format!("{name} must be in [0, 1], got {p}"));
@@ -49,8 +55,35 @@ impl DetectionNoise {
         if self.is_off() {
             return window.clone();
         }
-        let flipped = self.flip_contacts(window, schema, uniform);
+        // Bystanders are judged on the window's own contacts, before any flip.
+        let staged = self.drop_bystanders(window, schema, uniform);
+        let flipped = self.flip_contacts(&staged, schema, uniform);
         self.drop_objects(&flipped, schema, uniform)
+    }
+
+    fn drop_bystanders(
+        &self,
+        window: &SceneGraph,
+        schema: &Schema,
+        uniform: &mut impl FnMut() -> f64,
+    ) -> SceneGraph {
+        if self.drop_bystander <= 0.0 {
+            return window.clone();
+        }
+        let involved = involved_instances(window, schema);
+        // Instances in order of first appearance, so the draws do not depend on hashing.
+        let mut seen = HashSet::new();
+        let mut kept = HashSet::new();
+        for o in &window.objects {
+            let instance = o.instance.as_str();
+            if !seen.insert(instance) {
+                continue;
+            }
+            if involved.contains(instance) || uniform() >= self.drop_bystander {
+                kept.insert(instance);
+            }
+        }
+        keep_instances(window, &kept)
     }
 
     fn flip_contacts(
@@ -203,7 +236,59 @@ mod tests {
         DetectionNoise {
             drop_object,
             flip_contact,
+            drop_bystander: 0.0,
         }
+    }
+
+    /// `window` plus a bowl that touches nothing in either step.
+    fn window_with_bystander(schema: &Schema) -> SceneGraph {
+        let step = |frame| {
+            let mut g = maniac_scene(
+                schema,
+                &[
+                    ("hand", "Hand"),
+                    ("cup", "Cup"),
+                    ("box", "Box"),
+                    ("bowl", "Bowl"),
+                ],
+                &[
+                    (0, 1, "touching"),
+                    (1, 2, "touching"),
+                    (0, 2, "noconnection"),
+                    (0, 3, "noconnection"),
+                    (1, 3, "noconnection"),
+                    (2, 3, "noconnection"),
+                ],
+            );
+            g.frames = vec![frame];
+            g
+        };
+        let (a, b) = (step(1), step(2));
+        concat_window(&[&a, &b], schema.temporal_relation)
+    }
+
+    #[test]
+    fn a_dropped_bystander_leaves_every_step_and_the_involved_objects_stay() {
+        let schema = Schema::maniac().expect("schema");
+        let w = window_with_bystander(&schema);
+        let drop_all = DetectionNoise {
+            drop_bystander: 1.0,
+            ..DetectionNoise::default()
+        };
+        let mut draws = 0;
+        let out = drop_all.apply(&w, &schema, &mut || {
+            draws += 1;
+            0.0
+        });
+        // One draw per instance that is not involved: the bowl only.
+        assert_eq!(draws, 1);
+        assert_eq!(out, window(&schema));
+        // A draw above the probability keeps it.
+        let half = DetectionNoise {
+            drop_bystander: 0.5,
+            ..DetectionNoise::default()
+        };
+        assert_eq!(half.apply(&w, &schema, &mut || 0.7), w);
     }
 
     #[test]

@@ -157,6 +157,15 @@ pub fn hand_contacts(graph: &SceneGraph, schema: &Schema) -> Vec<bool> {
 /// a network that sees them learns which object sets go with which action; scenes with
 /// other bystanders (new test demonstrations, our synthetic scenes) then mislead it.
 pub fn involved_objects(window: &SceneGraph, schema: &Schema) -> SceneGraph {
+    keep_instances(window, &involved_instances(window, schema))
+}
+
+/// The instances of `window` that take part in it: the hands and every instance in
+/// contact with something in any step (what [`involved_objects`] keeps).
+pub fn involved_instances<'a>(
+    window: &'a SceneGraph,
+    schema: &Schema,
+) -> std::collections::HashSet<&'a str> {
     let hands = hand_classes(schema);
     let contact = contact_relations(schema);
     let mut involved = hand_instances(window, &hands);
@@ -166,7 +175,7 @@ pub fn involved_objects(window: &SceneGraph, schema: &Schema) -> SceneGraph {
             involved.insert(window.objects[relation.target].instance.as_str());
         }
     }
-    keep_instances(window, &involved)
+    involved
 }
 
 /// `window` with only the objects a chain of contacts joins to a hand, in any of its
@@ -227,7 +236,10 @@ fn hand_instances<'a>(
 
 /// `window` with only the objects whose instance is in `kept_instances` (all of them, or
 /// none left: the window as it is).
-fn keep_instances(window: &SceneGraph, involved: &std::collections::HashSet<&str>) -> SceneGraph {
+pub(crate) fn keep_instances(
+    window: &SceneGraph,
+    involved: &std::collections::HashSet<&str>,
+) -> SceneGraph {
     let kept: Vec<usize> = (0..window.objects.len())
         .filter(|&i| involved.contains(window.objects[i].instance.as_str()))
         .collect();

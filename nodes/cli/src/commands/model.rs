@@ -264,6 +264,20 @@ pub fn run_evaluate(args: &EvaluateArgs) -> Result<()> {
                 other.manifest.model_id
             );
         }
+        // The windows come from the first model's config: a member validated on another
+        // cross-validation fold would be scored on demonstrations it trained on.
+        let fold = |m: &manigraph_model::manifest::TrainedModel| {
+            let t = &m.manifest.training;
+            (t.cross_validation_folds, t.cross_validation_fold)
+        };
+        if !matches!(args.split, SplitArg::Test) && fold(other) != fold(model) {
+            bail!(
+                "{} and {} hold out different cross-validation folds: their {:?} splits differ",
+                model.manifest.model_id,
+                other.manifest.model_id,
+                args.split
+            );
+        }
     }
     let mut config = model.manifest.training.clone();
     config.dataset = match args.dataset {
