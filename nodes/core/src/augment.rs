@@ -201,23 +201,32 @@ mod tests {
     use crate::test_support::maniac_scene;
     use crate::window::concat_window;
 
-    /// Hand, cup and box in two steps: the hand holds the cup, the cup stands on the box.
-    fn window(schema: &Schema) -> SceneGraph {
+    /// The same scene in two steps (frames 1 and 2), joined into one window.
+    fn two_step_window(
+        schema: &Schema,
+        objects: &[(&str, &str)],
+        relations: &[(usize, usize, &str)],
+    ) -> SceneGraph {
         let step = |frame| {
-            let mut g = maniac_scene(
-                schema,
-                &[("hand", "Hand"), ("cup", "Cup"), ("box", "Box")],
-                &[
-                    (0, 1, "touching"),
-                    (1, 2, "touching"),
-                    (0, 2, "noconnection"),
-                ],
-            );
+            let mut g = maniac_scene(schema, objects, relations);
             g.frames = vec![frame];
             g
         };
         let (a, b) = (step(1), step(2));
         concat_window(&[&a, &b], schema.temporal_relation)
+    }
+
+    /// Hand, cup and box in two steps: the hand holds the cup, the cup stands on the box.
+    fn window(schema: &Schema) -> SceneGraph {
+        two_step_window(
+            schema,
+            &[("hand", "Hand"), ("cup", "Cup"), ("box", "Box")],
+            &[
+                (0, 1, "touching"),
+                (1, 2, "touching"),
+                (0, 2, "noconnection"),
+            ],
+        )
     }
 
     fn touching_pairs(g: &SceneGraph, schema: &Schema) -> Vec<(String, String, u32)> {
@@ -242,29 +251,15 @@ mod tests {
 
     /// `window` plus a bowl that touches nothing in either step.
     fn window_with_bystander(schema: &Schema) -> SceneGraph {
-        let step = |frame| {
-            let mut g = maniac_scene(
-                schema,
-                &[
-                    ("hand", "Hand"),
-                    ("cup", "Cup"),
-                    ("box", "Box"),
-                    ("bowl", "Bowl"),
-                ],
-                &[
-                    (0, 1, "touching"),
-                    (1, 2, "touching"),
-                    (0, 2, "noconnection"),
-                    (0, 3, "noconnection"),
-                    (1, 3, "noconnection"),
-                    (2, 3, "noconnection"),
-                ],
-            );
-            g.frames = vec![frame];
-            g
-        };
-        let (a, b) = (step(1), step(2));
-        concat_window(&[&a, &b], schema.temporal_relation)
+        let objects = [
+            ("hand", "Hand"),
+            ("cup", "Cup"),
+            ("box", "Box"),
+            ("bowl", "Bowl"),
+        ];
+        let mut relations = vec![(0, 1, "touching"), (1, 2, "touching")];
+        relations.extend([(0, 2), (0, 3), (1, 3), (2, 3)].map(|(a, b)| (a, b, "noconnection")));
+        two_step_window(schema, &objects, &relations)
     }
 
     #[test]
