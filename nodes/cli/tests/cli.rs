@@ -319,7 +319,33 @@ fn train_then_evaluate_writes_model_logs_metrics_and_plots() {
     assert_eq!(total, 339);
     assert!(v["reconstruction"]["auc"].as_f64().is_some());
     assert!(v["reconstruction"]["nodes_within"]["0"].as_f64().is_some());
+    assert_eq!(v["reconstruction"]["members"], 1);
     assert!(tmp.path().join("test.confusion.png").exists());
+    // The model twice as an ensemble: its reconstruction is the members' mean, here the
+    // model's own, and says of how many.
+    let twice = tmp.path().join("twice.json");
+    let out = manigraph(&[
+        "evaluate",
+        "--model",
+        path(&model),
+        "--model",
+        path(&model),
+        "--dataset",
+        "maniac",
+        "--root",
+        path(&maniac_dir()),
+        "--split",
+        "test",
+        "--json",
+        path(&twice),
+    ]);
+    assert_success(&out);
+    let w: serde_json::Value = json_file(&twice);
+    assert_eq!(w["reconstruction"]["members"], 2);
+    let (one, two) = (&v["reconstruction"]["auc"], &w["reconstruction"]["auc"]);
+    let gap = (one.as_f64().unwrap_or(-1.0) - two.as_f64().unwrap_or(1.0)).abs();
+    assert!(gap < 1e-9, "{one} against {two}");
+    assert!(String::from_utf8_lossy(&out.stdout).contains("mean of 2 members"));
 }
 
 /// A MANIAC training config `name` in `dir`: the dataset lines, then `rest`.

@@ -36,6 +36,94 @@ pub struct ReconstructionReport {
     pub relation_f1: Option<Vec<(String, f64)>>,
     /// Nodes that did not fit in the decoder's N slots (windows larger than training's).
     pub nodes_beyond_slots: usize,
+    /// How many models' reports this is the mean of: 1 for one model; an ensemble's
+    /// decoders are not combined, so its report is its members' mean.
+    #[serde(default = "one_member")]
+    pub members: usize,
+}
+
+fn one_member() -> usize {
+    1
+}
+
+impl ReconstructionReport {
+    /// The mean of several models' reports on the same graphs, field by field (a relation
+    /// type's F1 over the members that report it); `None` for no reports or reports on
+    /// different graphs or tolerances.
+    pub fn mean_of(reports: &[ReconstructionReport]) -> Option<ReconstructionReport> {
+        let first = reports.first()?;
+        let same_graphs = reports.iter().all(|r| {
+            r.graphs == first.graphs
+                && tolerances(&r.nodes_within) == tolerances(&first.nodes_within)
+                && tolerances(&r.edges_within) == tolerances(&first.edges_within)
+        });
+        if !same_graphs {
+            return None;
+        }
+        let count = reports.len() as f64;
+        let mean = |field: fn(&ReconstructionReport) -> f64| {
+            reports.iter().map(field).sum::<f64>() / count
+        };
+        let mean_within = |field: fn(&ReconstructionReport) -> &Vec<(i64, f64)>| {
+            field(first)
+                .iter()
+                .enumerate()
+                .map(|(i, (t, _))| {
+                    (
+                        *t,
+                        reports.iter().map(|r| field(r)[i].1).sum::<f64>() / count,
+                    )
+                })
+                .collect()
+        };
+        let mean_present = |field: fn(&ReconstructionReport) -> Option<f64>| {
+            let present: Vec<f64> = reports.iter().filter_map(field).collect();
+            (!present.is_empty()).then(|| present.iter().sum::<f64>() / present.len() as f64)
+        };
+        let mut relation_names: Vec<&str> = Vec::new();
+        for (name, _) in reports.iter().flat_map(|r| r.relation_f1.iter().flatten()) {
+            if !relation_names.contains(&name.as_str()) {
+                relation_names.push(name);
+            }
+        }
+        let relation_f1 = (!relation_names.is_empty()).then(|| {
+            relation_names
+                .iter()
+                .map(|name| {
+                    let scores: Vec<f64> = reports
+                        .iter()
+                        .flat_map(|r| r.relation_f1.iter().flatten())
+                        .filter(|(n, _)| n == name)
+                        .map(|(_, f1)| *f1)
+                        .collect();
+                    (
+                        name.to_string(),
+                        scores.iter().sum::<f64>() / scores.len() as f64,
+                    )
+                })
+                .collect()
+        });
+        Some(ReconstructionReport {
+            auc: mean(|r| r.auc),
+            ap: mean(|r| r.ap),
+            graphs: first.graphs,
+            nodes_within: mean_within(|r| &r.nodes_within),
+            edges_within: mean_within(|r| &r.edges_within),
+            node_class_accuracy: mean_present(|r| r.node_class_accuracy),
+            relation_accuracy: mean_present(|r| r.relation_accuracy),
+            relation_f1,
+            nodes_beyond_slots: reports
+                .iter()
+                .map(|r| r.nodes_beyond_slots)
+                .max()
+                .unwrap_or(0),
+            members: reports.iter().map(|r| r.members).sum(),
+        })
+    }
+}
+
+fn tolerances(within: &[(i64, f64)]) -> Vec<i64> {
+    within.iter().map(|(t, _)| *t).collect()
 }
 
 /// One window's prediction.
@@ -205,6 +293,7 @@ impl ReconstructionAccumulator {
                     .collect()
             }),
             nodes_beyond_slots: self.beyond,
+            members: 1,
         })
     }
 }
@@ -259,13 +348,16 @@ pub fn evaluate(
 }
 
 /// Averages the class probabilities of several evaluations of the same windows (a seed
-/// ensemble) and scores the average; reconstruction is taken from the first.
+/// ensemble) and scores the average; the reconstruction report is the mean of the members
+/// that have a decoder (see [`ReconstructionReport::mean_of`]).
 pub fn ensemble(evaluations: Vec<Evaluation>, schema: &Schema) -> Option<Evaluation> {
     let mut iter = evaluations.into_iter();
     let first = iter.next()?;
     let mut predictions = first.predictions.clone();
     let mut members = 1.0f32;
+    let mut reconstructions: Vec<ReconstructionReport> = first.reconstruction.into_iter().collect();
     for e in iter {
+        reconstructions.extend(e.reconstruction);
         if e.predictions.len() != predictions.len() {
             return None;
         }
@@ -293,10 +385,56 @@ pub fn ensemble(evaluations: Vec<Evaluation>, schema: &Schema) -> Option<Evaluat
         .iter()
         .map(|p| p.probabilities.clone())
         .collect();
+    let reconstruction = match reconstructions.is_empty() {
+        true => None,
+        false => Some(ReconstructionReport::mean_of(&reconstructions)?),
+    };
     Some(Evaluation {
         classification: (!predictions.is_empty())
             .then(|| ClassificationReport::compute(&truth, &scores, schema.actions.names())),
-        reconstruction: first.reconstruction,
+        reconstruction,
         predictions,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn report(auc: f64, nodes_exact: f64, touching: Option<f64>) -> ReconstructionReport {
+        ReconstructionReport {
+            auc,
+            ap: auc / 2.0,
+            graphs: 10,
+            nodes_within: vec![(0, nodes_exact), (1, 1.0)],
+            edges_within: vec![(0, 0.5), (1, 1.0)],
+            node_class_accuracy: Some(nodes_exact),
+            relation_accuracy: None,
+            relation_f1: touching.map(|f1| vec![("touching".to_string(), f1)]),
+            nodes_beyond_slots: 0,
+            members: 1,
+        }
+    }
+
+    #[test]
+    fn an_ensembles_reconstruction_is_its_members_mean() {
+        let mean =
+            ReconstructionReport::mean_of(&[report(0.9, 0.4, Some(0.2)), report(0.7, 0.6, None)])
+                .expect("same graphs");
+        assert!((mean.auc - 0.8).abs() < 1e-12 && (mean.ap - 0.4).abs() < 1e-12);
+        assert_eq!(mean.nodes_within[1], (1, 1.0));
+        assert!((mean.nodes_within[0].1 - 0.5).abs() < 1e-12);
+        assert!((mean.node_class_accuracy.expect("classes") - 0.5).abs() < 1e-12);
+        assert_eq!(mean.relation_accuracy, None);
+        // Only the first member reports the touching F1: the mean is over that one.
+        assert_eq!(mean.relation_f1, Some(vec![("touching".to_string(), 0.2)]));
+        assert_eq!(mean.members, 2);
+        // Reports on different graphs are not averaged.
+        let mut other = report(0.7, 0.6, None);
+        other.graphs = 11;
+        assert_eq!(
+            ReconstructionReport::mean_of(&[report(0.9, 0.4, None), other]),
+            None
+        );
+    }
 }

@@ -237,6 +237,7 @@ pub fn evaluation_json(
                     .collect::<serde_json::Map<_, _>>()
             }),
             "nodes_beyond_slots": r.nodes_beyond_slots,
+            "members": r.members,
         });
     }
     if with_predictions {
@@ -352,8 +353,12 @@ pub fn run_evaluate(args: &EvaluateArgs) -> Result<()> {
             .flatten()
             .map(|(name, f1)| format!(", {name} F1 {f1:.4}"))
             .collect::<String>();
+        let whose = match r.members {
+            1 => String::new(),
+            n => format!(" (mean of {n} members' decoders)"),
+        };
         println!(
-            "reconstruction: AUC {:.4}, AP {:.4}, nodes exact {:.4}, node classes {:?}{relation_f1}",
+            "reconstruction{whose}: AUC {:.4}, AP {:.4}, nodes exact {:.4}, node classes {:?}{relation_f1}",
             r.auc,
             r.ap,
             r.nodes_within.first().map_or(0.0, |x| x.1),
