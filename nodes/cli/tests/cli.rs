@@ -250,6 +250,25 @@ fn bad_input_gives_a_clear_error_and_exit_code() {
     assert!(String::from_utf8_lossy(&out.stderr).contains("--window must be at least 1"));
 }
 
+/// `manigraph evaluate` of `models` (one, or several as an ensemble) on MANIAC's test split.
+fn evaluate_on_maniac_test(models: &[&Path], json: &Path) -> Output {
+    let mut args = vec!["evaluate"];
+    for m in models {
+        args.extend(["--model", path(m)]);
+    }
+    let root = maniac_dir();
+    args.extend([
+        "--dataset",
+        "maniac",
+        "--root",
+        path(&root),
+        "--split",
+        "test",
+    ]);
+    args.extend(["--json", path(json)]);
+    manigraph(&args)
+}
+
 #[test]
 fn train_then_evaluate_writes_model_logs_metrics_and_plots() {
     let tmp = tempfile::tempdir().expect("tempdir");
@@ -281,19 +300,7 @@ fn train_then_evaluate_writes_model_logs_metrics_and_plots() {
     assert_eq!(manifest["weights_sha256"].as_str().map(str::len), Some(64));
 
     let report = tmp.path().join("test.json");
-    let out = manigraph(&[
-        "evaluate",
-        "--model",
-        path(&model),
-        "--dataset",
-        "maniac",
-        "--root",
-        path(&maniac_dir()),
-        "--split",
-        "test",
-        "--json",
-        path(&report),
-    ]);
+    let out = evaluate_on_maniac_test(&[&model], &report);
     assert_success(&out);
     let v: serde_json::Value = json_file(&report);
     assert_eq!(v["n_samples"], 339);
@@ -324,21 +331,7 @@ fn train_then_evaluate_writes_model_logs_metrics_and_plots() {
     // The model twice as an ensemble: its reconstruction is the members' mean, here the
     // model's own, and says of how many.
     let twice = tmp.path().join("twice.json");
-    let out = manigraph(&[
-        "evaluate",
-        "--model",
-        path(&model),
-        "--model",
-        path(&model),
-        "--dataset",
-        "maniac",
-        "--root",
-        path(&maniac_dir()),
-        "--split",
-        "test",
-        "--json",
-        path(&twice),
-    ]);
+    let out = evaluate_on_maniac_test(&[&model, &model], &twice);
     assert_success(&out);
     let w: serde_json::Value = json_file(&twice);
     assert_eq!(w["reconstruction"]["members"], 2);
