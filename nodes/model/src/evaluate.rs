@@ -60,47 +60,32 @@ impl ReconstructionReport {
         if !same_graphs {
             return None;
         }
-        let count = reports.len() as f64;
         let mean = |field: fn(&ReconstructionReport) -> f64| {
-            reports.iter().map(field).sum::<f64>() / count
+            average(reports.iter().map(field)).unwrap_or(0.0)
         };
         let mean_within = |field: fn(&ReconstructionReport) -> &Vec<(i64, f64)>| {
+            let shares = |i: usize| average(reports.iter().map(|r| field(r)[i].1));
             field(first)
                 .iter()
                 .enumerate()
-                .map(|(i, (t, _))| {
-                    (
-                        *t,
-                        reports.iter().map(|r| field(r)[i].1).sum::<f64>() / count,
-                    )
-                })
+                .map(|(i, (t, _))| (*t, shares(i).unwrap_or(0.0)))
                 .collect()
         };
         let mean_present = |field: fn(&ReconstructionReport) -> Option<f64>| {
-            let present: Vec<f64> = reports.iter().filter_map(field).collect();
-            (!present.is_empty()).then(|| present.iter().sum::<f64>() / present.len() as f64)
+            average(reports.iter().filter_map(field))
         };
-        let mut relation_names: Vec<&str> = Vec::new();
-        for (name, _) in reports.iter().flat_map(|r| r.relation_f1.iter().flatten()) {
-            if !relation_names.contains(&name.as_str()) {
-                relation_names.push(name);
+        // Per relation type, in the order the members first name them.
+        let mut relation_scores: Vec<(String, Vec<f64>)> = Vec::new();
+        for (name, f1) in reports.iter().flat_map(|r| r.relation_f1.iter().flatten()) {
+            match relation_scores.iter_mut().find(|(n, _)| n == name) {
+                Some((_, scores)) => scores.push(*f1),
+                None => relation_scores.push((name.clone(), vec![*f1])),
             }
         }
-        let relation_f1 = (!relation_names.is_empty()).then(|| {
-            relation_names
-                .iter()
-                .map(|name| {
-                    let scores: Vec<f64> = reports
-                        .iter()
-                        .flat_map(|r| r.relation_f1.iter().flatten())
-                        .filter(|(n, _)| n == name)
-                        .map(|(_, f1)| *f1)
-                        .collect();
-                    (
-                        name.to_string(),
-                        scores.iter().sum::<f64>() / scores.len() as f64,
-                    )
-                })
+        let relation_f1 = (!relation_scores.is_empty()).then(|| {
+            relation_scores
+                .into_iter()
+                .map(|(name, scores)| (name, average(scores.into_iter()).unwrap_or(0.0)))
                 .collect()
         });
         Some(ReconstructionReport {
@@ -120,6 +105,12 @@ impl ReconstructionReport {
             members: reports.iter().map(|r| r.members).sum(),
         })
     }
+}
+
+/// The mean of `values`, `None` for none.
+fn average(values: impl Iterator<Item = f64>) -> Option<f64> {
+    let (sum, count) = values.fold((0.0, 0usize), |(s, c), v| (s + v, c + 1));
+    (count > 0).then(|| sum / count as f64)
 }
 
 fn tolerances(within: &[(i64, f64)]) -> Vec<i64> {
@@ -251,13 +242,7 @@ impl ReconstructionAccumulator {
         if self.true_nodes.is_empty() {
             return None;
         }
-        let mean = |v: &[f64]| {
-            if v.is_empty() {
-                0.0
-            } else {
-                v.iter().sum::<f64>() / v.len() as f64
-            }
-        };
+        let mean = |v: &[f64]| average(v.iter().copied()).unwrap_or(0.0);
         let share = |hits: usize, total: usize| (total > 0).then(|| hits as f64 / total as f64);
         Some(ReconstructionReport {
             auc: mean(&self.aucs),
