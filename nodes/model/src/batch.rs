@@ -88,9 +88,9 @@ impl Batch {
         } else {
             graphs
         };
-        let host = collate(graphs, schema);
-        let r = host.edge_features;
         let windows: Vec<&SceneGraph> = graphs.iter().map(|(g, _)| *g).collect();
+        let host = options.collate(graphs, &windows, schema);
+        let r = host.edge_features;
         let message_host = message_tensors(&host, &windows, schema, options);
         let messages = message_host.as_ref().unwrap_or(&host);
         let types = edge_types(messages);
@@ -348,9 +348,35 @@ pub struct MessageOptions {
     pub drop_uninvolved: bool,
     /// ... and only what a chain of contacts joins to a hand counts (`involved_through_hand`).
     pub through_hand: bool,
+    /// Bystanders keep their nodes but lose their class (`anonymous_bystanders`).
+    pub anonymous_bystanders: bool,
 }
 
 impl MessageOptions {
+    /// The windows collated, with bystander classes hidden where the options say so.
+    pub(crate) fn collate(
+        &self,
+        graphs: &[(&SceneGraph, Option<ActionId>)],
+        windows: &[&SceneGraph],
+        schema: &Schema,
+    ) -> GraphTensors {
+        let mut host = collate(graphs, schema);
+        if self.anonymous_bystanders {
+            let c = host.node_features;
+            let mut node = 0;
+            for window in windows {
+                let involved = manigraph_core::features::involved_instances(window, schema);
+                for object in &window.objects {
+                    if !involved.contains(object.instance.as_str()) {
+                        host.x[node * c..(node + 1) * c].fill(0.0);
+                    }
+                    node += 1;
+                }
+            }
+        }
+        host
+    }
+
     /// `window` without its uninvolved objects, by the rule these options name.
     pub fn involved_part(&self, window: &SceneGraph, schema: &Schema) -> SceneGraph {
         if self.through_hand {
@@ -411,4 +437,57 @@ pub(crate) fn message_edges(host: &GraphTensors, ignored: u32) -> Option<GraphTe
     m.num_edges = sources.len();
     m.edge_index = sources.into_iter().chain(targets).collect();
     Some(m)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use manigraph_core::window::{WindowMode, materialise, plan_windows};
+    use manigraph_datasets::maniac::{ManiacDataset, Split};
+
+    #[test]
+    fn anonymous_bystanders_hide_only_the_classes_of_objects_that_touch_nothing() {
+        let ds = ManiacDataset::load(&manigraph_core::settings::maniac_dir()).expect("MANIAC");
+        let sequences = ds.sequences(Split::Validation);
+        let windows: Vec<SceneGraph> = plan_windows(&sequences, 4, WindowMode::DemoBounded)
+            .iter()
+            .map(|w| materialise(&sequences, w, ds.schema.temporal_relation))
+            .collect();
+        let refs: Vec<&SceneGraph> = windows.iter().collect();
+        let graphs: Vec<(&SceneGraph, Option<ActionId>)> =
+            refs.iter().map(|g| (*g, None)).collect();
+        let plain = MessageOptions::default().collate(&graphs, &refs, &ds.schema);
+        let hidden = MessageOptions {
+            anonymous_bystanders: true,
+            ..Default::default()
+        }
+        .collate(&graphs, &refs, &ds.schema);
+        let c = plain.node_features;
+        let (mut node, mut bystanders) = (0, 0);
+        for window in &windows {
+            let involved = manigraph_core::features::involved_instances(window, &ds.schema);
+            for object in &window.objects {
+                let row = |t: &GraphTensors| t.x[node * c..(node + 1) * c].to_vec();
+                if involved.contains(object.instance.as_str()) {
+                    assert_eq!(row(&hidden), row(&plain), "{}", window.sequence);
+                } else {
+                    assert!(row(&hidden).iter().all(|v| *v == 0.0));
+                    assert_eq!(
+                        row(&plain).iter().sum::<f32>(),
+                        1.0,
+                        "a bystander has a class"
+                    );
+                    bystanders += 1;
+                }
+                node += 1;
+            }
+        }
+        assert!(
+            bystanders > 100,
+            "MANIAC windows hold bystanders: {bystanders}"
+        );
+        // Everything but the class vectors stays: same nodes, edges and targets.
+        assert_eq!(hidden.edge_index, plain.edge_index);
+        assert_eq!(hidden.node_class, plain.node_class);
+    }
 }

@@ -152,6 +152,12 @@ pub struct ModelConfig {
     /// Treat object classes never seen in training as unknown (zero class vector) instead
     /// of feeding their untrained weights; the known set is saved with the weights.
     pub unknown_unseen_classes: bool,
+    /// Bystanders (objects that are not a hand and touch nothing in any step of the window)
+    /// keep their nodes and edges but lose their class (the zero class vector of an
+    /// unknown object), in training and inference alike: the network still sees that
+    /// something stands there, not what, so the action cannot hang on the scene's other
+    /// objects (ours; unlike `drop_uninvolved_objects`, the graph's shape stays).
+    pub anonymous_bystanders: bool,
 }
 
 impl Default for ModelConfig {
@@ -186,6 +192,7 @@ impl Default for ModelConfig {
             class_dropout: 0.0,
             class_dropout_per_object: false,
             unknown_unseen_classes: false,
+            anonymous_bystanders: false,
         }
     }
 }
@@ -196,6 +203,21 @@ impl Default for ModelConfig {
 pub enum DatasetName {
     Maniac,
     Bimacs,
+}
+
+/// How cross-validation assigns demonstrations to folds.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum FoldGrouping {
+    /// Each action's demonstrations, in number order, go to fold `index % folds`.
+    #[default]
+    Demonstration,
+    /// Each action's demonstrations with the same set of object classes (hands, arms and
+    /// "null" left out) stay in one fold, so a held-out demonstration's scene never appears
+    /// with its action in training: the shift the test split has (its scenes pair objects
+    /// and actions unlike training). Groups are placed largest first into the fold that
+    /// holds the fewest of that action's demonstrations.
+    ObjectSet,
 }
 
 /// Learning-rate schedule.
@@ -282,6 +304,8 @@ pub struct TrainConfig {
     pub cross_validation_folds: usize,
     /// The held-out fold (0-based) when `cross_validation_folds` > 0.
     pub cross_validation_fold: usize,
+    /// How the cross-validation folds are drawn (default: by demonstration number).
+    pub cross_validation_grouping: FoldGrouping,
     /// Training only: detection noise drawn afresh for every training window in every
     /// epoch (objects missed in a step, contacts flipped), so the model learns on graphs
     /// as imperfect as the ones our perception networks build (ours; default off).
@@ -331,6 +355,7 @@ impl Default for TrainConfig {
             fixed_epochs: 0,
             cross_validation_folds: 0,
             cross_validation_fold: 0,
+            cross_validation_grouping: FoldGrouping::Demonstration,
             detection_noise: manigraph_core::augment::DetectionNoise::default(),
             model: ModelConfig::default(),
         }
@@ -416,6 +441,15 @@ impl TrainConfig {
                         .into(),
                 );
             }
+        }
+        if self.model.anonymous_bystanders && self.model.drop_uninvolved_objects {
+            return invalid(
+                "model.anonymous_bystanders and model.drop_uninvolved_objects exclude each other (the second removes the bystanders)"
+                    .into(),
+            );
+        }
+        if !cross_validated && self.cross_validation_grouping != FoldGrouping::Demonstration {
+            return invalid("cross_validation_grouping needs cross_validation_folds > 0".into());
         }
         let demo_options =
             self.train_on_validation || self.training_demonstrations > 0 || cross_validated;
@@ -521,6 +555,26 @@ mod tests {
         );
         let e = TrainConfig::from_yaml_str("detection_noise:\n  drop: 0.1\n").expect_err("typo");
         assert!(e.to_string().contains("drop"), "{e}");
+    }
+
+    #[test]
+    fn scene_grouping_and_anonymous_bystanders_are_read_and_checked() {
+        let c = TrainConfig::from_yaml_str(
+            "cross_validation_folds: 4\ncross_validation_grouping: object-set\nmodel:\n  anonymous_bystanders: true\n",
+        )
+        .expect("yaml");
+        assert_eq!(c.cross_validation_grouping, FoldGrouping::ObjectSet);
+        assert!(c.model.anonymous_bystanders);
+        c.check().expect("valid");
+        let both = TrainConfig::from_yaml_str(
+            "model:\n  anonymous_bystanders: true\n  drop_uninvolved_objects: true\n",
+        )
+        .expect("yaml");
+        let e = both.check().expect_err("they exclude each other");
+        assert!(e.to_string().contains("anonymous_bystanders"), "{e}");
+        let e = TrainConfig::from_yaml_str("cross_validation_grouping: scene\n")
+            .expect_err("unknown grouping");
+        assert!(e.to_string().contains("scene"), "{e}");
     }
 
     #[test]

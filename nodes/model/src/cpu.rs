@@ -640,7 +640,7 @@ impl CpuActionModel {
         } else {
             window
         };
-        let host = collate(&[(window, None)], schema);
+        let host = self.messages.collate(&[(window, None)], &[window], schema);
         let messages = crate::batch::message_tensors(&host, &[window], schema, self.messages);
         let graph = MessageGraph::new(messages.as_ref().unwrap_or(&host), host.num_nodes);
         let n = host.num_nodes;

@@ -3,11 +3,13 @@
 use manigraph_core::window::{
     LabelledSequence, WindowMode, materialise, plan_windows, thin_labels,
 };
-use manigraph_core::{ActionId, SceneGraph, Schema};
+use std::collections::{BTreeMap, BTreeSet};
+
+use manigraph_core::{ActionId, ClassId, SceneGraph, Schema};
 use manigraph_datasets::bimacs::{BimacsDataset, Hand};
 use manigraph_datasets::maniac::{ManiacDataset, Split};
 
-use crate::config::{DatasetName, TrainConfig};
+use crate::config::{DatasetName, FoldGrouping, TrainConfig};
 use crate::error::{ModelError, Result};
 
 /// Materialised windows (graphs joined by temporal edges) with their labels.
@@ -133,29 +135,66 @@ fn first_demonstrations(
     sequences
 }
 
-/// `sequences` (one per demonstration) split for k-fold cross-validation: each action's
-/// demonstrations in number order go to fold `index % folds`; returns (the other folds,
-/// fold `fold`).
-fn cross_validation_split(
+/// `sequences` (one per demonstration) split for k-fold cross-validation; returns (the other
+/// folds, fold `fold`). `group` names the demonstrations that must share a fold (see
+/// [`FoldGrouping`]); each action's groups, largest first (ties: first demonstration in
+/// number order), go to the fold holding the fewest of that action's demonstrations so far
+/// (ties: the lowest fold). With one group per demonstration that is fold `index % folds`.
+fn cross_validation_split<K: Ord>(
     mut sequences: Vec<LabelledSequence>,
     folds: usize,
     fold: usize,
+    group: impl Fn(&LabelledSequence) -> K,
 ) -> (Vec<LabelledSequence>, Vec<LabelledSequence>) {
     sequences.sort_by(|a, b| a.id.cmp(&b.id));
-    let mut seen = std::collections::BTreeMap::<Option<ActionId>, usize>::new();
+    // action -> group key -> indices of its demonstrations (in number order).
+    let mut groups = BTreeMap::<Option<ActionId>, BTreeMap<K, Vec<usize>>>::new();
+    for (index, sequence) in sequences.iter().enumerate() {
+        let action = sequence.labels.first().copied().flatten();
+        groups
+            .entry(action)
+            .or_default()
+            .entry(group(sequence))
+            .or_default()
+            .push(index);
+    }
+    let mut fold_of = vec![0; sequences.len()];
+    for by_key in groups.into_values() {
+        let mut members: Vec<Vec<usize>> = by_key.into_values().collect();
+        members.sort_by_key(|m| (std::cmp::Reverse(m.len()), m[0]));
+        let mut sizes = vec![0usize; folds];
+        for member in members {
+            let target = (0..folds).min_by_key(|&f| (sizes[f], f)).unwrap_or(0);
+            sizes[target] += member.len();
+            for index in member {
+                fold_of[index] = target;
+            }
+        }
+    }
     let (mut train, mut held_out) = (Vec::new(), Vec::new());
-    for sequence in sequences {
-        let index = seen
-            .entry(sequence.labels.first().copied().flatten())
-            .or_default();
-        if *index % folds == fold {
+    for (sequence, sequence_fold) in sequences.into_iter().zip(fold_of) {
+        if sequence_fold == fold {
             held_out.push(sequence);
         } else {
             train.push(sequence);
         }
-        *index += 1;
     }
     (train, held_out)
+}
+
+/// The object classes a demonstration shows, hands, arms and MANIAC's "null" left out: the
+/// scene that [`FoldGrouping::ObjectSet`] keeps in one fold.
+fn scene_classes(sequence: &LabelledSequence, schema: &Schema) -> BTreeSet<ClassId> {
+    let ignored: Vec<ClassId> = ["Hand", "Arm", "null"]
+        .iter()
+        .filter_map(|name| schema.class_id(name).ok())
+        .collect();
+    sequence
+        .graphs
+        .iter()
+        .flat_map(|g| g.objects.iter().map(|o| o.class))
+        .filter(|class| !ignored.contains(class))
+        .collect()
 }
 
 /// Loads the dataset of `config` and cuts its windows.
@@ -176,11 +215,15 @@ pub fn prepare(config: &TrainConfig) -> Result<PreparedData> {
             if config.cross_validation_folds > 0 {
                 let mut pooled = ds.sequences(Split::Training);
                 pooled.extend(ds.sequences(Split::Validation));
-                let (mut training, held_out) = cross_validation_split(
-                    pooled,
-                    config.cross_validation_folds,
-                    config.cross_validation_fold,
-                );
+                let (folds, fold) = (config.cross_validation_folds, config.cross_validation_fold);
+                let (mut training, held_out) = match config.cross_validation_grouping {
+                    FoldGrouping::Demonstration => {
+                        cross_validation_split(pooled, folds, fold, |s| s.id.clone())
+                    }
+                    FoldGrouping::ObjectSet => cross_validation_split(pooled, folds, fold, |s| {
+                        scene_classes(s, &ds.schema)
+                    }),
+                };
                 if !pairs.is_empty() {
                     training = add_time_reversed(training, &pairs);
                 }
@@ -189,9 +232,9 @@ pub fn prepare(config: &TrainConfig) -> Result<PreparedData> {
                     validation: WindowSet::from_sequences(&held_out, size, mode, &ds.schema, &[]),
                     test: set(Split::Test),
                     description: format!(
-                        "MANIAC {}-fold cross-validation on training + validation (fold {} held out), {size}-graph windows ({mode:?})",
-                        config.cross_validation_folds,
-                        config.cross_validation_fold + 1
+                        "MANIAC {folds}-fold cross-validation on training + validation (fold {} held out, grouped by {:?}), {size}-graph windows ({mode:?})",
+                        fold + 1,
+                        config.cross_validation_grouping
                     ),
                     schema: ds.schema,
                 });
@@ -358,11 +401,11 @@ mod tests {
             })
             .collect();
         let ids = |v: &[LabelledSequence]| v.iter().map(|s| s.id.clone()).collect::<Vec<_>>();
-        let (train, held_out) = cross_validation_split(all.clone(), 3, 1);
+        let (train, held_out) = cross_validation_split(all.clone(), 3, 1, |s| s.id.clone());
         assert_eq!(ids(&held_out), ["Chop_02", "Chop_05", "Cut_02", "Cut_05"]);
         assert_eq!(train.len(), 6);
         let mut every: Vec<String> = (0..3)
-            .flat_map(|f| ids(&cross_validation_split(all.clone(), 3, f).1))
+            .flat_map(|f| ids(&cross_validation_split(all.clone(), 3, f, |s| s.id.clone()).1))
             .collect();
         every.sort();
         assert_eq!(
@@ -372,6 +415,100 @@ mod tests {
         );
         every.dedup();
         assert_eq!(every.len(), 10);
+    }
+
+    #[test]
+    fn grouped_folds_keep_each_group_together_and_balance_the_actions() {
+        let sequence = |id: &str, label: ActionId| LabelledSequence {
+            id: id.into(),
+            graphs: vec![SceneGraph::new(id, 0)],
+            labels: vec![Some(label)],
+        };
+        // Cut: scenes a a a b c d; Chop: one scene e e.
+        let scenes = [
+            ("Cut_01", 'a'),
+            ("Cut_02", 'b'),
+            ("Cut_03", 'a'),
+            ("Cut_04", 'c'),
+        ]
+        .into_iter()
+        .chain([("Cut_05", 'a'), ("Cut_06", 'd')]);
+        let mut all: Vec<LabelledSequence> =
+            scenes.clone().map(|(id, _)| sequence(id, 1)).collect();
+        all.extend(["Chop_01", "Chop_02"].map(|id| sequence(id, 0)));
+        let scene = |s: &LabelledSequence| {
+            scenes
+                .clone()
+                .find(|(id, _)| *id == s.id)
+                .map_or('e', |(_, scene)| scene)
+        };
+        let ids = |v: &[LabelledSequence]| v.iter().map(|s| s.id.clone()).collect::<Vec<_>>();
+        let held_out: Vec<Vec<String>> = (0..3)
+            .map(|f| ids(&cross_validation_split(all.clone(), 3, f, scene).1))
+            .collect();
+        // Scene a (3 demonstrations) first into fold 0, then b, c, d into the emptiest
+        // folds; both Chop demonstrations share scene e and fold 0.
+        assert_eq!(
+            held_out[0],
+            ["Chop_01", "Chop_02", "Cut_01", "Cut_03", "Cut_05"]
+        );
+        assert_eq!(held_out[1], ["Cut_02", "Cut_06"]);
+        assert_eq!(held_out[2], ["Cut_04"]);
+    }
+
+    #[test]
+    fn object_set_folds_never_show_a_held_out_scene_with_its_action_in_training() {
+        let schema = Schema::maniac().expect("schema");
+        let base = TrainConfig {
+            root: manigraph_core::settings::maniac_dir(),
+            window: 4,
+            ..TrainConfig::default()
+        };
+        let ds = ManiacDataset::load(&base.resolved_root()).expect("MANIAC loads");
+        let mut pooled = ds.sequences(Split::Training);
+        pooled.extend(ds.sequences(Split::Validation));
+        let key = |s: &LabelledSequence| (s.labels[0], scene_classes(s, &schema));
+        let mut held_out_total = 0;
+        for fold in 0..4 {
+            let (train, held_out) =
+                cross_validation_split(pooled.clone(), 4, fold, |s| scene_classes(s, &schema));
+            held_out_total += held_out.len();
+            let trained: BTreeSet<_> = train.iter().map(key).collect();
+            for s in &held_out {
+                assert!(
+                    !trained.contains(&key(s)),
+                    "{} shares its scene with training",
+                    s.id
+                );
+            }
+            assert!(!held_out.is_empty() && !train.is_empty(), "fold {fold}");
+        }
+        assert_eq!(
+            held_out_total,
+            pooled.len(),
+            "each demonstration is held out once"
+        );
+        let config = TrainConfig {
+            cross_validation_folds: 4,
+            cross_validation_fold: 1,
+            cross_validation_grouping: FoldGrouping::ObjectSet,
+            ..base.clone()
+        };
+        let prepared = prepare(&config).expect("grouped fold");
+        assert!(
+            prepared.description.contains("ObjectSet"),
+            "{}",
+            prepared.description
+        );
+        let err = prepare(&TrainConfig {
+            cross_validation_grouping: FoldGrouping::ObjectSet,
+            ..base
+        })
+        .expect_err("grouping without folds is refused");
+        assert!(
+            err.to_string().contains("cross_validation_grouping"),
+            "{err}"
+        );
     }
 
     #[test]

@@ -739,6 +739,7 @@ impl SceneGraphNet {
             previous_relations: self.config.previous_relations,
             drop_uninvolved: self.config.drop_uninvolved_objects,
             through_hand: self.config.involved_through_hand,
+            anonymous_bystanders: self.config.anonymous_bystanders,
         }
     }
 

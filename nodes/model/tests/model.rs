@@ -591,6 +591,11 @@ fn plain_rust_inference_equals_the_tch_forward() {
             previous_relations: true,
             ..ours_extras.clone()
         },
+        ModelConfig {
+            anonymous_bystanders: true,
+            previous_relations: true,
+            ..ours_extras.clone()
+        },
         ours_extras,
     ];
     for size in [1, 4] {

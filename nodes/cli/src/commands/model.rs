@@ -269,7 +269,11 @@ pub fn run_evaluate(args: &EvaluateArgs) -> Result<()> {
         // cross-validation fold would be scored on demonstrations it trained on.
         let fold = |m: &manigraph_model::manifest::TrainedModel| {
             let t = &m.manifest.training;
-            (t.cross_validation_folds, t.cross_validation_fold)
+            (
+                t.cross_validation_folds,
+                t.cross_validation_fold,
+                t.cross_validation_grouping,
+            )
         };
         if !matches!(args.split, SplitArg::Test) && fold(other) != fold(model) {
             bail!(
