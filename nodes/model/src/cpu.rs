@@ -9,7 +9,7 @@
 use std::collections::HashMap;
 use std::sync::Arc;
 
-use manigraph_core::features::{GraphTensors, collate};
+use manigraph_core::features::GraphTensors;
 use manigraph_core::{ClassId, RelationId, RelationSet, SceneGraph, SceneObject, Schema};
 use ndarray::{Array1, Array2};
 use tch::Tensor;

@@ -146,8 +146,13 @@ pub fn confusion_matrix(
     let text = |s: &str, x: i32, y: i32, px: i32| {
         Text::new(s.to_owned(), (x, y), ("sans-serif", px).into_font())
     };
-    root.draw(&text(title, 10, 10, 20))
-        .map_err(|e| plot_error(path, e))?;
+    // About 10 px per character at 20 px: long titles (an ensemble's data description)
+    // wrap onto a second line above the matrix instead of running off the image.
+    let title_chars = (size.0 as usize).saturating_sub(20) / 10;
+    for (line, words) in wrap_words(title, title_chars, 2).iter().enumerate() {
+        root.draw(&text(words, 10, 8 + 24 * line as i32, 20))
+            .map_err(|e| plot_error(path, e))?;
+    }
     for (i, row) in confusion.iter().enumerate() {
         let total: usize = row.iter().sum();
         for (j, &count) in row.iter().enumerate() {
@@ -194,6 +199,33 @@ pub fn confusion_matrix(
     ))
     .map_err(|e| plot_error(path, e))?;
     root.present().map_err(|e| plot_error(path, e))
+}
+
+/// `text` broken at spaces into at most `max_lines` lines of at most `max_chars` characters
+/// (a longer word stands alone); what does not fit ends the last line with "...".
+fn wrap_words(text: &str, max_chars: usize, max_lines: usize) -> Vec<String> {
+    let max_chars = max_chars.max(4);
+    let mut lines: Vec<String> = Vec::new();
+    for word in text.split_whitespace() {
+        let fits = lines
+            .last()
+            .is_some_and(|line| line.chars().count() + 1 + word.chars().count() <= max_chars);
+        if fits {
+            if let Some(line) = lines.last_mut() {
+                line.push(' ');
+                line.push_str(word);
+            }
+        } else if lines.len() < max_lines {
+            lines.push(word.to_owned());
+        } else {
+            if let Some(last) = lines.last_mut() {
+                let kept: String = last.chars().take(max_chars - 3).collect();
+                *last = format!("{kept}...");
+            }
+            break;
+        }
+    }
+    lines
 }
 
 /// Where the parts of a scene-graph picture go: one column per step; every object keeps
@@ -618,6 +650,17 @@ mod tests {
         }
         graph.relations.sort_by_key(|r| (r.source, r.target));
         graph
+    }
+
+    #[test]
+    fn long_titles_wrap_at_spaces_and_end_with_dots_when_cut() {
+        assert_eq!(wrap_words("short title", 20, 2), vec!["short title"]);
+        assert_eq!(
+            wrap_words("ensemble of 12 models, split Test", 16, 2),
+            vec!["ensemble of 12", "models, split..."]
+        );
+        assert_eq!(wrap_words("one two three", 8, 2), vec!["one two", "three"]);
+        assert!(wrap_words("", 10, 2).is_empty());
     }
 
     #[test]

@@ -339,7 +339,7 @@ pub fn run_evaluate(args: &EvaluateArgs) -> Result<()> {
         let png = args.json.with_extension("confusion.png");
         manigraph_model::plot::confusion_matrix(
             &png,
-            // The split first: a long data description is cut at the picture's edge.
+            // The split first: a long data description wraps onto a second line and is cut there.
             &format!("{shown_name}, split {:?} - {data_description}", args.split),
             &c.labels,
             &c.confusion,
