@@ -936,6 +936,28 @@ fn cross_validation_scores_every_demonstration_once_and_pools_the_folds() {
         stderr.contains("different cross-validation folds"),
         "{stderr}"
     );
+    // On the test split they can: it is the same for every fold, and its report names none.
+    let test_json = tmp.path().join("folds_on_test.json");
+    let on_test = Command::new(env!("CARGO_BIN_EXE_manigraph"))
+        .args(["evaluate", "--model"])
+        .arg(out_dir.join("plain/seed0/fold0"))
+        .arg("--model")
+        .arg(out_dir.join("plain/seed0/fold1"))
+        .args(["--dataset", "maniac", "--root"])
+        .arg(maniac_dir())
+        .args(["--split", "test", "--json"])
+        .arg(&test_json)
+        .output()
+        .expect("evaluate");
+    assert_success(&on_test);
+    let data = json_file(&test_json)["data"]
+        .as_str()
+        .unwrap_or("")
+        .to_string();
+    assert!(
+        data.starts_with("MANIAC fixed split") && !data.contains("held out"),
+        "{data}"
+    );
     // The pooled scores against a hand-computed case: truth 0 0 1 1, predicted 0 1 1 1.
     // Class 0: P 1, R 0.5, F1 2/3; class 1: P 2/3, R 1, F1 0.8; weighted = macro = 11/15.
     let check = Command::new("python3")

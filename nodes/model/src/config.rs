@@ -1,5 +1,6 @@
 //! Typed YAML configuration of the network and of a training run (unknown keys rejected).
 
+use std::collections::{BTreeMap, BTreeSet};
 use std::path::{Path, PathBuf};
 
 use manigraph_core::window::WindowMode;
@@ -158,6 +159,19 @@ pub struct ModelConfig {
     /// something stands there, not what, so the action cannot hang on the scene's other
     /// objects (ours; unlike `drop_uninvolved_objects`, the graph's shape stays).
     pub anonymous_bystanders: bool,
+    /// Object class -> category (`Knife: utensil`): every node's input also holds a one-hot
+    /// of its class's category, which class dropout and `unknown_unseen_classes` leave in
+    /// place, so an object seen only with other actions still tells what kind of thing it
+    /// is (ours; empty = off; classes left out have no category).
+    pub class_categories: BTreeMap<String, String>,
+}
+
+impl ModelConfig {
+    /// The distinct categories of `class_categories`, sorted: the order of the one-hot.
+    pub fn category_names(&self) -> Vec<&str> {
+        let names: BTreeSet<&str> = self.class_categories.values().map(String::as_str).collect();
+        names.into_iter().collect()
+    }
 }
 
 impl Default for ModelConfig {
@@ -193,6 +207,7 @@ impl Default for ModelConfig {
             class_dropout_per_object: false,
             unknown_unseen_classes: false,
             anonymous_bystanders: false,
+            class_categories: BTreeMap::new(),
         }
     }
 }
@@ -448,6 +463,16 @@ impl TrainConfig {
                     .into(),
             );
         }
+        if let Some((class, _)) = self
+            .model
+            .class_categories
+            .iter()
+            .find(|(class, category)| class.trim().is_empty() || category.trim().is_empty())
+        {
+            return invalid(format!(
+                "model.class_categories: empty class or category name (at {class:?})"
+            ));
+        }
         if !cross_validated && self.cross_validation_grouping != FoldGrouping::Demonstration {
             return invalid("cross_validation_grouping needs cross_validation_folds > 0".into());
         }
@@ -575,6 +600,20 @@ mod tests {
         let e = TrainConfig::from_yaml_str("cross_validation_grouping: scene\n")
             .expect_err("unknown grouping");
         assert!(e.to_string().contains("scene"), "{e}");
+    }
+
+    #[test]
+    fn class_categories_are_read_in_sorted_order_and_empty_names_rejected() {
+        let c = TrainConfig::from_yaml_str(
+            "model:\n  class_categories:\n    Knife: utensil\n    Apple: food\n    Spoon: utensil\n",
+        )
+        .expect("yaml");
+        c.check().expect("valid");
+        assert_eq!(c.model.category_names(), vec!["food", "utensil"]);
+        let empty = TrainConfig::from_yaml_str("model:\n  class_categories:\n    Knife: ''\n")
+            .expect("yaml");
+        let e = empty.check().expect_err("an empty category");
+        assert!(e.to_string().contains("Knife"), "{e}");
     }
 
     #[test]

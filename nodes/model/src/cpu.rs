@@ -455,6 +455,8 @@ pub fn warm_up_window(schema: &Schema, steps: usize) -> SceneGraph {
 pub struct CpuActionModel {
     node_encoder: Dense,
     known_classes: Option<Vec<f32>>,
+    /// `[C x K]` row-major class -> category one-hot and K (`class_categories`).
+    class_categories: Option<(Vec<f32>, usize)>,
     step_features: usize,
     conv1: Conv,
     norm: BatchNormEval,
@@ -509,6 +511,10 @@ impl CpuActionModel {
         Some(Self {
             node_encoder: Dense::from_linear(&net.node_encoder),
             known_classes: net.known_classes.as_ref().map(host),
+            class_categories: net
+                .class_categories
+                .as_ref()
+                .map(|table| (host(table), table.size()[1] as usize)),
             step_features: if net.config.step_features {
                 net.shape.window as usize
             } else {
@@ -647,18 +653,28 @@ impl CpuActionModel {
         let c = host.node_features;
         let steps = window.frames.len().max(1);
 
-        // Node encoder input: the (masked) class one-hot, plus the step one-hot if configured.
+        // Node encoder input: the (masked) class one-hot, the category one-hot of the
+        // unmasked class, and the step one-hot, where configured.
         let width = self.node_encoder.inputs;
+        let num_categories = self.class_categories.as_ref().map_or(0, |(_, k)| *k);
         let inputs: Vec<Vec<f32>> = (0..n)
             .map(|i| {
                 let mut input = vec![0.0; width];
+                let class = &host.x[i * c..(i + 1) * c];
                 for k in 0..c {
                     let mask = self.known_classes.as_ref().map_or(1.0, |m| m[k]);
-                    input[k] = host.x[i * c + k] * mask;
+                    input[k] = class[k] * mask;
+                }
+                if let Some((table, categories)) = &self.class_categories {
+                    for (k, &value) in class.iter().enumerate() {
+                        for j in 0..*categories {
+                            input[c + j] += value * table[k * categories + j];
+                        }
+                    }
                 }
                 if self.step_features > 0 {
                     let step = (host.node_step[i].max(0) as usize).min(self.step_features - 1);
-                    input[c + step] = 1.0;
+                    input[c + num_categories + step] = 1.0;
                 }
                 input
             })

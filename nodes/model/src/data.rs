@@ -66,6 +66,9 @@ pub struct PreparedData {
     pub test: WindowSet,
     /// What the split is, for reports ("MANIAC fixed split", "Bimacs fold: test subject 2").
     pub description: String,
+    /// What the test windows are: MANIAC's test demonstrations are the same whichever fold
+    /// or training set a model had, so a fold's name does not belong on a test report.
+    pub test_description: String,
 }
 
 /// `sequences` plus, for each sequence of an action in one of `pairs`, the same played
@@ -197,6 +200,10 @@ fn scene_classes(sequence: &LabelledSequence, schema: &Schema) -> BTreeSet<Class
         .collect()
 }
 
+fn maniac_test_description(size: usize, mode: WindowMode) -> String {
+    format!("MANIAC fixed split, {size}-graph windows ({mode:?})")
+}
+
 /// Loads the dataset of `config` and cuts its windows.
 pub fn prepare(config: &TrainConfig) -> Result<PreparedData> {
     config.check()?;
@@ -236,6 +243,7 @@ pub fn prepare(config: &TrainConfig) -> Result<PreparedData> {
                         fold + 1,
                         config.cross_validation_grouping
                     ),
+                    test_description: maniac_test_description(size, mode),
                     schema: ds.schema,
                 });
             }
@@ -265,6 +273,7 @@ pub fn prepare(config: &TrainConfig) -> Result<PreparedData> {
                         ""
                     }
                 ),
+                test_description: maniac_test_description(size, mode),
                 schema: ds.schema,
             })
         }
@@ -302,6 +311,10 @@ pub fn prepare(config: &TrainConfig) -> Result<PreparedData> {
                     .flat_map(|&i| Hand::BOTH.map(|h| ds.recordings[i].sequence(h, &ds.schema)))
                     .collect()
             };
+            let description = format!(
+                "Bimacs leave-one-subject-out fold: test subject {}, validation take {}, both hands, {size}-graph windows",
+                fold.test_subject, config.validation_take
+            );
             Ok(PreparedData {
                 train: WindowSet::from_sequences(
                     &sequences(&fold.train),
@@ -324,10 +337,8 @@ pub fn prepare(config: &TrainConfig) -> Result<PreparedData> {
                     &ds.schema,
                     &[],
                 ),
-                description: format!(
-                    "Bimacs leave-one-subject-out fold: test subject {}, validation take {}, both hands, {size}-graph windows",
-                    fold.test_subject, config.validation_take
-                ),
+                test_description: description.clone(),
+                description,
                 schema: ds.schema,
             })
         }
@@ -542,6 +553,15 @@ mod tests {
                 fold.test.len(),
                 plain.test.len(),
                 "the test split is untouched"
+            );
+            assert_eq!(
+                fold.test_description, plain.test_description,
+                "a fold's test report names no fold"
+            );
+            assert!(
+                fold.description.contains("held out"),
+                "{}",
+                fold.description
             );
         }
         let err = prepare(&TrainConfig {

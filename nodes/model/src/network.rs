@@ -144,6 +144,18 @@ fn readout_width(config: &ModelConfig) -> i64 {
     }
 }
 
+/// Width of a node's input: its class one-hot, its category one-hot (`class_categories`)
+/// and its step one-hot (`step_features`).
+fn node_input_width(config: &ModelConfig, shape: &NetworkShape) -> i64 {
+    shape.num_classes
+        + config.category_names().len() as i64
+        + if config.step_features {
+            shape.window
+        } else {
+            0
+        }
+}
+
 /// The network; its variables live in the caller's `VarStore`.
 #[derive(Debug)]
 pub struct SceneGraphNet {
@@ -160,6 +172,9 @@ pub struct SceneGraphNet {
     /// `[C]` 1 for object classes the network was trained on (a saved, non-trainable
     /// buffer; see `unknown_unseen_classes`).
     pub(crate) known_classes: Option<Tensor>,
+    /// `[C, K]` class -> category one-hot (a saved, non-trainable buffer; see
+    /// `class_categories`).
+    pub(crate) class_categories: Option<Tensor>,
 }
 
 impl SceneGraphNet {
@@ -353,12 +368,7 @@ impl SceneGraphNet {
                 let logvar =
                     NnConv::new(root / "conv_logvar", vae_in, conv_latent, Aggregation::Max);
                 start_logvar(&logvar.root.bs);
-                let node_inputs = shape.num_classes
-                    + if config.step_features {
-                        shape.window
-                    } else {
-                        0
-                    };
+                let node_inputs = node_input_width(config, &shape);
                 let set_code = (config.set_latent > 0).then(|| {
                     let k = config.set_latent;
                     let code = SetCode {
@@ -395,12 +405,7 @@ impl SceneGraphNet {
             shape,
             node_encoder: nn::linear(
                 root / "node_encoder",
-                shape.num_classes
-                    + if config.step_features {
-                        shape.window
-                    } else {
-                        0
-                    },
+                node_input_width(config, &shape),
                 c,
                 Default::default(),
             ),
@@ -414,7 +419,42 @@ impl SceneGraphNet {
             known_classes: config
                 .unknown_unseen_classes
                 .then(|| root.ones_no_train("known_classes", &[shape.num_classes])),
+            class_categories: (!config.class_categories.is_empty()).then(|| {
+                root.zeros_no_train(
+                    "class_categories",
+                    &[shape.num_classes, config.category_names().len() as i64],
+                )
+            }),
         })
+    }
+
+    /// Fills the class -> category buffer from `class_categories` by the class names of
+    /// `schema`; a class name the schema does not know is an error naming it.
+    pub fn set_class_categories(&mut self, schema: &manigraph_core::Schema) -> Result<()> {
+        let Some(buffer) = &mut self.class_categories else {
+            return Ok(());
+        };
+        let columns: std::collections::BTreeMap<&str, usize> = self
+            .config
+            .category_names()
+            .into_iter()
+            .enumerate()
+            .map(|(column, name)| (name, column))
+            .collect();
+        let (classes, k) = (schema.objects.len(), columns.len());
+        let mut values = vec![0.0f32; classes * k];
+        for (class, category) in &self.config.class_categories {
+            let row = schema.objects.resolve(class).map_err(|e| {
+                ModelError::Invalid(format!("model.class_categories: {class}: {e}"))
+            })?;
+            if let Some(column) = columns.get(category.as_str()) {
+                values[row * k + column] = 1.0;
+            }
+        }
+        tch::no_grad(|| {
+            buffer.copy_(&Tensor::from_slice(&values).view([classes as i64, k as i64]))
+        });
+        Ok(())
     }
 
     /// Records which object classes occur in the training data.
@@ -435,6 +475,12 @@ impl SceneGraphNet {
     /// As [`forward_t`](Self::forward_t) with the edge-type speed-up chosen explicitly.
     pub fn forward_with(&self, batch: &Batch, train: bool, distinct_edge_types: bool) -> Forward {
         let mut classes = batch.x.shallow_clone();
+        // Categories come from the class before masking: what dropout and the unknown-class
+        // rule hide is which object it is, not what kind.
+        let categories = self
+            .class_categories
+            .as_ref()
+            .map(|table| batch.x.matmul(table));
         if let Some(known) = &self.known_classes {
             classes = &classes * known;
         }
@@ -450,16 +496,18 @@ impl SceneGraphNet {
             };
             classes = &classes * keep;
         }
-        let node_input = if self.config.step_features {
-            let steps = batch
-                .node_step
-                .clamp(0, self.shape.window - 1)
-                .one_hot(self.shape.window)
-                .to_kind(Kind::Float);
-            Tensor::cat(&[&classes, &steps], 1)
-        } else {
-            classes
-        };
+        let mut parts = vec![classes];
+        parts.extend(categories);
+        if self.config.step_features {
+            parts.push(
+                batch
+                    .node_step
+                    .clamp(0, self.shape.window - 1)
+                    .one_hot(self.shape.window)
+                    .to_kind(Kind::Float),
+            );
+        }
+        let node_input = Tensor::cat(&parts, 1);
         let h0 = self.node_encoder.forward(&node_input).relu();
         let h1 = self
             .conv1

@@ -194,6 +194,7 @@ pub fn train(
     let vs = VarStore::new(Device::Cpu);
     let with_head = config.objective != Objective::Reconstruction;
     let mut net = SceneGraphNet::new(&vs.root(), &config.model, shape, with_head)?;
+    net.set_class_categories(schema)?;
     if config.model.unknown_unseen_classes {
         let mut known = vec![false; schema.objects.len()];
         for o in data.train.graphs.iter().flat_map(|g| &g.objects) {
@@ -466,12 +467,13 @@ pub fn time_training_steps(
     let schema = &data.schema;
     let shape = NetworkShape::for_schema(schema, data.train.max_nodes() as i64, config.window);
     let vs = VarStore::new(Device::Cpu);
-    let net = SceneGraphNet::new(
+    let mut net = SceneGraphNet::new(
         &vs.root(),
         &config.model,
         shape,
         config.objective != Objective::Reconstruction,
     )?;
+    net.set_class_categories(schema)?;
     let mut optimizer = nn::Adam::default().build(&vs, config.learning_rate)?;
     let indices: Vec<usize> = (0..data.train.len()).collect();
     let batches: Vec<&[usize]> = indices.chunks(config.batch_size.max(1)).collect();

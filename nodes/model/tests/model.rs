@@ -227,8 +227,22 @@ fn save_and_load(
     tempfile::TempDir,
 ) {
     let (model, objective) = variants().remove(index);
+    save_and_load_config(model, objective, schema, batch)
+}
+
+fn save_and_load_config(
+    model: ModelConfig,
+    objective: Objective,
+    schema: &manigraph_core::Schema,
+    batch: &Batch,
+) -> (
+    manigraph_model::network::Forward,
+    manigraph_model::network::Forward,
+    tempfile::TempDir,
+) {
     let vs = nn::VarStore::new(Device::Cpu);
-    let net = SceneGraphNet::new(&vs.root(), &model, shape(schema, 26), true).expect("network");
+    let mut net = SceneGraphNet::new(&vs.root(), &model, shape(schema, 26), true).expect("network");
+    net.set_class_categories(schema).expect("categories");
     let before = net.forward_t(batch, false);
     let training = TrainConfig {
         objective,
@@ -398,6 +412,64 @@ fn save_then_load_gives_identical_outputs() {
         .expect("checksum mismatch")
         .to_string();
     assert!(err.contains("sha256"), "{err}");
+}
+
+/// A grouping of some MANIAC classes (the tests need only that it is used); the first four
+/// classes are all in it, so the class the engine test masks as unknown keeps a category.
+fn some_maniac_categories() -> std::collections::BTreeMap<String, String> {
+    [
+        ("Hand", "body"),
+        ("Knife", "utensil"),
+        ("Spoon", "utensil"),
+        ("Bowl", "vessel"),
+        ("Cup", "vessel"),
+        ("Cucumber", "food"),
+        ("Apple", "food"),
+        ("Banana", "food"),
+        ("Arm", "body"),
+        ("Ball", "toy"),
+    ]
+    .into_iter()
+    .map(|(class, category)| (class.to_string(), category.to_string()))
+    .collect()
+}
+
+#[test]
+fn class_categories_are_used_saved_and_loaded_and_an_unknown_class_is_named() {
+    let _torch = seeded_torch(13);
+    let (schema, data) = windows(2, 8);
+    let refs: Vec<_> = data.iter().map(|(g, l)| (g, Some(*l))).collect();
+    let batch = Batch::new(&refs, &schema, 26);
+    let model = ModelConfig {
+        head: ActionHead::TemporalGru,
+        step_features: true,
+        class_categories: some_maniac_categories(),
+        ..Default::default()
+    };
+    let (before, after, _tmp) =
+        save_and_load_config(model.clone(), Objective::Action, &schema, &batch);
+    assert!(same(&before.action_logits, &after.action_logits));
+
+    // The same weights with the category table left empty answer differently: it is read.
+    let vs = nn::VarStore::new(Device::Cpu);
+    let mut net =
+        SceneGraphNet::new(&vs.root(), &model, shape(&schema, 26), true).expect("network");
+    let blank = net.forward_t(&batch, false).action_logits.expect("logits");
+    net.set_class_categories(&schema).expect("categories");
+    let filled = net.forward_t(&batch, false).action_logits.expect("logits");
+    assert!(blank.ne_tensor(&filled).any().int64_value(&[]) == 1);
+
+    let mut unknown = model;
+    unknown
+        .class_categories
+        .insert("Unicorn".into(), "animal".into());
+    let vs = nn::VarStore::new(Device::Cpu);
+    let mut net =
+        SceneGraphNet::new(&vs.root(), &unknown, shape(&schema, 26), true).expect("network");
+    let e = net
+        .set_class_categories(&schema)
+        .expect_err("Unicorn is no MANIAC class");
+    assert!(e.to_string().contains("Unicorn"), "{e}");
 }
 
 #[test]
@@ -596,6 +668,11 @@ fn plain_rust_inference_equals_the_tch_forward() {
             previous_relations: true,
             ..ours_extras.clone()
         },
+        ModelConfig {
+            class_categories: some_maniac_categories(),
+            previous_relations: true,
+            ..ours_extras.clone()
+        },
         ours_extras,
     ];
     for size in [1, 4] {
@@ -617,6 +694,7 @@ fn plain_rust_inference_equals_the_tch_forward() {
             let mut known = vec![true; schema.objects.len()];
             known[3] = false;
             net.set_known_classes(&known);
+            net.set_class_categories(&schema).expect("categories");
             // A few training passes give batch norm real running statistics.
             let batch = net.batch(&refs, &schema);
             for _ in 0..5 {

@@ -182,12 +182,12 @@ fn pick_split(
     data: manigraph_model::data::PreparedData,
     split: SplitArg,
 ) -> (manigraph_core::Schema, WindowSet, String) {
-    let set = match split {
-        SplitArg::Training => data.train,
-        SplitArg::Validation => data.validation,
-        SplitArg::Test => data.test,
+    let (set, description) = match split {
+        SplitArg::Training => (data.train, data.description),
+        SplitArg::Validation => (data.validation, data.description),
+        SplitArg::Test => (data.test, data.test_description),
     };
-    (data.schema, set, data.description)
+    (data.schema, set, description)
 }
 
 /// The metrics JSON of issue 3: accuracy, macro/weighted/micro P-R-F1, top-3, confusion,
