@@ -920,17 +920,20 @@ fn cross_validation_scores_every_demonstration_once_and_pools_the_folds() {
         "{ensemble}"
     );
     // Models that held out different folds cannot score a validation split together.
-    let mixed = Command::new(env!("CARGO_BIN_EXE_manigraph"))
-        .args(["evaluate", "--model"])
-        .arg(out_dir.join("plain/seed0/fold0"))
-        .arg("--model")
-        .arg(out_dir.join("plain/seed0/fold1"))
-        .args(["--dataset", "maniac", "--root"])
-        .arg(maniac_dir())
-        .args(["--split", "validation", "--json"])
-        .arg(tmp.path().join("mixed.json"))
-        .output()
-        .expect("evaluate");
+    let two_folds = |split: &str, json: &Path| {
+        Command::new(env!("CARGO_BIN_EXE_manigraph"))
+            .args(["evaluate", "--model"])
+            .arg(out_dir.join("plain/seed0/fold0"))
+            .arg("--model")
+            .arg(out_dir.join("plain/seed0/fold1"))
+            .args(["--dataset", "maniac", "--root"])
+            .arg(maniac_dir())
+            .args(["--split", split, "--json"])
+            .arg(json)
+            .output()
+            .expect("evaluate")
+    };
+    let mixed = two_folds("validation", &tmp.path().join("mixed.json"));
     let stderr = failure_stderr(&mixed);
     assert!(
         stderr.contains("different cross-validation folds"),
@@ -938,17 +941,7 @@ fn cross_validation_scores_every_demonstration_once_and_pools_the_folds() {
     );
     // On the test split they can: it is the same for every fold, and its report names none.
     let test_json = tmp.path().join("folds_on_test.json");
-    let on_test = Command::new(env!("CARGO_BIN_EXE_manigraph"))
-        .args(["evaluate", "--model"])
-        .arg(out_dir.join("plain/seed0/fold0"))
-        .arg("--model")
-        .arg(out_dir.join("plain/seed0/fold1"))
-        .args(["--dataset", "maniac", "--root"])
-        .arg(maniac_dir())
-        .args(["--split", "test", "--json"])
-        .arg(&test_json)
-        .output()
-        .expect("evaluate");
+    let on_test = two_folds("test", &test_json);
     assert_success(&on_test);
     let data = json_file(&test_json)["data"]
         .as_str()

@@ -215,17 +215,16 @@ fn distinct_edge_type_speedup_equals_the_per_edge_path() {
     }
 }
 
-/// Builds the `index`-th variant, saves it with a manifest, loads it back; the eval outputs
-/// of both on `batch`, and the directory (kept alive by the guard).
-fn save_and_load(
-    index: usize,
-    schema: &manigraph_core::Schema,
-    batch: &Batch,
-) -> (
+/// The eval outputs before saving and after loading, and the directory (kept alive by the
+/// guard).
+type RoundTrip = (
     manigraph_model::network::Forward,
     manigraph_model::network::Forward,
     tempfile::TempDir,
-) {
+);
+
+/// Builds the `index`-th variant, saves it with a manifest and loads it back.
+fn save_and_load(index: usize, schema: &manigraph_core::Schema, batch: &Batch) -> RoundTrip {
     let (model, objective) = variants().remove(index);
     save_and_load_config(model, objective, schema, batch)
 }
@@ -235,11 +234,7 @@ fn save_and_load_config(
     objective: Objective,
     schema: &manigraph_core::Schema,
     batch: &Batch,
-) -> (
-    manigraph_model::network::Forward,
-    manigraph_model::network::Forward,
-    tempfile::TempDir,
-) {
+) -> RoundTrip {
     let vs = nn::VarStore::new(Device::Cpu);
     let mut net = SceneGraphNet::new(&vs.root(), &model, shape(schema, 26), true).expect("network");
     net.set_class_categories(schema).expect("categories");
