@@ -434,20 +434,15 @@ impl SceneGraphNet {
         let Some(buffer) = &mut self.class_categories else {
             return Ok(());
         };
-        let columns: std::collections::BTreeMap<&str, usize> = self
-            .config
-            .category_names()
-            .into_iter()
-            .enumerate()
-            .map(|(column, name)| (name, column))
-            .collect();
-        let (classes, k) = (schema.objects.len(), columns.len());
+        // Sorted, so a category's column is found by binary search.
+        let categories = self.config.category_names();
+        let (classes, k) = (schema.objects.len(), categories.len());
         let mut values = vec![0.0f32; classes * k];
         for (class, category) in &self.config.class_categories {
             let row = schema.objects.resolve(class).map_err(|e| {
                 ModelError::Invalid(format!("model.class_categories: {class}: {e}"))
             })?;
-            if let Some(column) = columns.get(category.as_str()) {
+            if let Ok(column) = categories.binary_search(&category.as_str()) {
                 values[row * k + column] = 1.0;
             }
         }
