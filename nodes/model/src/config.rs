@@ -32,6 +32,10 @@ pub enum Readout {
     /// Mean beside the mean over the objects a hand touches (zeros where none does): the
     /// head sees which object is handled, not only which objects are there.
     MeanHand,
+    /// Mean beside an attention-weighted sum (a learned gate per node, softmax over the
+    /// group's nodes, as PyG's `AttentionalAggregation`): the head can weigh the few nodes
+    /// that decide the action above the bystanders instead of averaging them in.
+    MeanAttention,
 }
 
 /// The sum readout divided by 8 (MANIAC graphs hold 3-13 nodes), near the mean's scale.

@@ -306,6 +306,8 @@ enum CpuHead {
         hidden: Dense,
         out: Dense,
         readout: Readout,
+        /// Node -> attention score (`readout: mean-attention`).
+        attention_gate: Option<Dense>,
     },
 }
 
@@ -476,11 +478,17 @@ impl CpuActionModel {
                 out: Dense::from_linear(out),
                 chunk: *chunk as usize,
             },
-            Head::TemporalGru { gru, hidden, out } => CpuHead::TemporalGru {
+            Head::TemporalGru {
+                gru,
+                hidden,
+                out,
+                attention_gate,
+            } => CpuHead::TemporalGru {
                 gru: RecurrentStack::new(gru),
                 hidden: Dense::from_linear(hidden),
                 out: Dense::from_linear(out),
                 readout: net.config.readout,
+                attention_gate: attention_gate.as_ref().map(Dense::from_linear),
             },
         };
         let second = net.second_edge_net.as_ref().unwrap_or(&net.edge_net);
@@ -724,9 +732,33 @@ impl CpuActionModel {
                 hidden,
                 out,
                 readout,
+                attention_gate,
             } => {
                 let node_step = &host.node_step;
-                // The mean, then max or scaled sum beside it (as `SceneGraphNet`).
+                let scores: Vec<f32> = attention_gate.as_ref().map_or_else(Vec::new, |gate| {
+                    let mut score = [0.0f32];
+                    (0..n)
+                        .map(|i| {
+                            gate.apply(&h2[i * width..(i + 1) * width], &mut score);
+                            score[0]
+                        })
+                        .collect()
+                });
+                // Softmax of the scores over `rows`, then the weighted sum of their rows.
+                let attention_of = |rows: &[usize]| {
+                    let mut sum = vec![0.0f32; width];
+                    let max = rows
+                        .iter()
+                        .map(|&i| scores[i])
+                        .fold(f32::NEG_INFINITY, f32::max);
+                    let weights: Vec<f32> = rows.iter().map(|&i| (scores[i] - max).exp()).collect();
+                    let total: f32 = weights.iter().sum();
+                    for (&i, w) in rows.iter().zip(&weights) {
+                        axpy(w / total, &h2[i * width..(i + 1) * width], &mut sum);
+                    }
+                    sum
+                };
+                // The mean, then the second readout beside it (as `SceneGraphNet`).
                 let readout_of = |rows: &[usize]| {
                     let mut v = mean_of(&mut rows.iter().copied());
                     match readout {
@@ -740,6 +772,7 @@ impl CpuActionModel {
                         Readout::MeanHand => v.extend(mean_of(
                             &mut rows.iter().copied().filter(|&i| host.hand_contact[i] > 0.5),
                         )),
+                        Readout::MeanAttention => v.extend(attention_of(rows)),
                     }
                     v
                 };

@@ -146,3 +146,57 @@ pub fn max_pool(x: &Tensor, groups: &Tensor, count: i64) -> Tensor {
     Tensor::zeros([count, width], (Kind::Float, tch::Device::Cpu))
         .index_reduce(0, groups, x, "amax", false)
 }
+
+/// Attention-weighted sum of node rows per group: each node's weight is the softmax of its
+/// `scores` (`[N, 1]`) over the nodes of its group. Empty groups stay 0.
+pub fn attention_pool(x: &Tensor, scores: &Tensor, groups: &Tensor, count: i64) -> Tensor {
+    // The softmax does not change under a shift per group; the group max keeps exp() finite
+    // and needs no gradient.
+    let group_max = Tensor::zeros([count, 1], (Kind::Float, tch::Device::Cpu)).index_reduce(
+        0,
+        groups,
+        &scores.detach(),
+        "amax",
+        false,
+    );
+    let exp = (scores - group_max.index_select(0, groups)).exp();
+    let total =
+        Tensor::zeros([count, 1], (Kind::Float, tch::Device::Cpu)).index_add(0, groups, &exp);
+    let weights = &exp / total.index_select(0, groups);
+    let width = x.size()[1];
+    Tensor::zeros([count, width], (Kind::Float, tch::Device::Cpu)).index_add(
+        0,
+        groups,
+        &(x * weights),
+    )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn attention_pool_weighs_each_group_by_the_softmax_of_its_scores() {
+        let x = Tensor::from_slice(&[1.0f32, 0.0, 0.0, 1.0, 2.0, 2.0]).view([3, 2]);
+        // Group 0: weights e^0 : e^ln3 = 1/4 : 3/4; group 1 has one node; group 2 none.
+        let scores = Tensor::from_slice(&[0.0f32, 3.0f32.ln(), 5.0])
+            .view([3, 1])
+            .set_requires_grad(true);
+        let groups = Tensor::from_slice(&[0i64, 0, 1]);
+        let pooled = attention_pool(&x, &scores, &groups, 3);
+        let values = Vec::<f32>::try_from(pooled.flatten(0, -1)).expect("floats");
+        let expected = [0.25, 0.75, 2.0, 2.0, 0.0, 0.0];
+        for (got, want) in values.iter().zip(expected) {
+            assert!((got - want).abs() < 1e-6, "{values:?} != {expected:?}");
+        }
+        // The scores get a gradient (the detached group max only shifts them).
+        pooled.select(0, 0).select(0, 0).backward();
+        let grad = Vec::<f32>::try_from(scores.grad().flatten(0, -1)).expect("floats");
+        // d/ds0 of w0 * 1 + w1 * 0 with w0 = 1/4: w0 (1 - w0) = 3/16; d/ds1 = -w0 w1 = -3/16.
+        assert!(
+            (grad[0] - 0.1875).abs() < 1e-6 && (grad[1] + 0.1875).abs() < 1e-6,
+            "{grad:?}"
+        );
+        assert_eq!(grad[2], 0.0);
+    }
+}

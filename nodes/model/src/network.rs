@@ -6,7 +6,7 @@ use tch::{Kind, Tensor};
 use crate::batch::{Batch, MessageOptions, SlotLayout};
 use crate::config::{ActionHead, ModelConfig, Readout, Reconstruction, SUM_READOUT_SCALE};
 use crate::error::{ModelError, Result};
-use crate::layers::{Aggregation, EdgeNetwork, NnConv, max_pool, mean_pool};
+use crate::layers::{Aggregation, EdgeNetwork, NnConv, attention_pool, max_pool, mean_pool};
 use crate::recurrent::{Cell, Recurrent};
 
 /// Sizes the network is built for (from the dataset schema and the training windows).
@@ -45,6 +45,8 @@ pub(crate) enum Head {
         gru: Recurrent,
         hidden: nn::Linear,
         out: nn::Linear,
+        /// Node -> attention score, with `readout: mean-attention`.
+        attention_gate: Option<nn::Linear>,
     },
 }
 
@@ -140,7 +142,9 @@ pub struct Forward {
 fn readout_width(config: &ModelConfig) -> i64 {
     match config.readout {
         Readout::Mean => config.hidden,
-        Readout::MeanMax | Readout::MeanSum | Readout::MeanHand => 2 * config.hidden,
+        Readout::MeanMax | Readout::MeanSum | Readout::MeanHand | Readout::MeanAttention => {
+            2 * config.hidden
+        }
     }
 }
 
@@ -253,6 +257,8 @@ impl SceneGraphNet {
                         shape.num_actions,
                         Default::default(),
                     ),
+                    attention_gate: (config.readout == Readout::MeanAttention)
+                        .then(|| nn::linear(root / "attention_gate", c, 1, Default::default())),
                 },
             })
         } else {
@@ -523,7 +529,12 @@ impl SceneGraphNet {
                 let last = lstm.last_hidden(&steps, train);
                 out.forward(&last.dropout(self.config.head_dropout, train))
             }
-            Head::TemporalGru { gru, hidden, out } => {
+            Head::TemporalGru {
+                gru,
+                hidden,
+                out,
+                attention_gate,
+            } => {
                 let groups = batch.num_graphs * batch.num_steps;
                 let mut per_step = mean_pool(&h2, &batch.step_group, groups, &batch.nodes_per_step);
                 let mut whole = pooled.shallow_clone();
@@ -568,6 +579,25 @@ impl SceneGraphNet {
                             ],
                             1,
                         );
+                    }
+                    Readout::MeanAttention => {
+                        if let Some(gate) = attention_gate {
+                            let scores = gate.forward(&h2);
+                            per_step = Tensor::cat(
+                                &[
+                                    &per_step,
+                                    &attention_pool(&h2, &scores, &batch.step_group, groups),
+                                ],
+                                1,
+                            );
+                            whole = Tensor::cat(
+                                &[
+                                    &whole,
+                                    &attention_pool(&h2, &scores, &batch.batch, batch.num_graphs),
+                                ],
+                                1,
+                            );
+                        }
                     }
                 }
                 let per_step = per_step.view([batch.num_graphs, batch.num_steps, -1]);

@@ -668,6 +668,11 @@ fn plain_rust_inference_equals_the_tch_forward() {
             previous_relations: true,
             ..ours_extras.clone()
         },
+        ModelConfig {
+            readout: manigraph_model::config::Readout::MeanAttention,
+            previous_relations: true,
+            ..ours_extras.clone()
+        },
         ours_extras,
     ];
     for size in [1, 4] {
