@@ -33,6 +33,10 @@ pub struct GraphTensors {
     /// `[num_nodes]`: 1 where the node is an object (not a hand) that touches a hand in its
     /// own graph of the window, else 0 (see [`hand_contacts`]).
     pub hand_contact: Vec<f32>,
+    /// `[num_nodes, 2]`: per node, 1 where its instance is missing from the step before
+    /// (it appears) and 1 where it is missing from the step after (it vanishes), inside
+    /// the window; 0 at the window's first / last step (see [`lifetime_flags`]).
+    pub lifetime: Vec<f32>,
     /// `[num_graphs]`: the action label, `-1` where unlabelled.
     pub y: Vec<i64>,
 }
@@ -80,6 +84,7 @@ pub fn collate(graphs: &[(&SceneGraph, Option<ActionId>)], schema: &Schema) -> G
         node_step: Vec::with_capacity(num_nodes),
         node_class: Vec::with_capacity(num_nodes),
         hand_contact: Vec::with_capacity(num_nodes),
+        lifetime: Vec::with_capacity(2 * num_nodes),
         y: Vec::with_capacity(graphs.len()),
     };
     let (mut node_offset, mut edge_offset) = (0usize, 0usize);
@@ -98,6 +103,10 @@ pub fn collate(graphs: &[(&SceneGraph, Option<ActionId>)], schema: &Schema) -> G
                 .into_iter()
                 .map(|touched| if touched { 1.0f32 } else { 0.0 }),
         );
+        for [appears, vanishes] in lifetime_flags(g) {
+            t.lifetime.push(if appears { 1.0 } else { 0.0 });
+            t.lifetime.push(if vanishes { 1.0 } else { 0.0 });
+        }
         for (k, &e) in edge_order(g).iter().enumerate() {
             let rel = &g.relations[e];
             let edge = edge_offset + k;
@@ -114,6 +123,32 @@ pub fn collate(graphs: &[(&SceneGraph, Option<ActionId>)], schema: &Schema) -> G
         edge_offset += g.relations.len();
     }
     t
+}
+
+/// Per node of the window `graph`: `[appears, vanishes]`, whether its instance is absent
+/// from the step before / after it. The window's first step has no step before and its
+/// last no step after, so there both stay false.
+///
+/// Why: an object covered in hiding leaves the scene graph, one uncovered enters it, while
+/// put on top and take down keep every object in view; the class-free structure of these
+/// actions is otherwise the same.
+pub fn lifetime_flags(graph: &SceneGraph) -> Vec<[bool; 2]> {
+    let last_step = graph.frames.len().saturating_sub(1) as u32;
+    let present: std::collections::HashSet<(&str, u32)> = graph
+        .objects
+        .iter()
+        .map(|o| (o.instance.as_str(), o.step))
+        .collect();
+    graph
+        .objects
+        .iter()
+        .map(|o| {
+            let instance = o.instance.as_str();
+            let appears = o.step > 0 && !present.contains(&(instance, o.step - 1));
+            let vanishes = o.step < last_step && !present.contains(&(instance, o.step + 1));
+            [appears, vanishes]
+        })
+        .collect()
 }
 
 /// Per object of `graph`: whether it is an object the hand manipulates, i.e. not itself a
@@ -597,6 +632,51 @@ mod tests {
         assert_eq!(t.targets(), &[1, 0, 3, 2]);
         assert_eq!(t.y, vec![1, -1]);
         assert_eq!(t.edge_attr.len(), 4 * 3);
+    }
+
+    #[test]
+    fn lifetime_flags_mark_instances_entering_and_leaving_inside_the_window() {
+        let schema = Schema::bimacs().expect("schema");
+        let mut g = SceneGraph::new("t", 10);
+        g.frames = vec![10, 11, 12];
+        let node = |instance: &str, step: u32| SceneObject {
+            step,
+            ..SceneObject::new(instance, 0)
+        };
+        // "kept" in every step; "covered" only in step 0; "uncovered" from step 1 on;
+        // "blink" only in step 1.
+        g.objects = vec![
+            node("kept", 0),
+            node("covered", 0),
+            node("kept", 1),
+            node("uncovered", 1),
+            node("blink", 1),
+            node("kept", 2),
+            node("uncovered", 2),
+        ];
+        let flags = lifetime_flags(&g);
+        assert_eq!(
+            flags,
+            vec![
+                [false, false],
+                [false, true],
+                [false, false],
+                [true, false],
+                [true, true],
+                [false, false],
+                [false, false],
+            ]
+        );
+        let t = featurize(&g, None, &schema);
+        assert_eq!(t.lifetime.len(), 2 * t.num_nodes);
+        assert_eq!(&t.lifetime[6..10], &[1.0, 0.0, 1.0, 1.0]);
+        // A single graph has no step before or after.
+        let single = SceneGraph {
+            frames: vec![3],
+            objects: vec![node("kept", 0)],
+            ..SceneGraph::new("t", 3)
+        };
+        assert_eq!(lifetime_flags(&single), vec![[false, false]]);
     }
 }
 

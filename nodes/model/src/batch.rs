@@ -43,6 +43,8 @@ pub struct Batch {
     pub y: Tensor,
     /// `[N]` time step of each node in its window.
     pub node_step: Tensor,
+    /// `[N, 2]` appears / vanishes flags (`GraphTensors::lifetime`).
+    pub node_lifetime: Tensor,
     /// `[N]` which physical object (window and instance) each node is, numbered across the
     /// batch, so a per-object draw reaches every step of that object; `num_objects` of them.
     pub node_object: Tensor,
@@ -155,6 +157,7 @@ impl Batch {
         let hand_contact = hand_contact.unsqueeze(1);
         let y = Tensor::from_slice(&host.y);
         let node_step = Tensor::from_slice(&host.node_step);
+        let node_lifetime = Tensor::from_slice(&host.lifetime).view([n, 2]);
         let hands = manigraph_core::features::hand_classes(schema);
         let (mut node_object, mut is_hand) = (Vec::with_capacity(host.num_nodes), Vec::new());
         let mut num_objects = 0i64;
@@ -193,6 +196,7 @@ impl Batch {
             handled_per_graph,
             y,
             node_step,
+            node_lifetime,
             node_object,
             num_objects,
             node_is_hand,

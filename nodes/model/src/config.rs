@@ -104,6 +104,11 @@ pub struct ModelConfig {
     /// Append a one-hot of the node's time step in the window to its class one-hot (ours;
     /// the thesis gives nodes their class only).
     pub step_features: bool,
+    /// Append two flags to every node: its instance is missing from the step before (it
+    /// appears) / from the step after (it vanishes) inside the window
+    /// (`manigraph_core::features::lifetime_flags`; ours: a covered object leaves the graph
+    /// in hiding and an uncovered one enters it in uncover, which no contact shows).
+    pub lifetime_features: bool,
     /// Order the reconstruction targets' slots canonically by (step, class, position)
     /// instead of file order, so a permutation-invariant encoder can know the target
     /// (ours; the thesis used file order).
@@ -197,6 +202,7 @@ impl Default for ModelConfig {
             latent: 256,
             max_nodes: 0,
             step_features: false,
+            lifetime_features: false,
             canonical_slots: false,
             vae_skip: false,
             initial_logvar: None,

@@ -460,6 +460,8 @@ pub struct CpuActionModel {
     /// `[C x K]` row-major class -> category one-hot and K (`class_categories`).
     class_categories: Option<(Vec<f32>, usize)>,
     step_features: usize,
+    /// Appears / vanishes flags on the node input (`lifetime_features`).
+    lifetime_features: bool,
     conv1: Conv,
     norm: BatchNormEval,
     conv2: Conv,
@@ -528,6 +530,7 @@ impl CpuActionModel {
             } else {
                 0
             },
+            lifetime_features: net.config.lifetime_features,
             conv1: Conv::new(&net.conv1, &net.edge_net),
             norm: BatchNormEval { scale, shift },
             conv2: Conv::new(&net.conv2, second),
@@ -683,6 +686,10 @@ impl CpuActionModel {
                 if self.step_features > 0 {
                     let step = (host.node_step[i].max(0) as usize).min(self.step_features - 1);
                     input[c + num_categories + step] = 1.0;
+                }
+                if self.lifetime_features {
+                    let at = c + num_categories + self.step_features;
+                    input[at..at + 2].copy_from_slice(&host.lifetime[2 * i..2 * i + 2]);
                 }
                 input
             })

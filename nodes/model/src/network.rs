@@ -149,7 +149,8 @@ fn readout_width(config: &ModelConfig) -> i64 {
 }
 
 /// Width of a node's input: its class one-hot, its category one-hot (`class_categories`)
-/// and its step one-hot (`step_features`).
+/// its step one-hot (`step_features`) and its appears / vanishes flags
+/// (`lifetime_features`).
 fn node_input_width(config: &ModelConfig, shape: &NetworkShape) -> i64 {
     shape.num_classes
         + config.category_names().len() as i64
@@ -158,6 +159,7 @@ fn node_input_width(config: &ModelConfig, shape: &NetworkShape) -> i64 {
         } else {
             0
         }
+        + if config.lifetime_features { 2 } else { 0 }
 }
 
 /// The network; its variables live in the caller's `VarStore`.
@@ -507,6 +509,9 @@ impl SceneGraphNet {
                     .one_hot(self.shape.window)
                     .to_kind(Kind::Float),
             );
+        }
+        if self.config.lifetime_features {
+            parts.push(batch.node_lifetime.shallow_clone());
         }
         let node_input = Tensor::cat(&parts, 1);
         let h0 = self.node_encoder.forward(&node_input).relu();

@@ -669,6 +669,11 @@ fn plain_rust_inference_equals_the_tch_forward() {
             ..ours_extras.clone()
         },
         ModelConfig {
+            lifetime_features: true,
+            previous_relations: true,
+            ..ours_extras.clone()
+        },
+        ModelConfig {
             readout: manigraph_model::config::Readout::MeanAttention,
             previous_relations: true,
             ..ours_extras.clone()
@@ -679,6 +684,20 @@ fn plain_rust_inference_equals_the_tch_forward() {
         let (schema, data) = windows(size, 24);
         let refs: Vec<_> = data.iter().map(|(g, l)| (g, Some(*l))).collect();
         let graphs: Vec<_> = data.iter().map(|(g, _)| g).collect();
+        // Objects enter or leave inside some of these windows, so the lifetime flags are
+        // exercised, not all zero.
+        let flagged = graphs
+            .iter()
+            .filter(|g| {
+                manigraph_core::features::lifetime_flags(g)
+                    .iter()
+                    .any(|f| f.contains(&true))
+            })
+            .count();
+        assert!(
+            size == 1 || flagged > 0,
+            "no window with an object entering or leaving"
+        );
         for model in &configs {
             let vs = nn::VarStore::new(Device::Cpu);
             let mut net = SceneGraphNet::new(
