@@ -135,6 +135,10 @@ pub struct ModelConfig {
     /// own step's code, so which pairs touch at one step is not mixed with the others
     /// (ours; needs `count-slots` with `histogram_code`).
     pub step_codes: bool,
+    /// The count decoder's pair head also reads the product of the two slot vectors and has
+    /// one more hidden layer: with only their sum, whether two slots touch must come out of
+    /// one ReLU over additive terms (ours; off by default; `count-slots` only).
+    pub product_pairs: bool,
     /// Relation types that carry no message (ours: `noconnection`, so that MANIAC's
     /// complete graphs pass messages along touching and temporal edges only). The
     /// reconstruction targets still contain them.
@@ -209,6 +213,7 @@ impl Default for ModelConfig {
             set_latent: 0,
             histogram_code: false,
             step_codes: false,
+            product_pairs: false,
             message_free_relations: Vec::new(),
             previous_relations: false,
             drop_uninvolved_objects: false,

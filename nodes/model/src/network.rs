@@ -83,6 +83,8 @@ enum Decoder {
         pair_source: nn::Linear,
         pair_target: nn::Linear,
         pair_out: nn::Linear,
+        /// `product_pairs`: the product term and the extra hidden layer of the pair head.
+        pair_product: Option<(nn::Linear, nn::Linear)>,
         max_count: i64,
     },
 }
@@ -297,6 +299,11 @@ impl SceneGraphNet {
                             .into(),
                     ));
                 }
+                if config.product_pairs && kind != Reconstruction::CountSlots {
+                    return Err(ModelError::Invalid(
+                        "product_pairs needs reconstruction: count-slots (its pair head)".into(),
+                    ));
+                }
                 let decoder = if kind == Reconstruction::CountSlots {
                     if !config.canonical_slots {
                         return Err(ModelError::Invalid(
@@ -325,6 +332,12 @@ impl SceneGraphNet {
                         pair_source: linear("dec_pair_s", width, width),
                         pair_target: linear("dec_pair_t", width, width),
                         pair_out: linear("dec_pair_out", width, shape.num_relations + 1),
+                        pair_product: config.product_pairs.then(|| {
+                            (
+                                linear("dec_pair_product", width, width),
+                                linear("dec_pair_hidden", width, width),
+                            )
+                        }),
                         max_count,
                     }
                 } else if kind == Reconstruction::ThesisAdjacency {
@@ -729,6 +742,7 @@ impl SceneGraphNet {
                     pair_source,
                     pair_target,
                     pair_out,
+                    pair_product,
                     max_count,
                 } => {
                     let (steps, classes) = (self.shape.window, self.shape.num_classes);
@@ -768,10 +782,13 @@ impl SceneGraphNet {
                         + class_embedding.forward(&ids(&layout.class))
                         + rank_embedding.forward(&ids(&layout.rank).clamp_max(*max_count)))
                     .relu();
-                    let pair = (pair_source.forward(&slot_vectors).unsqueeze(2)
-                        + pair_target.forward(&slot_vectors).unsqueeze(1))
-                    .relu();
-                    let logits = pair_out.forward(&pair); // [B, N, N, R + 1]
+                    let mut pair = pair_source.forward(&slot_vectors).unsqueeze(2)
+                        + pair_target.forward(&slot_vectors).unsqueeze(1);
+                    if let Some((product, hidden)) = pair_product {
+                        let both = slot_vectors.unsqueeze(2) * slot_vectors.unsqueeze(1);
+                        pair = hidden.forward(&(pair + product.forward(&both)).relu());
+                    }
+                    let logits = pair_out.forward(&pair.relu()); // [B, N, N, R + 1]
                     let filled = Tensor::from_slice(&layout.filled).view([b, n]);
                     let both = filled.unsqueeze(2) * filled.unsqueeze(1);
                     // A pair with an empty slot has no edge: a fixed, very negative logit.

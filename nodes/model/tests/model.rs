@@ -87,6 +87,10 @@ fn variants() -> Vec<(ModelConfig, Objective)> {
         step_codes: true,
         ..ours_histogram.clone()
     };
+    let ours_product_pairs = ModelConfig {
+        product_pairs: true,
+        ..ours_histogram.clone()
+    };
     vec![
         (ModelConfig::default(), Objective::Action),
         (thesis_e2e, Objective::EndToEnd),
@@ -94,6 +98,7 @@ fn variants() -> Vec<(ModelConfig, Objective)> {
         (ours_counts, Objective::EndToEnd),
         (ours_histogram, Objective::EndToEnd),
         (ours_step_codes, Objective::EndToEnd),
+        (ours_product_pairs, Objective::EndToEnd),
     ]
 }
 
@@ -383,6 +388,15 @@ fn histogram_code_round_trips() {
         .expect_err("refused")
         .to_string();
     assert!(err.contains("step_codes"), "{err}");
+    // The product pair head belongs to the count decoder.
+    let bad = ModelConfig {
+        product_pairs: true,
+        ..variants().remove(2).0
+    };
+    let err = SceneGraphNet::new(&vs.root(), &bad, shape(&schema_only, 26), true)
+        .expect_err("refused")
+        .to_string();
+    assert!(err.contains("product_pairs"), "{err}");
 }
 
 #[test]
