@@ -93,8 +93,8 @@ pub struct ModelConfig {
     pub gru_hidden: i64,
     /// Dropout on node features between the convolutions (0 in the thesis).
     pub conv_dropout: f64,
-    /// Temporal head: pool each graph's nodes by their mean, or by mean and max side by
-    /// side (max keeps a single touching pair from being averaged away).
+    /// Temporal head: pool each graph's (and step's) nodes by their mean, or by the mean
+    /// beside a second readout (see [`Readout`]).
     pub readout: Readout,
     pub reconstruction: Reconstruction,
     /// VAE latent size (thesis: not stated; 256 matches its 2.9 M parameters at N = 52).
