@@ -152,13 +152,7 @@ pub fn max_pool(x: &Tensor, groups: &Tensor, count: i64) -> Tensor {
 pub fn attention_pool(x: &Tensor, scores: &Tensor, groups: &Tensor, count: i64) -> Tensor {
     // The softmax does not change under a shift per group; the group max keeps exp() finite
     // and needs no gradient.
-    let group_max = Tensor::zeros([count, 1], (Kind::Float, tch::Device::Cpu)).index_reduce(
-        0,
-        groups,
-        &scores.detach(),
-        "amax",
-        false,
-    );
+    let group_max = max_pool(&scores.detach(), groups, count);
     let exp = (scores - group_max.index_select(0, groups)).exp();
     let total =
         Tensor::zeros([count, 1], (Kind::Float, tch::Device::Cpu)).index_add(0, groups, &exp);
