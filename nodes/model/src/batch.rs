@@ -271,6 +271,30 @@ impl Batch {
         Tensor::from_slice(&dense).view([self.num_graphs, n, n, r])
     }
 
+    /// `[B, N, k]` each node's row of `values` (`[nodes, k]`) at the slot it fills; slots
+    /// without a node, and nodes beyond the `N` slots, give and get zeros.
+    pub fn scatter_to_slots(&self, values: &Tensor) -> Tensor {
+        let (graphs, slots) = (self.num_graphs, self.max_nodes);
+        let unused = graphs * slots;
+        let rows: Vec<i64> = self
+            .node_slot
+            .iter()
+            .zip(&self.host.batch)
+            .map(|(&slot, &graph)| {
+                if slot < slots {
+                    graph * slots + slot
+                } else {
+                    unused
+                }
+            })
+            .collect();
+        let width = values.size()[1];
+        Tensor::zeros([unused + 1, width], (values.kind(), values.device()))
+            .index_add(0, &Tensor::from_slice(&rows), values)
+            .narrow(0, 0, unused)
+            .view([graphs, slots, width])
+    }
+
     /// `[B, N]` 1 for slots holding a real node.
     pub fn slot_mask(&self) -> Tensor {
         let n = self.max_nodes;

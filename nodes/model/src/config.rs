@@ -139,6 +139,12 @@ pub struct ModelConfig {
     /// one more hidden layer: with only their sum, whether two slots touch must come out of
     /// one ReLU over additive terms (ours; off by default; `count-slots` only).
     pub product_pairs: bool,
+    /// Width of a variational code of every node, beside the window's code: each node's
+    /// sample joins the decoder vector of the slot that node fills, so which pairs touch
+    /// need not survive one pooled vector (as in Kipf and Welling's variational graph
+    /// auto-encoder; ours; 0 = off; needs `count-slots` with `histogram_code`, whose slots
+    /// are the input's nodes in canonical order).
+    pub node_codes: i64,
     /// Relation types that carry no message (ours: `noconnection`, so that MANIAC's
     /// complete graphs pass messages along touching and temporal edges only). The
     /// reconstruction targets still contain them.
@@ -214,6 +220,7 @@ impl Default for ModelConfig {
             histogram_code: false,
             step_codes: false,
             product_pairs: false,
+            node_codes: 0,
             message_free_relations: Vec::new(),
             previous_relations: false,
             drop_uninvolved_objects: false,

@@ -85,8 +85,19 @@ enum Decoder {
         pair_out: nn::Linear,
         /// `product_pairs`: the product term and the extra hidden layer of the pair head.
         pair_product: Option<(nn::Linear, nn::Linear)>,
+        /// `node_codes`: every node's own variational code, read into its slot.
+        node_code: Option<NodeCode>,
         max_count: i64,
     },
+}
+
+/// A per-node variational code (`node_codes`): mean and log-variance from the VAE's node
+/// input, and the map of a sample into its slot's decoder vector.
+#[derive(Debug)]
+struct NodeCode {
+    mu: nn::Linear,
+    logvar: nn::Linear,
+    into_slot: nn::Linear,
 }
 
 /// Where the count decoder takes its per-(step, class) node counts from.
@@ -299,11 +310,30 @@ impl SceneGraphNet {
                             .into(),
                     ));
                 }
+                if config.node_codes > 0
+                    && !(kind == Reconstruction::CountSlots && config.histogram_code)
+                {
+                    return Err(ModelError::Invalid(
+                        "node_codes needs reconstruction: count-slots with histogram_code: true \
+                         (a node's code joins the slot it fills, so the slots must be the \
+                         input's nodes)"
+                            .into(),
+                    ));
+                }
                 if config.product_pairs && kind != Reconstruction::CountSlots {
                     return Err(ModelError::Invalid(
                         "product_pairs needs reconstruction: count-slots (its pair head)".into(),
                     ));
                 }
+                let vae_in = if config.vae_skip { 3 * c } else { 2 * c };
+                let conv_latent = config.latent;
+                let start_logvar = |bias: &Option<Tensor>| {
+                    if let (Some(start), Some(bias)) = (config.initial_logvar, bias) {
+                        tch::no_grad(|| {
+                            let _ = bias.shallow_clone().fill_(start);
+                        });
+                    }
+                };
                 let decoder = if kind == Reconstruction::CountSlots {
                     if !config.canonical_slots {
                         return Err(ModelError::Invalid(
@@ -337,6 +367,16 @@ impl SceneGraphNet {
                                 linear("dec_pair_product", width, width),
                                 linear("dec_pair_hidden", width, width),
                             )
+                        }),
+                        node_code: (config.node_codes > 0).then(|| {
+                            let (inputs, k) = (vae_in, config.node_codes);
+                            let code = NodeCode {
+                                mu: linear("node_code_mu", inputs, k),
+                                logvar: linear("node_code_logvar", inputs, k),
+                                into_slot: linear("node_code_slot", k, width),
+                            };
+                            start_logvar(&code.logvar.bs);
+                            code
                         }),
                         max_count,
                     }
@@ -375,15 +415,6 @@ impl SceneGraphNet {
                             Default::default(),
                         ),
                         slot_width: width,
-                    }
-                };
-                let vae_in = if config.vae_skip { 3 * c } else { 2 * c };
-                let conv_latent = config.latent;
-                let start_logvar = |bias: &Option<Tensor>| {
-                    if let (Some(start), Some(bias)) = (config.initial_logvar, bias) {
-                        tch::no_grad(|| {
-                            let _ = bias.shallow_clone().fill_(start);
-                        });
                     }
                 };
                 let logvar =
@@ -705,6 +736,9 @@ impl SceneGraphNet {
                 (Some(code), false) => Tensor::cat(&[&sampled, code], 1),
                 (None, _) => sampled,
             };
+            // `[B, N * k]` node-code means and log-variances laid out by slot (`node_codes`),
+            // zero for empty slots, so they add nothing to the KL term.
+            let mut node_code_moments: Option<(Tensor, Tensor)> = None;
             match &vae.decoder {
                 Decoder::Adjacency { first, second } => {
                     result.adjacency_logits =
@@ -743,6 +777,7 @@ impl SceneGraphNet {
                     pair_target,
                     pair_out,
                     pair_product,
+                    node_code,
                     max_count,
                 } => {
                     let (steps, classes) = (self.shape.window, self.shape.num_classes);
@@ -777,11 +812,24 @@ impl SceneGraphNet {
                     } else {
                         context.forward(&hidden).unsqueeze(1)
                     };
-                    let slot_vectors = (slot_context
+                    let mut slot_vectors = slot_context
                         + step_embedding.forward(&ids(&layout.step))
                         + class_embedding.forward(&ids(&layout.class))
-                        + rank_embedding.forward(&ids(&layout.rank).clamp_max(*max_count)))
-                    .relu();
+                        + rank_embedding.forward(&ids(&layout.rank).clamp_max(*max_count));
+                    if let Some(code) = node_code {
+                        let mu = code.mu.forward(&vae_input);
+                        let logvar = code.logvar.forward(&vae_input);
+                        let sample = if train {
+                            &mu + (&logvar * 0.5).exp() * mu.randn_like()
+                        } else {
+                            mu.shallow_clone()
+                        };
+                        let by_slot = |t: &Tensor| batch.scatter_to_slots(t);
+                        slot_vectors += code.into_slot.forward(&by_slot(&sample));
+                        node_code_moments =
+                            Some((by_slot(&mu).view([b, -1]), by_slot(&logvar).view([b, -1])));
+                    }
+                    let slot_vectors = slot_vectors.relu();
                     let mut pair = pair_source.forward(&slot_vectors).unsqueeze(2)
                         + pair_target.forward(&slot_vectors).unsqueeze(1);
                     if let Some((product, hidden)) = pair_product {
@@ -800,9 +848,17 @@ impl SceneGraphNet {
                     result.count_estimates = Some(count_estimates);
                 }
             }
-            // The KL term sums over every code of a window.
-            result.mu = Some(mu.view([b, -1]));
-            result.logvar = Some(logvar.view([b, -1]));
+            // The KL term sums over every code of a window, the node codes included.
+            let (mu, logvar) = (mu.view([b, -1]), logvar.view([b, -1]));
+            let (mu, logvar) = match node_code_moments {
+                Some((node_mu, node_logvar)) => (
+                    Tensor::cat(&[&mu, &node_mu], 1),
+                    Tensor::cat(&[&logvar, &node_logvar], 1),
+                ),
+                None => (mu, logvar),
+            };
+            result.mu = Some(mu);
+            result.logvar = Some(logvar);
         }
         result
     }

@@ -91,6 +91,10 @@ fn variants() -> Vec<(ModelConfig, Objective)> {
         product_pairs: true,
         ..ours_histogram.clone()
     };
+    let ours_node_codes = ModelConfig {
+        node_codes: 4,
+        ..ours_histogram.clone()
+    };
     vec![
         (ModelConfig::default(), Objective::Action),
         (thesis_e2e, Objective::EndToEnd),
@@ -99,6 +103,7 @@ fn variants() -> Vec<(ModelConfig, Objective)> {
         (ours_histogram, Objective::EndToEnd),
         (ours_step_codes, Objective::EndToEnd),
         (ours_product_pairs, Objective::EndToEnd),
+        (ours_node_codes, Objective::EndToEnd),
     ]
 }
 
@@ -362,8 +367,8 @@ fn histogram_code_round_trips() {
     let (schema, data) = windows(2, 8);
     let refs: Vec<_> = data.iter().map(|(g, l)| (g, Some(*l))).collect();
     let batch = Batch::new(&refs, &schema, 26).with_canonical_slots();
-    // The histogram variant, then the same with one code per step.
-    for variant in [4, 5] {
+    // The histogram variant, then the same with one code per step, and with node codes.
+    for variant in [4, 5, 7] {
         let (before, after, _dir) = save_and_load(variant, &schema, &batch);
         assert!(same(&before.action_logits, &after.action_logits));
         assert!(same(&before.adjacency_logits, &after.adjacency_logits));
@@ -397,6 +402,61 @@ fn histogram_code_round_trips() {
         .expect_err("refused")
         .to_string();
     assert!(err.contains("product_pairs"), "{err}");
+    // Node codes fill the input's slots, which only the histogram's layout guarantees.
+    let bad = ModelConfig {
+        histogram_code: false,
+        ..variants().remove(7).0
+    };
+    let err = SceneGraphNet::new(&vs.root(), &bad, shape(&schema_only, 26), true)
+        .expect_err("refused")
+        .to_string();
+    assert!(err.contains("node_codes"), "{err}");
+}
+
+#[test]
+fn node_codes_sit_in_the_slots_of_their_nodes() {
+    let _torch = seeded_torch(10);
+    let (schema, data) = windows(4, 6);
+    let refs: Vec<_> = data.iter().map(|(g, l)| (g, Some(*l))).collect();
+    // Three slots fewer than the largest window has nodes, so some nodes have no slot.
+    let largest = Batch::new(&refs, &schema, 1).graph_sizes.into_iter().max();
+    let n = largest.expect("windows") - 3;
+    let batch = Batch::new(&refs, &schema, n).with_canonical_slots();
+    // Row i of the values is i + 1, so each slot says which node it got.
+    let nodes = batch.num_nodes;
+    let values = Tensor::arange(nodes, (Kind::Float, Device::Cpu)).view([nodes, 1]) + 1.0;
+    let by_slot: Vec<f32> =
+        Vec::try_from(batch.scatter_to_slots(&values).flatten(0, -1)).expect("floats");
+    let mut expected = vec![0f32; (batch.num_graphs * n) as usize];
+    let mut cut = 0;
+    for (node, (&slot, &graph)) in batch.node_slot.iter().zip(&batch.host.batch).enumerate() {
+        if slot < n {
+            expected[(graph * n + slot) as usize] = node as f32 + 1.0;
+        } else {
+            cut += 1;
+        }
+    }
+    assert_eq!(by_slot, expected);
+    assert!(cut >= 3, "{cut} nodes without a slot");
+    // In the network, the node codes join the window's code in the KL term: one block of
+    // k per slot, zero where a slot is empty.
+    let (config, _) = variants().remove(7);
+    let vs = nn::VarStore::new(Device::Cpu);
+    let net = SceneGraphNet::new(&vs.root(), &config, shape(&schema, n), true).expect("net");
+    let out = net.forward_t(&batch, false);
+    let mu = out.mu.expect("mu");
+    let k = config.node_codes;
+    assert_eq!(mu.size(), vec![batch.num_graphs, config.latent + n * k]);
+    let node_mu = mu
+        .narrow(1, config.latent, n * k)
+        .view([batch.num_graphs, n, k]);
+    for (graph, &size) in batch.graph_sizes.iter().enumerate() {
+        let filled = size.min(n);
+        let empty = node_mu.get(graph as i64).narrow(0, filled, n - filled);
+        assert_eq!(empty.abs().sum(Kind::Float).double_value(&[]), 0.0);
+        let full = node_mu.get(graph as i64).narrow(0, 0, filled);
+        assert!(full.abs().sum(Kind::Float).double_value(&[]) > 0.0);
+    }
 }
 
 #[test]
