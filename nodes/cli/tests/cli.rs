@@ -55,6 +55,7 @@ fn help_is_available_on_every_command() {
         vec!["dataset", "stats", "--help"],
         vec!["dataset", "export", "--help"],
         vec!["plot-graph", "--help"],
+        vec!["reconstruct", "--help"],
     ] {
         let out = manigraph(&args);
         assert!(out.status.success(), "{args:?}");
@@ -968,4 +969,70 @@ fn cross_validation_scores_every_demonstration_once_and_pools_the_folds() {
         .output()
         .expect("python3");
     assert_success(&check);
+}
+
+#[test]
+fn reconstruct_draws_windows_beside_their_decoded_graphs() {
+    let tmp = tempfile::tempdir().expect("tempdir");
+    let root = maniac_dir();
+    let e2e = repo_file("models/maniac-ours-e2e-node-codes-w4");
+    let run = |model: &str, window: &str| {
+        manigraph(&[
+            "reconstruct",
+            "--model",
+            model,
+            "--dataset",
+            "maniac",
+            "--root",
+            path(&root),
+            "--index",
+            "0",
+            "--index",
+            window,
+            "--out",
+            path(tmp.path()),
+        ])
+    };
+    let out = run(&e2e, "40");
+    assert_success(&out);
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert_eq!(stdout.lines().count(), 2, "{stdout}");
+    let schema = manigraph_core::Schema::maniac().expect("schema");
+    for index in [0, 40] {
+        for picture in ["input", "decoded"] {
+            let png = std::fs::read(tmp.path().join(format!("window_{index}.{picture}.png")))
+                .expect("png written");
+            assert_eq!(&png[..8], b"\x89PNG\r\n\x1a\n");
+        }
+        // The decoded graph is a valid node-link graph of the window's four steps; its
+        // objects are the input's (the node histogram is in the code), and with the node
+        // codes some of its contacts are the input's.
+        let text = std::fs::read_to_string(tmp.path().join(format!("window_{index}.decoded.json")))
+            .expect("json written");
+        let decoded = manigraph_core::nodelink::from_node_link_str(&text, &schema)
+            .expect("parses")
+            .graph;
+        assert_eq!(decoded.frames.len(), 4);
+        let line = stdout
+            .lines()
+            .find(|l| l.starts_with(&format!("window {index} ")))
+            .expect("a line per window");
+        let objects = decoded.objects.len();
+        assert!(
+            line.contains(&format!(": {objects} objects in, {objects} decoded")),
+            "{line}"
+        );
+        // "... N in the input, M decoded, K in both -> ..."
+        let shared: usize = line
+            .split_once(" in both")
+            .and_then(|(before, _)| before.rsplit(' ').next())
+            .and_then(|k| k.parse().ok())
+            .expect("pairs in both");
+        assert!(shared > 0, "{line}");
+    }
+    // A window past the end and a model without the count decoder are named.
+    let err = failure_stderr(&run(&e2e, "100000"));
+    assert!(err.contains("--index 100000"), "{err}");
+    let err = failure_stderr(&run(&repo_file("models/maniac-ours-action-w4"), "1"));
+    assert!(err.contains("count-slots"), "{err}");
 }

@@ -3,7 +3,7 @@
 //! - pre-process: [`data`] (windows from a dataset), [`batch`] (graphs -> tensors, targets);
 //! - model: [`layers`] (edge network, NNConv as message / aggregate / update, pooling),
 //!   [`recurrent`], [`network`] (thesis network and our variant), [`loss`];
-//! - post-process: [`evaluate`], [`metrics`], [`plot`];
+//! - post-process: [`evaluate`], [`metrics`], [`plot`], [`reconstruct`] (decoded graphs);
 //! - [`train`] (the loop), [`manifest`] (weights + manifest on disk), [`config`] (YAML).
 //!
 //! This is the only library crate that links libtorch.
@@ -20,6 +20,7 @@ pub mod manifest;
 pub mod metrics;
 pub mod network;
 pub mod plot;
+pub mod reconstruct;
 pub mod recurrent;
 pub mod train;
 pub mod vision;

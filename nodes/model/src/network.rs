@@ -86,7 +86,7 @@ enum Decoder {
         /// `product_pairs`: the product term and the extra hidden layer of the pair head.
         pair_product: Option<(nn::Linear, nn::Linear)>,
         /// `node_codes`: every node's own variational code, read into its slot.
-        node_code: Option<NodeCode>,
+        node_code: Option<Box<NodeCode>>,
         max_count: i64,
     },
 }
@@ -149,6 +149,8 @@ pub struct Forward {
     /// `[B, N]` the class decoded into each slot (`C` = empty), where the decoder decides
     /// slot classes other than by `slot_class_logits`.
     pub slot_classes: Option<Tensor>,
+    /// `[B, N]` the window step of each slot (count decoder; empty slots: 0).
+    pub slot_steps: Option<Tensor>,
 }
 
 /// Width of one pooled graph vector of the temporal head.
@@ -376,7 +378,7 @@ impl SceneGraphNet {
                                 into_slot: linear("node_code_slot", k, width),
                             };
                             start_logvar(&code.logvar.bs);
-                            code
+                            Box::new(code)
                         }),
                         max_count,
                     }
@@ -671,6 +673,7 @@ impl SceneGraphNet {
             relation_logits: None,
             count_estimates: None,
             slot_classes: None,
+            slot_steps: None,
         };
         if let Some(vae) = &self.vae {
             let vae_input = if self.config.vae_skip {
@@ -845,6 +848,7 @@ impl SceneGraphNet {
                     result.relation_logits = Some(logits.narrow(3, 0, self.shape.num_relations));
                     result.adjacency_logits = Some(exists);
                     result.slot_classes = Some(ids(&layout.class));
+                    result.slot_steps = Some(ids(&layout.step));
                     result.count_estimates = Some(count_estimates);
                 }
             }

@@ -850,7 +850,11 @@ fn maniac_test_windows(window: usize) -> (ManiacDataset, manigraph_model::data::
 #[test]
 fn committed_decoder_models_reproduce_their_test_reports() {
     let (_, set) = maniac_test_windows(4);
-    for name in ["maniac-ours-e2e-counts-w4", "maniac-ours-e2e-histogram-w4"] {
+    for name in [
+        "maniac-ours-e2e-counts-w4",
+        "maniac-ours-e2e-histogram-w4",
+        "maniac-ours-e2e-node-codes-w4",
+    ] {
         let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
             .join("../../models")
             .join(name);
@@ -989,4 +993,71 @@ fn warm_up_fills_what_the_test_windows_need_and_changes_no_output() {
         after_warm_up,
         "the test windows needed more entries"
     );
+}
+
+#[test]
+fn decoding_the_true_slots_and_pairs_gives_back_the_input_windows() {
+    let (schema, data) = windows(4, 6);
+    let refs: Vec<_> = data.iter().map(|(g, l)| (g, Some(*l))).collect();
+    let n = Batch::new(&refs, &schema, 1)
+        .graph_sizes
+        .into_iter()
+        .max()
+        .expect("windows");
+    let batch = Batch::new(&refs, &schema, n).with_canonical_slots();
+    // A decoder output that is sure of the truth: +-10 logits from the targets.
+    let sure = |target: Tensor| target * 20.0 - 10.0;
+    let counts = batch.step_class_counts(4);
+    let layout =
+        manigraph_model::batch::SlotLayout::from_counts(&counts, 4, schema.objects.len() as i64, n);
+    let slots = |v: &[i64]| Tensor::from_slice(v).view([batch.num_graphs, n]);
+    let out = manigraph_model::network::Forward {
+        action_logits: None,
+        mu: None,
+        logvar: None,
+        adjacency_logits: Some(sure(batch.adjacency_target())),
+        slot_class_logits: None,
+        relation_logits: Some(sure(batch.relation_target())),
+        count_estimates: None,
+        slot_classes: Some(slots(&layout.class)),
+        slot_steps: Some(slots(&layout.step)),
+    };
+    let inputs: Vec<_> = data.iter().map(|(g, _)| g).collect();
+    let decoded =
+        manigraph_model::reconstruct::decoded_graphs(&out, &batch, &inputs, &schema).expect("ok");
+    assert_eq!(decoded.len(), inputs.len());
+    for (input, output) in inputs.iter().zip(&decoded) {
+        let key = |o: &manigraph_core::SceneObject| (o.instance.clone(), o.step, o.class);
+        let mut a: Vec<_> = input.objects.iter().map(key).collect();
+        let mut b: Vec<_> = output.objects.iter().map(key).collect();
+        a.sort();
+        b.sort();
+        assert_eq!(a, b, "{}", input.sequence);
+        let edges = |g: &manigraph_core::SceneGraph| {
+            let mut e: Vec<_> = g
+                .relations
+                .iter()
+                .map(|r| {
+                    (
+                        key(&g.objects[r.source]),
+                        key(&g.objects[r.target]),
+                        r.types,
+                    )
+                })
+                .collect();
+            e.sort_by(|x, y| (&x.0, &x.1).cmp(&(&y.0, &y.1)));
+            e
+        };
+        assert_eq!(edges(input), edges(output), "{}", input.sequence);
+        assert!(!output.relations.is_empty());
+    }
+    // The action-only network has no slots to decode.
+    let plain = manigraph_model::network::Forward {
+        slot_classes: None,
+        ..out
+    };
+    let err = manigraph_model::reconstruct::decoded_graphs(&plain, &batch, &inputs, &schema)
+        .expect_err("refused")
+        .to_string();
+    assert!(err.contains("count-slots"), "{err}");
 }

@@ -7,6 +7,7 @@ pub mod demo_accuracy;
 pub mod demo_files;
 pub mod model;
 pub mod plot_graph;
+pub mod reconstruct;
 pub mod synth;
 pub mod vision;
 pub mod vision_demo_scores;
@@ -41,6 +42,8 @@ pub enum Command {
     EvaluateDemos(demo_accuracy::DemoAccuracyArgs),
     /// Draw scene graphs (node-link JSON, as `dataset export` writes) as PNG pictures.
     PlotGraph(plot_graph::PlotGraphArgs),
+    /// Draw windows beside the graphs their codes decode to (count decoder), as PNG.
+    Reconstruct(reconstruct::ReconstructArgs),
     /// Train and evaluate the perception networks on synthetic images.
     Vision {
         #[command(subcommand)]
@@ -57,6 +60,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Synth(args) => synth::run_synth(&args),
         Command::EvaluateDemos(args) => demo_accuracy::run_demo_accuracy(&args),
         Command::PlotGraph(args) => plot_graph::run_plot_graph(&args),
+        Command::Reconstruct(args) => reconstruct::run_reconstruct(&args),
         Command::Vision { command } => vision::run(command),
     }
 }

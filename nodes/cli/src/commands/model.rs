@@ -178,7 +178,7 @@ pub fn run_train(args: &TrainArgs) -> Result<()> {
     Ok(())
 }
 
-fn pick_split(
+pub(crate) fn pick_split(
     data: manigraph_model::data::PreparedData,
     split: SplitArg,
 ) -> (manigraph_core::Schema, WindowSet, String) {
