@@ -35,11 +35,16 @@ pub fn decoded_graphs(
         (Some(c), Some(s), Some(a), Some(r)) => (c, s, a, r),
         _ => return Err(missing()),
     };
-    if inputs.len() as i64 != batch.num_graphs {
+    // The batch must hold these windows node for node (not, e.g., windows that lost their
+    // uninvolved objects), or the slots would name the wrong input objects.
+    let sizes: Vec<i64> = inputs.iter().map(|g| g.objects.len() as i64).collect();
+    if sizes != batch.graph_sizes {
         return Err(ModelError::Invalid(format!(
-            "{} input windows for a batch of {}",
+            "the batch's windows ({} of {:?} nodes) are not the {} input windows ({:?} nodes)",
+            batch.num_graphs,
+            batch.graph_sizes,
             inputs.len(),
-            batch.num_graphs
+            sizes
         )));
     }
     let ints = |t: &Tensor| Vec::<i64>::try_from(t.flatten(0, -1).to_kind(Kind::Int64));

@@ -1051,6 +1051,11 @@ fn decoding_the_true_slots_and_pairs_gives_back_the_input_windows() {
         assert_eq!(edges(input), edges(output), "{}", input.sequence);
         assert!(!output.relations.is_empty());
     }
+    // Windows that are not the batch's are refused, not mislabelled.
+    let err = manigraph_model::reconstruct::decoded_graphs(&out, &batch, &inputs[1..], &schema)
+        .expect_err("refused")
+        .to_string();
+    assert!(err.contains("input windows"), "{err}");
     // The action-only network has no slots to decode.
     let plain = manigraph_model::network::Forward {
         slot_classes: None,

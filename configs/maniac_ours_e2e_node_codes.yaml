@@ -1,7 +1,8 @@
-# maniac_ours_e2e_histogram.yaml with a variational code of 16 numbers per node beside the
-# window's code (model.node_codes: each node's sample joins the decoder vector of the slot
-# it fills): chosen on validation for the contacts (touching F1 0.663 against 0.321,
-# weighted F1 0.870 against 0.879, seeds 0 and 1; docs/results.md "Node codes").
+# Our end-to-end model with node codes: maniac_ours_e2e_histogram.yaml with a variational
+# code of 16 numbers per node beside the window's code (model.node_codes: each node's
+# sample joins the decoder vector of the slot it fills). Chosen for the contacts on
+# validation (touching F1 0.663 against 0.321, weighted F1 0.870 against 0.879, seeds 0
+# and 1) and on the scene-grouped folds (0.599 against 0.348); docs/results.md "Node codes".
 dataset: maniac
 root: maniac
 window: 4
