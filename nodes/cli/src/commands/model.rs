@@ -178,7 +178,38 @@ pub fn run_train(args: &TrainArgs) -> Result<()> {
     Ok(())
 }
 
-pub(crate) fn pick_split(
+/// The windows of one split of a dataset, made as the model's training config makes them
+/// (window size and mode, folds; `window_mode` overrides the mode), with the split's
+/// description; refused if the dataset's schema is not the model's.
+pub(crate) fn model_windows(
+    model: &manigraph_model::manifest::TrainedModel,
+    dataset: DatasetKind,
+    root: &std::path::Path,
+    split: SplitArg,
+    window_mode: Option<WindowModeArg>,
+) -> Result<(manigraph_core::Schema, WindowSet, String)> {
+    let mut config = model.manifest.training.clone();
+    config.dataset = match dataset {
+        DatasetKind::Maniac => DatasetName::Maniac,
+        DatasetKind::Bimacs => DatasetName::Bimacs,
+    };
+    config.root = root.to_owned();
+    if let Some(mode) = window_mode {
+        config.window_mode = mode.into();
+    }
+    let data = prepare(&config).context("preparing the evaluation windows")?;
+    let (schema, set, description) = pick_split(data, split);
+    if schema != model.manifest.schema {
+        bail!(
+            "the dataset's schema ({}) is not the model's ({})",
+            schema.name,
+            model.manifest.schema.name
+        );
+    }
+    Ok((schema, set, description))
+}
+
+fn pick_split(
     data: manigraph_model::data::PreparedData,
     split: SplitArg,
 ) -> (manigraph_core::Schema, WindowSet, String) {
@@ -284,24 +315,13 @@ pub fn run_evaluate(args: &EvaluateArgs) -> Result<()> {
             );
         }
     }
-    let mut config = model.manifest.training.clone();
-    config.dataset = match args.dataset {
-        DatasetKind::Maniac => DatasetName::Maniac,
-        DatasetKind::Bimacs => DatasetName::Bimacs,
-    };
-    config.root = args.root.clone();
-    if let Some(mode) = args.window_mode {
-        config.window_mode = mode.into();
-    }
-    let data = prepare(&config).context("preparing the evaluation windows")?;
-    let (schema, set, data_description) = pick_split(data, args.split);
-    if schema != model.manifest.schema {
-        bail!(
-            "the dataset's schema ({}) is not the model's ({})",
-            schema.name,
-            model.manifest.schema.name
-        );
-    }
+    let (schema, set, data_description) = model_windows(
+        model,
+        args.dataset,
+        &args.root,
+        args.split,
+        args.window_mode,
+    )?;
     let evaluations = models
         .iter()
         .map(|m| evaluate(&m.net, &set, &schema, 256))

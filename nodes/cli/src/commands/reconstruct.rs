@@ -6,14 +6,12 @@ use anyhow::{Context, Result, bail};
 use clap::Args;
 use manigraph_core::nodelink::to_node_link_string;
 use manigraph_core::{RelationId, SceneGraph};
-use manigraph_model::config::DatasetName;
-use manigraph_model::data::prepare;
 use manigraph_model::manifest::TrainedModel;
 use manigraph_model::plot::{GraphPicture, scene_graph_png};
 use manigraph_model::reconstruct::decoded_graphs;
 
 use super::dataset::DatasetKind;
-use super::model::{SplitArg, pick_split};
+use super::model::{SplitArg, model_windows};
 use super::plot_graph::drawn_relations;
 
 #[derive(Debug, Args)]
@@ -44,21 +42,7 @@ pub struct ReconstructArgs {
 pub fn run_reconstruct(args: &ReconstructArgs) -> Result<()> {
     let model = TrainedModel::load(&args.model)
         .with_context(|| format!("loading the model {}", args.model.display()))?;
-    let mut config = model.manifest.training.clone();
-    config.dataset = match args.dataset {
-        DatasetKind::Maniac => DatasetName::Maniac,
-        DatasetKind::Bimacs => DatasetName::Bimacs,
-    };
-    config.root = args.root.clone();
-    let data = prepare(&config).context("preparing the windows")?;
-    let (schema, set, _) = pick_split(data, args.split);
-    if schema != model.manifest.schema {
-        bail!(
-            "the dataset's schema ({}) is not the model's ({})",
-            schema.name,
-            model.manifest.schema.name
-        );
-    }
+    let (schema, set, _) = model_windows(&model, args.dataset, &args.root, args.split, None)?;
     for &index in &args.indices {
         if index >= set.len() {
             bail!(
