@@ -116,13 +116,13 @@ fn shared_pairs(
     output: &SceneGraph,
     drawn: &[RelationId],
 ) -> (usize, usize, usize) {
-    let pairs = |g: &SceneGraph| -> std::collections::BTreeSet<(String, u32, String)> {
+    let pairs = |g: &SceneGraph| -> std::collections::BTreeSet<(String, u32, String, u32)> {
         g.relations
             .iter()
             .filter(|r| drawn.iter().any(|&d| r.types.contains(d)))
             .map(|r| {
                 let (s, t) = (&g.objects[r.source], &g.objects[r.target]);
-                (s.instance.clone(), s.step, t.instance.clone())
+                (s.instance.clone(), s.step, t.instance.clone(), t.step)
             })
             .collect()
     };
