@@ -382,34 +382,31 @@ fn histogram_code_round_trips() {
             Vec::try_from(before.count_estimates.expect("counts").flatten(0, -1)).expect("floats");
         assert_eq!(counts, truth, "variant {variant}");
     }
-    // Per-step codes need the histogram to count from.
+    // Each option is refused, naming it, on a decoder it does not fit.
     let (schema_only, _) = windows(1, 1);
-    let bad = ModelConfig {
+    let vs = nn::VarStore::new(Device::Cpu);
+    let refusal = |bad: ModelConfig| {
+        SceneGraphNet::new(&vs.root(), &bad, shape(&schema_only, 26), true)
+            .expect_err("refused")
+            .to_string()
+    };
+    // Per-step codes need the histogram to count from.
+    let err = refusal(ModelConfig {
         histogram_code: false,
         ..variants().remove(5).0
-    };
-    let vs = nn::VarStore::new(Device::Cpu);
-    let err = SceneGraphNet::new(&vs.root(), &bad, shape(&schema_only, 26), true)
-        .expect_err("refused")
-        .to_string();
+    });
     assert!(err.contains("step_codes"), "{err}");
     // The product pair head belongs to the count decoder.
-    let bad = ModelConfig {
+    let err = refusal(ModelConfig {
         product_pairs: true,
         ..variants().remove(2).0
-    };
-    let err = SceneGraphNet::new(&vs.root(), &bad, shape(&schema_only, 26), true)
-        .expect_err("refused")
-        .to_string();
+    });
     assert!(err.contains("product_pairs"), "{err}");
     // Node codes fill the input's slots, which only the histogram's layout guarantees.
-    let bad = ModelConfig {
+    let err = refusal(ModelConfig {
         histogram_code: false,
         ..variants().remove(7).0
-    };
-    let err = SceneGraphNet::new(&vs.root(), &bad, shape(&schema_only, 26), true)
-        .expect_err("refused")
-        .to_string();
+    });
     assert!(err.contains("node_codes"), "{err}");
 }
 

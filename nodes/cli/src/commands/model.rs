@@ -60,18 +60,25 @@ pub enum SplitArg {
     Test,
 }
 
+/// The dataset split a model is run on (`evaluate`, `reconstruct`).
 #[derive(Debug, Args)]
-pub struct EvaluateArgs {
-    /// Model folder (manifest.json + weights) or ensemble folder (ensemble.json); repeat it
-    /// to score the average of several models' probabilities (a seed ensemble).
-    #[arg(long, required = true)]
-    pub model: Vec<PathBuf>,
+pub struct SplitData {
     #[arg(long)]
     pub dataset: DatasetKind,
     #[arg(long)]
     pub root: PathBuf,
     #[arg(long, value_enum, default_value = "test")]
     pub split: SplitArg,
+}
+
+#[derive(Debug, Args)]
+pub struct EvaluateArgs {
+    /// Model folder (manifest.json + weights) or ensemble folder (ensemble.json); repeat it
+    /// to score the average of several models' probabilities (a seed ensemble).
+    #[arg(long, required = true)]
+    pub model: Vec<PathBuf>,
+    #[command(flatten)]
+    pub data: SplitData,
     /// Where to write the metrics JSON; the confusion matrix PNG goes beside it.
     #[arg(long)]
     pub json: PathBuf,
@@ -183,22 +190,20 @@ pub fn run_train(args: &TrainArgs) -> Result<()> {
 /// description; refused if the dataset's schema is not the model's.
 pub(crate) fn model_windows(
     model: &manigraph_model::manifest::TrainedModel,
-    dataset: DatasetKind,
-    root: &std::path::Path,
-    split: SplitArg,
+    data: &SplitData,
     window_mode: Option<WindowModeArg>,
 ) -> Result<(manigraph_core::Schema, WindowSet, String)> {
     let mut config = model.manifest.training.clone();
-    config.dataset = match dataset {
+    config.dataset = match data.dataset {
         DatasetKind::Maniac => DatasetName::Maniac,
         DatasetKind::Bimacs => DatasetName::Bimacs,
     };
-    config.root = root.to_owned();
+    config.root = data.root.clone();
     if let Some(mode) = window_mode {
         config.window_mode = mode.into();
     }
-    let data = prepare(&config).context("preparing the evaluation windows")?;
-    let (schema, set, description) = pick_split(data, split);
+    let prepared = prepare(&config).context("preparing the evaluation windows")?;
+    let (schema, set, description) = pick_split(prepared, data.split);
     if schema != model.manifest.schema {
         bail!(
             "the dataset's schema ({}) is not the model's ({})",
@@ -306,22 +311,16 @@ pub fn run_evaluate(args: &EvaluateArgs) -> Result<()> {
                 t.cross_validation_grouping,
             )
         };
-        if !matches!(args.split, SplitArg::Test) && fold(other) != fold(model) {
+        if !matches!(args.data.split, SplitArg::Test) && fold(other) != fold(model) {
             bail!(
                 "{} and {} hold out different cross-validation folds: their {:?} splits differ",
                 model.manifest.model_id,
                 other.manifest.model_id,
-                args.split
+                args.data.split
             );
         }
     }
-    let (schema, set, data_description) = model_windows(
-        model,
-        args.dataset,
-        &args.root,
-        args.split,
-        args.window_mode,
-    )?;
+    let (schema, set, data_description) = model_windows(model, &args.data, args.window_mode)?;
     let evaluations = models
         .iter()
         .map(|m| evaluate(&m.net, &set, &schema, 256))
@@ -331,11 +330,11 @@ pub fn run_evaluate(args: &EvaluateArgs) -> Result<()> {
     let description = if models.len() > 1 {
         format!(
             "{data_description}, split {:?}, ensemble of {} models",
-            args.split,
+            args.data.split,
             models.len()
         )
     } else {
-        format!("{data_description}, split {:?}", args.split)
+        format!("{data_description}, split {:?}", args.data.split)
     };
     let model_id = models
         .iter()
@@ -360,7 +359,10 @@ pub fn run_evaluate(args: &EvaluateArgs) -> Result<()> {
         manigraph_model::plot::confusion_matrix(
             &png,
             // The split first: a long data description wraps onto a second line and is cut there.
-            &format!("{shown_name}, split {:?} - {data_description}", args.split),
+            &format!(
+                "{shown_name}, split {:?} - {data_description}",
+                args.data.split
+            ),
             &c.labels,
             &c.confusion,
         )

@@ -10,8 +10,7 @@ use manigraph_model::manifest::TrainedModel;
 use manigraph_model::plot::{GraphPicture, scene_graph_png};
 use manigraph_model::reconstruct::decoded_graphs;
 
-use super::dataset::DatasetKind;
-use super::model::{SplitArg, model_windows};
+use super::model::{SplitData, model_windows};
 use super::plot_graph::drawn_relations;
 
 #[derive(Debug, Args)]
@@ -19,12 +18,8 @@ pub struct ReconstructArgs {
     /// Model folder of an end-to-end or reconstruction model with the count decoder.
     #[arg(long)]
     pub model: PathBuf,
-    #[arg(long)]
-    pub dataset: DatasetKind,
-    #[arg(long)]
-    pub root: PathBuf,
-    #[arg(long, value_enum, default_value = "test")]
-    pub split: SplitArg,
+    #[command(flatten)]
+    pub data: SplitData,
     /// Which windows of the split, by their place in its window order (0: the first window
     /// of its first demonstration); repeat for several. The output names each one's
     /// demonstration.
@@ -42,12 +37,12 @@ pub struct ReconstructArgs {
 pub fn run_reconstruct(args: &ReconstructArgs) -> Result<()> {
     let model = TrainedModel::load(&args.model)
         .with_context(|| format!("loading the model {}", args.model.display()))?;
-    let (schema, set, _) = model_windows(&model, args.dataset, &args.root, args.split, None)?;
+    let (schema, set, _) = model_windows(&model, &args.data, None)?;
     for &index in &args.indices {
         if index >= set.len() {
             bail!(
                 "--index {index}: the {:?} split has {} windows",
-                args.split,
+                args.data.split,
                 set.len()
             );
         }
@@ -74,7 +69,7 @@ pub fn run_reconstruct(args: &ReconstructArgs) -> Result<()> {
         let draw = |graph: &SceneGraph, path: &PathBuf, what: &str| {
             let title = format!(
                 "{} - {label} - window {index} of {:?}: {what}",
-                graph.sequence, args.split
+                graph.sequence, args.data.split
             );
             let picture = GraphPicture {
                 title: &title,
