@@ -359,6 +359,10 @@ pub enum Selection {
     /// Mean of weighted F1, adjacency AUC, share of graphs with the exact node count and
     /// node-class accuracy (those that exist): an end-to-end model must do both jobs.
     ActionAndReconstruction,
+    /// The terms of `action-and-reconstruction` plus the mean F1 of the relation types the
+    /// slot decoder reports: with the node histogram in the code the counts and classes are
+    /// right by construction, so without this term the contacts count for nothing.
+    ActionAndContacts,
 }
 
 impl Default for TrainConfig {

@@ -14,7 +14,7 @@ use manigraph_core::SceneGraph;
 use crate::config::{Objective, Selection, TrainConfig};
 use crate::data::PreparedData;
 use crate::error::{ModelError, Result};
-use crate::evaluate::{Evaluation, evaluate};
+use crate::evaluate::{Evaluation, ReconstructionReport, evaluate};
 use crate::loss::{class_weights, total_loss};
 use crate::manifest::{MANIFEST_FORMAT, Manifest, TrainedModel, parameter_count};
 use crate::network::{NetworkShape, SceneGraphNet};
@@ -116,16 +116,25 @@ fn selection_score(evaluation: &Evaluation, selection: Selection) -> f64 {
         &evaluation.classification,
         &evaluation.reconstruction,
     ) {
-        (Selection::ActionAndReconstruction, c, Some(r)) => {
+        (Selection::ActionAndReconstruction | Selection::ActionAndContacts, c, Some(r)) => {
             let mut terms = vec![r.auc, r.nodes_within.first().map_or(0.0, |x| x.1)];
             terms.extend(r.node_class_accuracy);
             terms.extend(c.as_ref().map(|c| c.weighted.f1));
+            if selection == Selection::ActionAndContacts {
+                terms.extend(mean_relation_f1(r));
+            }
             terms.iter().sum::<f64>() / terms.len() as f64
         }
         (_, Some(c), _) => c.weighted.f1,
         (_, None, Some(r)) => r.auc,
         (_, None, None) => 0.0,
     }
+}
+
+/// The mean F1 over the relation types a slot decoder reports (`None` without any).
+fn mean_relation_f1(report: &ReconstructionReport) -> Option<f64> {
+    let scores = report.relation_f1.as_ref().filter(|s| !s.is_empty())?;
+    Some(scores.iter().map(|(_, f1)| f1).sum::<f64>() / scores.len() as f64)
 }
 
 /// Summary of an evaluation for manifests and logs.
@@ -496,4 +505,59 @@ pub fn time_training_steps(
         seconds.iter().sum::<f64>() / seconds.len().max(1) as f64,
         batches.len(),
     ))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::metrics::ClassificationReport;
+
+    /// Half the actions right (weighted F1 1/3) and a reconstruction whose counts and
+    /// classes are perfect, as the node histogram makes them.
+    fn evaluation(touching_f1: Option<f64>) -> Evaluation {
+        let labels = vec!["a".to_string(), "b".to_string()];
+        let scores = vec![vec![1.0, 0.0], vec![1.0, 0.0]];
+        Evaluation {
+            classification: Some(ClassificationReport::compute(&[0, 1], &scores, &labels)),
+            reconstruction: Some(ReconstructionReport {
+                auc: 1.0,
+                ap: 1.0,
+                graphs: 2,
+                nodes_within: vec![(0, 1.0)],
+                edges_within: vec![(0, 1.0)],
+                node_class_accuracy: Some(1.0),
+                relation_accuracy: None,
+                relation_f1: touching_f1.map(|f1| vec![("touching".to_string(), f1)]),
+                nodes_beyond_slots: 0,
+                members: 1,
+            }),
+            predictions: Vec::new(),
+        }
+    }
+
+    #[test]
+    fn the_contacts_score_adds_the_relation_f1_to_the_reconstruction_terms() {
+        let with_contacts = evaluation(Some(0.5));
+        let weighted_f1 = 1.0 / 3.0;
+        let close = |a: f64, b: f64| (a - b).abs() < 1e-9;
+        assert!(close(
+            selection_score(&with_contacts, Selection::WeightedF1),
+            weighted_f1
+        ));
+        // AUC, exact nodes, node classes and weighted F1.
+        assert!(close(
+            selection_score(&with_contacts, Selection::ActionAndReconstruction),
+            (3.0 + weighted_f1) / 4.0
+        ));
+        // ... and the touching F1 as a fifth term.
+        assert!(close(
+            selection_score(&with_contacts, Selection::ActionAndContacts),
+            (3.5 + weighted_f1) / 5.0
+        ));
+        // A decoder that reports no relation types is scored on the other four terms.
+        assert!(close(
+            selection_score(&evaluation(None), Selection::ActionAndContacts),
+            (3.0 + weighted_f1) / 4.0
+        ));
+    }
 }
