@@ -17,9 +17,14 @@ def main() -> int:
     root = pathlib.Path(sys.argv[1])
     rows = []
     for candidate in sorted(p for p in root.iterdir() if p.is_dir()):
-        reports = [json.loads(f.read_text()) for f in sorted(candidate.glob("seed*/validation.json"))]
+        files = sorted(candidate.glob("seed*/validation.json"))
+        reports = [json.loads(f.read_text()) for f in files]
         if not reports:
             continue
+        for f, r in zip(files, reports):
+            if "validation" not in r or "best_epoch" not in r:
+                sys.exit(f"{f}: not the validation.json that `manigraph train` writes "
+                         "(no 'validation' or 'best_epoch'; overwritten by `manigraph evaluate --json`?)")
         metric = lambda k: [r["validation"][k] for r in reports]
         rows.append((statistics.mean(metric("weighted_f1")), candidate.name, reports, metric))
     print("| candidate | seeds | val accuracy | val weighted F1 | val macro F1 | best epochs |")

@@ -268,19 +268,28 @@ impl ReconstructionAccumulator {
             } else {
                 None
             },
-            relation_f1: (self.slots && !self.relation_counts.is_empty()).then(|| {
-                relation_names
-                    .iter()
-                    .zip(&self.relation_counts)
-                    .map(|(name, &[tp, fp, fn_])| {
-                        (name.clone(), crate::metrics::f1_from_counts(tp, fp, fn_))
-                    })
-                    .collect()
-            }),
+            relation_f1: if self.slots {
+                relation_f1_scores(relation_names, &self.relation_counts)
+            } else {
+                None
+            },
             nodes_beyond_slots: self.beyond,
             members: 1,
         })
     }
+}
+
+/// F1 per relation type from its [true positive, false positive, false negative] counts.
+/// A type that neither the graphs nor the decoder have (temporal at W = 1) has no F1, so it
+/// is left out rather than reported as 0; `None` when no type is left.
+fn relation_f1_scores(names: &[String], counts: &[[usize; 3]]) -> Option<Vec<(String, f64)>> {
+    let scores: Vec<(String, f64)> = names
+        .iter()
+        .zip(counts)
+        .filter(|(_, [tp, fp, fn_])| tp + fp + fn_ > 0)
+        .map(|(name, &[tp, fp, fn_])| (name.clone(), crate::metrics::f1_from_counts(tp, fp, fn_)))
+        .collect();
+    (!scores.is_empty()).then_some(scores)
 }
 
 /// Runs the network over a window set in eval mode and scores it.
@@ -399,6 +408,21 @@ mod tests {
             nodes_beyond_slots: 0,
             members: 1,
         }
+    }
+
+    #[test]
+    fn a_relation_type_nobody_has_gets_no_f1() {
+        let names: Vec<String> = ["touching", "temporal"].map(String::from).to_vec();
+        // touching: 2 right, 1 extra, 1 missed -> F1 2*2 / (2*2 + 1 + 1); temporal: none at all.
+        let scores = relation_f1_scores(&names, &[[2, 1, 1], [0, 0, 0]]).expect("touching");
+        assert_eq!(scores.len(), 1);
+        assert_eq!(scores[0].0, "touching");
+        assert!((scores[0].1 - 4.0 / 6.0).abs() < 1e-12);
+        // A type the decoder invents but no graph has scores 0, and is kept.
+        let invented = relation_f1_scores(&names, &[[0, 0, 0], [0, 3, 0]]).expect("temporal");
+        assert_eq!(invented, vec![("temporal".to_string(), 0.0)]);
+        assert_eq!(relation_f1_scores(&names, &[[0, 0, 0], [0, 0, 0]]), None);
+        assert_eq!(relation_f1_scores(&names, &[]), None);
     }
 
     #[test]
