@@ -329,6 +329,17 @@ fn train_then_evaluate_writes_model_logs_metrics_and_plots() {
     assert!(v["reconstruction"]["nodes_within"]["0"].as_f64().is_some());
     assert_eq!(v["reconstruction"]["members"], 1);
     assert!(tmp.path().join("test.confusion.png").exists());
+    // The metrics may not land on the model's own checkpoint record.
+    let record = model.join("validation.json");
+    let before = std::fs::read(&record).expect("validation.json");
+    let out = evaluate_on_maniac_test(&[&model], &record);
+    assert!(!out.status.success());
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        stderr.contains("would overwrite the model's own validation.json"),
+        "{stderr}"
+    );
+    assert_eq!(std::fs::read(&record).expect("validation.json"), before);
     // The model twice as an ensemble: its reconstruction is the members' mean, here the
     // model's own, and says of how many.
     let twice = tmp.path().join("twice.json");

@@ -1,6 +1,6 @@
 //! `manigraph train`, `manigraph evaluate`, `manigraph bench`: the graph network.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use anyhow::{Context, Result, bail};
@@ -282,7 +282,46 @@ pub fn evaluation_json(
     v
 }
 
+/// What `manigraph train` (or an ensemble folder) keeps in a model folder: `evaluate --json`
+/// must not write over it (the checkpoint's record would be lost, and sweep summaries read it).
+const MODEL_RECORDS: [&str; 4] = [
+    "manifest.json",
+    "validation.json",
+    "training_log.json",
+    "ensemble.json",
+];
+
+/// Refuses a metrics path that is one of a model folder's own records.
+fn refuse_overwriting_a_model_record(json: &Path, models: &[PathBuf]) -> Result<()> {
+    let name = json
+        .file_name()
+        .and_then(|n| n.to_str())
+        .unwrap_or_default();
+    if !MODEL_RECORDS.contains(&name) {
+        return Ok(());
+    }
+    let parent = json
+        .parent()
+        .filter(|p| !p.as_os_str().is_empty())
+        .unwrap_or(Path::new("."));
+    let Ok(parent) = parent.canonicalize() else {
+        return Ok(());
+    };
+    for dir in models {
+        if dir.canonicalize().is_ok_and(|d| d == parent) {
+            bail!(
+                "--json {} would overwrite the model's own {name} (written by `manigraph train`); \
+                 write the metrics to another file, e.g. {}",
+                json.display(),
+                dir.join("metrics.json").display()
+            );
+        }
+    }
+    Ok(())
+}
+
 pub fn run_evaluate(args: &EvaluateArgs) -> Result<()> {
+    refuse_overwriting_a_model_record(&args.json, &args.model)?;
     // An ensemble folder (ensemble.json) stands for its members.
     let mut models = Vec::new();
     for dir in &args.model {
