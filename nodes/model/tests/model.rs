@@ -639,13 +639,14 @@ fn a_batch_numbers_each_object_once_per_window_and_marks_the_hands() {
 
 #[test]
 fn every_sweep_candidate_applies_to_its_base_config() {
-    // configs/sweeps/<name>.txt holds candidates for configs/maniac_<name>.yaml.
+    // configs/sweeps/<name>[.<purpose>].txt holds candidates for configs/maniac_<name>.yaml.
     let configs = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../configs");
     let mut checked = 0;
     for entry in std::fs::read_dir(configs.join("sweeps")).expect("configs/sweeps") {
         let path = entry.expect("entry").path();
         let stem = path.file_stem().and_then(|s| s.to_str()).expect("name");
-        let base = configs.join(format!("maniac_{stem}.yaml"));
+        let name = stem.split('.').next().unwrap_or(stem);
+        let base = configs.join(format!("maniac_{name}.yaml"));
         let text = std::fs::read_to_string(&path).expect("candidates");
         for line in text
             .lines()
