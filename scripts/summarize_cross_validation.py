@@ -7,12 +7,11 @@ Usage: summarize_cross_validation.py CV_DIR  -> Markdown tables, best mean weigh
 (stdlib only). `confusion[true][predicted]`, as `manigraph evaluate` writes it.
 """
 
-import json
 import pathlib
 import statistics
 import sys
 
-from summarize_sweep import cell  # mean (min-max), as in the sweep tables
+from summarize_sweep import cell, read_json  # mean (min-max), as in the sweep tables
 
 
 def scores(confusion):
@@ -46,11 +45,11 @@ def pooled(seed_dir):
     reports = sorted(seed_dir.glob("fold*/held_out.json"))
     if not reports:
         return None, None, 0, []
-    manifest = json.loads((reports[0].parent / "manifest.json").read_text())
+    manifest = read_json(reports[0].parent / "manifest.json")
     if len(reports) < manifest["training"]["cross_validation_folds"]:
         return None, None, 0, []  # still running: a partial pool would not be comparable
     for fold in reports:
-        report = json.loads(fold.read_text())
+        report = read_json(fold)
         labels = labels or report["labels"]
         if report["labels"] != labels:
             raise SystemExit(f"{fold}: labels differ from the other folds")
@@ -58,7 +57,7 @@ def pooled(seed_dir):
         confusion = m if confusion is None else [[a + b for a, b in zip(r, s)] for r, s in zip(confusion, m)]
         log = fold.parent / "validation.json"
         if log.exists():
-            epochs.append(json.loads(log.read_text())["best_epoch"])
+            epochs.append(read_json(log)["best_epoch"])
     return confusion, labels, len(reports), epochs
 
 

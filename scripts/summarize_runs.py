@@ -3,10 +3,11 @@
 Usage: summarize_runs.py RUNS_DIR  -> prints Markdown tables (stdlib only).
 """
 
-import json
 import pathlib
 import statistics
 import sys
+
+from summarize_sweep import read_json  # names a file it cannot read
 
 
 def cell(values):
@@ -24,8 +25,8 @@ def main() -> int:
     for test in sorted(root.glob("*/*/w*/seed*/test.json")):
         seed_dir = test.parent
         variant, mode, window = seed_dir.parts[-4], seed_dir.parts[-3], seed_dir.parts[-2]
-        data = json.loads(test.read_text())
-        val = json.loads((seed_dir / "validation.json").read_text())
+        data = read_json(test)
+        val = read_json(seed_dir / "validation.json")
         groups.setdefault((variant, mode, window), []).append((data, val))
     print("| variant | windows | W | seeds | accuracy | weighted F1 | weighted P | weighted R | macro F1 | top-3 | val weighted F1 | AUC | AP | nodes exact | nodes +-1 | node classes | touching F1 | epochs |")
     print("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
@@ -66,9 +67,9 @@ def main() -> int:
     print("|---|---|---|---|---|---|---|---|---|---|")
     for test in sorted(root.glob("*/demo-bounded/w*/ensemble_test.json")):
         group = test.parent
-        t = json.loads(test.read_text())
+        t = read_json(test)
         val_file = group / "ensemble_validation.json"
-        v = json.loads(val_file.read_text()) if val_file.exists() else None
+        v = read_json(val_file) if val_file.exists() else None
         val = f"{v['accuracy']:.3f} | {v['weighted']['f1']:.3f}" if v else "- (trained on) | -"
         print(
             f"| {group.parts[-3]} | {group.parts[-1][1:]} | {val} | "

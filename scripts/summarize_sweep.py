@@ -13,12 +13,20 @@ def cell(values):
     return f"{statistics.mean(values):.3f} ({min(values):.3f}-{max(values):.3f})"
 
 
+def read_json(path):
+    """A report file's JSON; a file that cannot be read ends the script naming it."""
+    try:
+        return json.loads(path.read_text())
+    except (OSError, json.JSONDecodeError) as e:
+        sys.exit(f"{path}: cannot read it as JSON ({e})")
+
+
 def main() -> int:
     root = pathlib.Path(sys.argv[1])
     rows = []
     for candidate in sorted(p for p in root.iterdir() if p.is_dir()):
         files = sorted(candidate.glob("seed*/validation.json"))
-        reports = [json.loads(f.read_text()) for f in files]
+        reports = [read_json(f) for f in files]
         if not reports:
             continue
         for f, r in zip(files, reports):

@@ -974,7 +974,12 @@ fn cross_validation_scores_every_demonstration_once_and_pools_the_folds() {
              assert abs(r['weighted_f1'] - 11 / 15) < 1e-12, r\n\
              assert abs(r['macro_f1'] - 11 / 15) < 1e-12 and r['recall'] == [0.5, 1.0], r\n\
              r = s.scores([[3, 0, 0], [0, 0, 0], [1, 0, 0]])\n\
-             assert abs(r['macro_f1'] - (6 / 7) / 2) < 1e-12, r  # an absent class is left out\n",
+             assert abs(r['macro_f1'] - (6 / 7) / 2) < 1e-12, r  # an absent class is left out\n\
+             import pathlib, tempfile\n\
+             bad = pathlib.Path(tempfile.mkdtemp()) / 'held_out.json'\n\
+             bad.write_text('{truncated')\n\
+             try:\n    s.read_json(bad)\n    raise AssertionError('read a corrupt report')\n\
+             except SystemExit as e:\n    assert str(bad) in str(e), e  # the file is named\n",
         ])
         .env("PYTHONPATH", repo_file("scripts"))
         .output()
