@@ -11,7 +11,7 @@ import pathlib
 import statistics
 import sys
 
-from summarize_sweep import cell, read_json  # mean (min-max), as in the sweep tables
+from summarize_sweep import cell, read_json, read_training_record  # as in the sweep tables
 
 
 def scores(confusion):
@@ -57,7 +57,7 @@ def pooled(seed_dir):
         confusion = m if confusion is None else [[a + b for a, b in zip(r, s)] for r, s in zip(confusion, m)]
         log = fold.parent / "validation.json"
         if log.exists():
-            epochs.append(read_json(log)["best_epoch"])
+            epochs.append(read_training_record(log)["best_epoch"])
     return confusion, labels, len(reports), epochs
 
 

@@ -7,7 +7,7 @@ import pathlib
 import statistics
 import sys
 
-from summarize_sweep import read_json  # names a file it cannot read
+from summarize_sweep import read_json, read_training_record  # name a file they cannot read
 
 
 def cell(values):
@@ -26,7 +26,7 @@ def main() -> int:
         seed_dir = test.parent
         variant, mode, window = seed_dir.parts[-4], seed_dir.parts[-3], seed_dir.parts[-2]
         data = read_json(test)
-        val = read_json(seed_dir / "validation.json")
+        val = read_training_record(seed_dir / "validation.json")
         groups.setdefault((variant, mode, window), []).append((data, val))
     print("| variant | windows | W | seeds | accuracy | weighted F1 | weighted P | weighted R | macro F1 | top-3 | val weighted F1 | AUC | AP | nodes exact | nodes +-1 | node classes | touching F1 | epochs |")
     print("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")

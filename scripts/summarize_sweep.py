@@ -21,18 +21,22 @@ def read_json(path):
         sys.exit(f"{path}: cannot read it as JSON ({e})")
 
 
+def read_training_record(path):
+    """A seed's validation.json, checked to be the record `manigraph train` writes."""
+    record = read_json(path)
+    if "validation" not in record or "best_epoch" not in record:
+        sys.exit(f"{path}: not the validation.json that `manigraph train` writes "
+                 "(no 'validation' or 'best_epoch'; overwritten by `manigraph evaluate --json`?)")
+    return record
+
+
 def main() -> int:
     root = pathlib.Path(sys.argv[1])
     rows = []
     for candidate in sorted(p for p in root.iterdir() if p.is_dir()):
-        files = sorted(candidate.glob("seed*/validation.json"))
-        reports = [read_json(f) for f in files]
+        reports = [read_training_record(f) for f in sorted(candidate.glob("seed*/validation.json"))]
         if not reports:
             continue
-        for f, r in zip(files, reports):
-            if "validation" not in r or "best_epoch" not in r:
-                sys.exit(f"{f}: not the validation.json that `manigraph train` writes "
-                         "(no 'validation' or 'best_epoch'; overwritten by `manigraph evaluate --json`?)")
         metric = lambda k: [r["validation"][k] for r in reports]
         rows.append((statistics.mean(metric("weighted_f1")), candidate.name, reports, metric))
     print("| candidate | seeds | val accuracy | val weighted F1 | val macro F1 | best epochs |")
