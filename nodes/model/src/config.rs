@@ -324,6 +324,15 @@ pub struct TrainConfig {
     /// reversed in time with the other's label, so the network must read which way the
     /// relations change rather than which objects take part (ours; empty = off).
     pub time_reversed_pairs: Vec<[String; 2]>,
+    /// Training only: this many extra copies of every training demonstration (after any
+    /// time-reversed copies), each keyframe of a copy left out with probability
+    /// `keyframe_skip` (one draw per copy and keyframe, from the run's seed). A window of
+    /// a copy then joins keyframes that were not neighbours: a scene with objects the
+    /// segmentation splits or loses yields extra or missing keyframes between the events
+    /// of one action, and the network should not depend on where they fall (ours; 0 = off).
+    pub keyframe_skip_copies: usize,
+    /// The probability that a keyframe is left out of one `keyframe_skip_copies` copy.
+    pub keyframe_skip: f64,
     /// MANIAC: keep only the first N training demonstrations of each action (0 = all), for
     /// learning curves: how much more demonstrations help, measured on validation.
     pub training_demonstrations: usize,
@@ -391,6 +400,8 @@ impl Default for TrainConfig {
             drop_idle_hold: true,
             selection: Selection::WeightedF1,
             time_reversed_pairs: Vec::new(),
+            keyframe_skip_copies: 0,
+            keyframe_skip: 0.0,
             training_demonstrations: 0,
             train_on_validation: false,
             fixed_epochs: 0,
@@ -465,6 +476,16 @@ impl TrainConfig {
         self.detection_noise
             .check()
             .or_else(|m| invalid(format!("detection_noise: {m}")))?;
+        if self.keyframe_skip_copies > 0 && !(self.keyframe_skip > 0.0 && self.keyframe_skip < 1.0)
+        {
+            return invalid(format!(
+                "keyframe_skip must be in (0, 1) when keyframe_skip_copies > 0, got {}",
+                self.keyframe_skip
+            ));
+        }
+        if self.keyframe_skip_copies == 0 && self.keyframe_skip != 0.0 {
+            return invalid("keyframe_skip needs keyframe_skip_copies > 0".into());
+        }
         let cross_validated = self.cross_validation_folds > 0;
         if cross_validated {
             if self.cross_validation_folds < 2 {
@@ -606,6 +627,33 @@ mod tests {
         );
         let e = TrainConfig::from_yaml_str("detection_noise:\n  drop: 0.1\n").expect_err("typo");
         assert!(e.to_string().contains("drop"), "{e}");
+    }
+
+    #[test]
+    fn keyframe_skip_copies_are_read_and_checked() {
+        let c = TrainConfig::from_yaml_str("keyframe_skip_copies: 1\nkeyframe_skip: 0.25\n")
+            .expect("yaml");
+        assert_eq!((c.keyframe_skip_copies, c.keyframe_skip), (1, 0.25));
+        c.check().expect("valid");
+        for bad in [
+            "keyframe_skip_copies: 1\n",
+            "keyframe_skip_copies: 1\nkeyframe_skip: 1.0\n",
+            "keyframe_skip_copies: 1\nkeyframe_skip: .nan\n",
+        ] {
+            let e = TrainConfig::from_yaml_str(bad)
+                .expect("yaml")
+                .check()
+                .expect_err(bad);
+            assert!(
+                e.to_string().contains("keyframe_skip must be in (0, 1)"),
+                "{e}"
+            );
+        }
+        let e = TrainConfig::from_yaml_str("keyframe_skip: 0.25\n")
+            .expect("yaml")
+            .check()
+            .expect_err("no copies");
+        assert!(e.to_string().contains("keyframe_skip_copies"), "{e}");
     }
 
     #[test]

@@ -11,6 +11,7 @@ use manigraph_datasets::maniac::{ManiacDataset, Split};
 
 use crate::config::{DatasetName, FoldGrouping, TrainConfig};
 use crate::error::{ModelError, Result};
+use crate::train::SplitMix64;
 
 /// Materialised windows (graphs joined by temporal edges) with their labels.
 #[derive(Debug, Clone, Default)]
@@ -99,6 +100,53 @@ pub fn add_time_reversed(
         })
         .collect();
     sequences.into_iter().chain(reversed).collect()
+}
+
+/// `sequences` plus `copies` copies of each, every graph of a copy (with its label) kept
+/// with probability `1 - skip`; draws come from `seed`, so a run is repeatable.
+pub fn add_keyframe_skips(
+    sequences: Vec<LabelledSequence>,
+    copies: usize,
+    skip: f64,
+    seed: u64,
+) -> Vec<LabelledSequence> {
+    // Its own stream, so switching the copies on does not move the shuffling or the noise.
+    let mut rng = SplitMix64::new(seed ^ 0x5EED_0F5C_1F7E_A11E);
+    let mut thinned = Vec::with_capacity(sequences.len() * copies);
+    for copy in 1..=copies {
+        for s in &sequences {
+            let kept: Vec<usize> = (0..s.graphs.len())
+                .filter(|_| rng.next_f64() >= skip)
+                .collect();
+            thinned.push(LabelledSequence {
+                id: format!("{}:skip{copy}", s.id),
+                graphs: kept.iter().map(|&i| s.graphs[i].clone()).collect(),
+                labels: kept.iter().map(|&i| s.labels[i]).collect(),
+            });
+        }
+    }
+    sequences.into_iter().chain(thinned).collect()
+}
+
+/// The training sequences with the configured copies added: time-reversed first, then the
+/// keyframe-skip copies of them all.
+fn augmented_training(
+    mut training: Vec<LabelledSequence>,
+    pairs: &[(ActionId, ActionId)],
+    config: &TrainConfig,
+) -> Vec<LabelledSequence> {
+    if !pairs.is_empty() {
+        training = add_time_reversed(training, pairs);
+    }
+    if config.keyframe_skip_copies > 0 {
+        training = add_keyframe_skips(
+            training,
+            config.keyframe_skip_copies,
+            config.keyframe_skip,
+            config.seed,
+        );
+    }
+    training
 }
 
 /// The action ids of `config.time_reversed_pairs` (names resolved in `schema`).
@@ -223,7 +271,7 @@ pub fn prepare(config: &TrainConfig) -> Result<PreparedData> {
                 let mut pooled = ds.sequences(Split::Training);
                 pooled.extend(ds.sequences(Split::Validation));
                 let (folds, fold) = (config.cross_validation_folds, config.cross_validation_fold);
-                let (mut training, held_out) = match config.cross_validation_grouping {
+                let (training, held_out) = match config.cross_validation_grouping {
                     FoldGrouping::Demonstration => {
                         cross_validation_split(pooled, folds, fold, |s| s.id.clone())
                     }
@@ -231,9 +279,7 @@ pub fn prepare(config: &TrainConfig) -> Result<PreparedData> {
                         scene_classes(s, &ds.schema)
                     }),
                 };
-                if !pairs.is_empty() {
-                    training = add_time_reversed(training, &pairs);
-                }
+                let training = augmented_training(training, &pairs, config);
                 return Ok(PreparedData {
                     train: WindowSet::from_sequences(&training, size, mode, &ds.schema, &[]),
                     validation: WindowSet::from_sequences(&held_out, size, mode, &ds.schema, &[]),
@@ -257,9 +303,7 @@ pub fn prepare(config: &TrainConfig) -> Result<PreparedData> {
             if config.train_on_validation {
                 training.extend(ds.sequences(Split::Validation));
             }
-            if !pairs.is_empty() {
-                training = add_time_reversed(training, &pairs);
-            }
+            let training = augmented_training(training, &pairs, config);
             let train = WindowSet::from_sequences(&training, size, mode, &ds.schema, &[]);
             Ok(PreparedData {
                 train,
@@ -281,6 +325,12 @@ pub fn prepare(config: &TrainConfig) -> Result<PreparedData> {
             if !config.time_reversed_pairs.is_empty() {
                 return Err(ModelError::Invalid(
                     "time_reversed_pairs: MANIAC only (Bimacs labels are per hand and frame)"
+                        .into(),
+                ));
+            }
+            if config.keyframe_skip_copies > 0 {
+                return Err(ModelError::Invalid(
+                    "keyframe_skip_copies: MANIAC only (Bimacs sequences are camera frames, not keyframes)"
                         .into(),
                 ));
             }
@@ -368,6 +418,42 @@ mod tests {
         assert_eq!(frames, [2, 1, 0]);
         assert_eq!(reversed.labels, [Some(6), None, Some(6)]);
         assert_eq!(out[0], sequence("put", 4, 3), "originals unchanged");
+    }
+
+    #[test]
+    fn keyframe_skip_copies_keep_graphs_with_their_labels_and_repeat_for_a_seed() {
+        let sequence = |id: &str, n: i64| LabelledSequence {
+            id: id.into(),
+            graphs: (0..n).map(|f| SceneGraph::new(id, f)).collect(),
+            // The label names the frame, so a graph parted from its label would show.
+            labels: (0..n).map(|f| Some(f as ActionId)).collect(),
+        };
+        let originals = vec![sequence("a", 40), sequence("b", 30)];
+        let out = add_keyframe_skips(originals.clone(), 2, 0.25, 7);
+        assert_eq!(out.len(), 6, "two copies of each of the two");
+        assert_eq!(&out[..2], &originals[..], "originals first and unchanged");
+        let ids: Vec<&str> = out[2..].iter().map(|s| s.id.as_str()).collect();
+        assert_eq!(ids, ["a:skip1", "b:skip1", "a:skip2", "b:skip2"]);
+        let mut kept = 0;
+        for copy in &out[2..] {
+            let frames: Vec<i64> = copy.graphs.iter().map(|g| g.frames[0]).collect();
+            let labels: Vec<i64> = copy
+                .labels
+                .iter()
+                .map(|l| l.map_or(-1, i64::from))
+                .collect();
+            assert_eq!(frames, labels, "each kept graph keeps its own label");
+            assert!(
+                frames.windows(2).all(|w| w[0] < w[1]),
+                "order kept: {frames:?}"
+            );
+            kept += frames.len();
+        }
+        // 140 draws at 0.75: the share kept is far from both 0 and 1.
+        assert!((80..=125).contains(&kept), "kept {kept} of 140");
+        assert_ne!(out[2].graphs, out[4].graphs, "the two copies differ");
+        assert_eq!(out, add_keyframe_skips(originals.clone(), 2, 0.25, 7));
+        assert_ne!(out, add_keyframe_skips(originals, 2, 0.25, 8));
     }
 
     #[test]
