@@ -11,7 +11,7 @@ import pathlib
 import statistics
 import sys
 
-from summarize_sweep import cell, read_json, read_training_record  # as in the sweep tables
+from summarize_sweep import cell, read_json, read_training_record, run_dir  # as in the sweep tables
 
 
 def scores(confusion):
@@ -62,7 +62,7 @@ def pooled(seed_dir):
 
 
 def main() -> int:
-    root = pathlib.Path(sys.argv[1])
+    root = run_dir(sys.argv, "summarize_cross_validation.py CV_DIR")
     rows = []
     for candidate in sorted(p for p in root.iterdir() if p.is_dir()):
         per_seed, labels, epochs, folds = [], None, [], set()

@@ -7,7 +7,7 @@ import pathlib
 import statistics
 import sys
 
-from summarize_sweep import read_json, read_training_record  # name a file they cannot read
+from summarize_sweep import read_json, read_training_record, run_dir  # name a file they cannot read
 
 
 def cell(values):
@@ -20,7 +20,7 @@ def cell(values):
 
 
 def main() -> int:
-    root = pathlib.Path(sys.argv[1])
+    root = run_dir(sys.argv, "summarize_runs.py RUNS_DIR")
     groups = {}
     for test in sorted(root.glob("*/*/w*/seed*/test.json")):
         seed_dir = test.parent

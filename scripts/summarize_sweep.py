@@ -13,6 +13,17 @@ def cell(values):
     return f"{statistics.mean(values):.3f} ({min(values):.3f}-{max(values):.3f})"
 
 
+def run_dir(argv, usage):
+    """The one run folder named on the command line; anything else ends the script with the
+    usage line (a missing or wrong argument, not a traceback)."""
+    if len(argv) != 2 or argv[1].startswith("-"):
+        sys.exit(f"usage: {usage}")
+    root = pathlib.Path(argv[1])
+    if not root.is_dir():
+        sys.exit(f"{root}: not a folder (usage: {usage})")
+    return root
+
+
 def read_json(path):
     """A report file's JSON; a file that cannot be read ends the script naming it."""
     try:
@@ -31,7 +42,7 @@ def read_training_record(path):
 
 
 def main() -> int:
-    root = pathlib.Path(sys.argv[1])
+    root = run_dir(sys.argv, "summarize_sweep.py SWEEP_DIR")
     rows = []
     for candidate in sorted(p for p in root.iterdir() if p.is_dir()):
         reports = [read_training_record(f) for f in sorted(candidate.glob("seed*/validation.json"))]

@@ -979,7 +979,10 @@ fn cross_validation_scores_every_demonstration_once_and_pools_the_folds() {
              bad = pathlib.Path(tempfile.mkdtemp()) / 'held_out.json'\n\
              bad.write_text('{truncated')\n\
              try:\n    s.read_json(bad)\n    raise AssertionError('read a corrupt report')\n\
-             except SystemExit as e:\n    assert str(bad) in str(e), e  # the file is named\n",
+             except SystemExit as e:\n    assert str(bad) in str(e), e  # the file is named\n\
+             for argv in (['s'], ['s', '--help'], ['s', str(bad)]):\n\
+             \x20   try:\n        s.run_dir(argv, 'CV_DIR')\n        raise AssertionError(argv)\n\
+             \x20   except SystemExit as e:\n        assert 'CV_DIR' in str(e), e  # usage, not a traceback\n",
         ])
         .env("PYTHONPATH", repo_file("scripts"))
         .output()
