@@ -1,7 +1,5 @@
 //! Dense arrays for a graph network (the PyTorch Geometric layout), deterministic order.
 
-use std::collections::HashMap;
-
 use crate::graph::SceneGraph;
 use crate::schema::{ActionId, RelationId, Schema};
 
@@ -342,19 +340,45 @@ pub fn previous_relation_columns(
     let width = num_relations + 1;
     let spatial =
         |types: crate::graph::RelationSet| types.iter().filter(|&t| t != temporal).count() > 0;
-    // (step, instance) -> node, and (source node, target node) -> relation types.
-    let node_of: HashMap<(u32, &str), usize> = graph
+    // Sorted look-up tables instead of hash maps: the predictor builds these for every
+    // window, and hashing the instance names was a quarter of its time per window.
+    // Instances are numbered in order of appearance (a window holds a dozen or so).
+    let mut instances: Vec<&str> = Vec::new();
+    let instance_of: Vec<usize> = graph
+        .objects
+        .iter()
+        .map(|o| match instances.iter().position(|&i| i == o.instance) {
+            Some(k) => k,
+            None => {
+                instances.push(&o.instance);
+                instances.len() - 1
+            }
+        })
+        .collect();
+    // (instance, step) -> node; of two nodes with one key the later one counts.
+    let mut node_at: Vec<((usize, u32), usize)> = graph
         .objects
         .iter()
         .enumerate()
-        .map(|(i, o)| ((o.step, o.instance.as_str()), i))
+        .map(|(i, o)| ((instance_of[i], o.step), i))
         .collect();
-    let relation_of: HashMap<(usize, usize), crate::graph::RelationSet> = graph
+    node_at.sort_by_key(|&(key, _)| key);
+    let find_node = |key: (usize, u32)| {
+        let end = node_at.partition_point(|&(k, _)| k <= key);
+        (end > 0 && node_at[end - 1].0 == key).then(|| node_at[end - 1].1)
+    };
+    // (source node, target node) -> spatial relation types, the later one as above.
+    let mut relation_of: Vec<((usize, usize), crate::graph::RelationSet)> = graph
         .relations
         .iter()
         .filter(|r| spatial(r.types))
         .map(|r| ((r.source, r.target), r.types))
         .collect();
+    relation_of.sort_by_key(|&(key, _)| key);
+    let find_relation = |key: (usize, usize)| {
+        let end = relation_of.partition_point(|&(k, _)| k <= key);
+        (end > 0 && relation_of[end - 1].0 == key).then(|| relation_of[end - 1].1)
+    };
     let order = edge_order(graph);
     let mut columns = vec![0.0f32; order.len() * width];
     for (row, &k) in order.iter().enumerate() {
@@ -366,11 +390,10 @@ pub fn previous_relation_columns(
         if !spatial(relation.types) || source.step != target.step || source.step == 0 {
             continue;
         }
-        let step = source.step - 1;
-        let earlier = node_of
-            .get(&(step, source.instance.as_str()))
-            .zip(node_of.get(&(step, target.instance.as_str())))
-            .and_then(|(&a, &b)| relation_of.get(&(a, b)));
+        let step_before = source.step - 1;
+        let earlier = find_node((instance_of[relation.source], step_before))
+            .zip(find_node((instance_of[relation.target], step_before)))
+            .and_then(|(a, b)| find_relation((a, b)));
         let out = &mut columns[row * width..(row + 1) * width];
         match earlier {
             Some(types) => {

@@ -6,7 +6,9 @@
 //! Pre-processing (featurisation) is shared with training (`manigraph_core::features`);
 //! post-processing is the softmax.
 
-use std::collections::HashMap;
+// The caches are looked up a few hundred times per window with short keys: foldhash (seeded
+// per process like std's SipHash, several times faster on such keys).
+use foldhash::HashMap;
 use std::sync::Arc;
 
 use manigraph_core::features::GraphTensors;
@@ -102,7 +104,6 @@ struct Conv {
     /// weights are fixed at inference and categorical edge features take few values, so
     /// each is computed once for the life of the model.
     matrices: std::sync::Mutex<HashMap<Vec<u32>, Arc<Array2<f32>>>>,
-    stacked: std::sync::Mutex<HashMap<Vec<u32>, Arc<Array2<f32>>>>,
 }
 
 impl Conv {
@@ -116,8 +117,7 @@ impl Conv {
             root_bias: Array1::from(root.bias),
             cin,
             cout,
-            matrices: std::sync::Mutex::new(HashMap::new()),
-            stacked: std::sync::Mutex::new(HashMap::new()),
+            matrices: std::sync::Mutex::new(HashMap::default()),
         }
     }
 
@@ -142,64 +142,46 @@ impl Conv {
         matrix
     }
 
-    /// `[W_root | W_1 | ... | W_U]`, `[cin, (1 + U) cout]`, for the window's edge vectors
-    /// (cached per set of vectors: categorical edge features repeat from window to window).
-    fn stacked(&self, graph: &MessageGraph) -> Arc<Array2<f32>> {
-        let key: Vec<u32> = graph.unique_attr.iter().map(|v| v.to_bits()).collect();
-        if let Ok(cache) = self.stacked.lock()
-            && let Some(m) = cache.get(&key)
-        {
-            return Arc::clone(m);
-        }
-        let mut blocks = vec![self.root_t.view().to_owned()];
-        for u in 0..graph.num_types {
-            let attr = &graph.unique_attr[u * graph.edge_features..(u + 1) * graph.edge_features];
-            blocks.push(self.matrix(attr).as_ref().clone());
-        }
-        let views: Vec<_> = blocks.iter().map(|b| b.view()).collect();
-        let stacked = Arc::new(
-            ndarray::concatenate(ndarray::Axis(1), &views).unwrap_or_else(|_| self.root_t.clone()),
-        );
-        if let Ok(mut cache) = self.stacked.lock() {
-            cache.insert(key, Arc::clone(&stacked));
-        }
-        stacked
-    }
-
-    /// `x [N, cin]` -> `[N, cout]`: `root(x_i) + mean_{j -> i} x_j W(e_ji)`. One matrix
-    /// product gives every node's root term and its message under every edge type
-    /// (`x [W_root | W_1 | ... | W_U]`); each edge then adds its (source, type) block to its
-    /// target. Exact: the same products as one matrix per edge.
+    /// `x [N, cin]` -> `[N, cout]`: `root(x_i) + mean_{j -> i} x_j W(e_ji)`. A message is
+    /// linear in its source row, so each (target, edge vector) group first averages its
+    /// sources' rows (`sum_j x_j / in_degree`) and each edge vector's matrix then multiplies
+    /// only the rows of its groups: (N + groups) row products instead of one per node and
+    /// edge vector, which matters when edge vectors are many (previous relations). The same
+    /// sums as one matrix per edge, in another order (equal to f32 rounding).
     fn forward(&self, x: &Array2<f32>, graph: &MessageGraph) -> Array2<f32> {
-        let cout = self.cout;
-        let products = x.dot(self.stacked(graph).as_ref());
-        let stride = products.ncols();
-        let products = products.into_raw_vec_and_offset().0;
-        let n = x.nrows();
-        let mut out = Array2::<f32>::zeros((n, cout));
-        for (i, mut row) in out.rows_mut().into_iter().enumerate() {
-            for ((o, p), b) in row
-                .iter_mut()
-                .zip(&products[i * stride..])
-                .zip(&self.root_bias)
-            {
-                *o = p + b;
-            }
+        let cin = self.cin;
+        let mut out = x.dot(&self.root_t);
+        for mut row in out.rows_mut() {
+            row += &self.root_bias;
         }
+        let rows = x
+            .as_standard_layout()
+            .into_owned()
+            .into_raw_vec_and_offset()
+            .0;
+        let mut groups_of_type: Vec<Vec<&Group>> = vec![Vec::new(); graph.num_types];
         for group in &graph.groups {
-            let block = (1 + group.edge_type) * cout;
-            let inv = 1.0 / graph.in_degree[group.target];
-            let mut message = vec![0.0f32; cout];
-            for &s in graph.sources_of(group) {
-                axpy(
-                    1.0,
-                    &products[s * stride + block..s * stride + block + cout],
-                    &mut message,
-                );
+            groups_of_type[group.edge_type].push(group);
+        }
+        for (edge_type, groups) in groups_of_type.iter().enumerate() {
+            if groups.is_empty() {
+                continue;
             }
-            let mut target = out.row_mut(group.target);
-            for (o, m) in target.iter_mut().zip(&message) {
-                *o += inv * m;
+            let mut means = Array2::<f32>::zeros((groups.len(), cin));
+            for (mut mean, group) in means.rows_mut().into_iter().zip(groups) {
+                for &s in graph.sources_of(group) {
+                    for (m, v) in mean.iter_mut().zip(&rows[s * cin..(s + 1) * cin]) {
+                        *m += v;
+                    }
+                }
+                mean *= 1.0 / graph.in_degree[group.target];
+            }
+            let attr = &graph.unique_attr
+                [edge_type * graph.edge_features..(edge_type + 1) * graph.edge_features];
+            let messages = means.dot(self.matrix(attr).as_ref());
+            for (message, group) in messages.rows().into_iter().zip(groups) {
+                let mut target = out.row_mut(group.target);
+                target += &message;
             }
         }
         out

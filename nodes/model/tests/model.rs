@@ -811,11 +811,13 @@ fn plain_rust_inference_equals_tch_for_the_committed_models() {
         .collect();
     let refs: Vec<_> = windows.iter().collect();
     // The predictor's default, the step-feature variant (its step one-hot path) and the
-    // Table 12 model (windows without their uninvolved objects).
+    // Table 12 model (windows without their uninvolved objects), and a member of the refit
+    // (previous relations: the most edge vectors per window).
     for name in [
         "maniac-ours-action-w4",
         "maniac-ours-action-steps-w4",
         "maniac-ours-involved-w4",
+        "maniac-ours-refit-w4/seed0",
     ] {
         let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
             .join("../../models")
