@@ -104,6 +104,7 @@ struct Conv {
     /// weights are fixed at inference and categorical edge features take few values, so
     /// each is computed once for the life of the model.
     matrices: std::sync::Mutex<HashMap<Vec<u32>, Arc<Array2<f32>>>>,
+    stacked: std::sync::Mutex<HashMap<Vec<u32>, Arc<Array2<f32>>>>,
 }
 
 impl Conv {
@@ -118,6 +119,7 @@ impl Conv {
             cin,
             cout,
             matrices: std::sync::Mutex::new(HashMap::default()),
+            stacked: std::sync::Mutex::new(HashMap::default()),
         }
     }
 
@@ -142,13 +144,88 @@ impl Conv {
         matrix
     }
 
-    /// `x [N, cin]` -> `[N, cout]`: `root(x_i) + mean_{j -> i} x_j W(e_ji)`. A message is
-    /// linear in its source row, so each (target, edge vector) group first averages its
-    /// sources' rows (`sum_j x_j / in_degree`) and each edge vector's matrix then multiplies
-    /// only the rows of its groups: (N + groups) row products instead of one per node and
-    /// edge vector, which matters when edge vectors are many (previous relations). The same
-    /// sums as one matrix per edge, in another order (equal to f32 rounding).
+    /// `x [N, cin]` -> `[N, cout]`: `root(x_i) + mean_{j -> i} x_j W(e_ji)`, by whichever of
+    /// two exact orders of the same sums needs fewer row products for this window: with a
+    /// few edge vectors one product `x [W_root | W_1 | ...]` (`N (1 + U)` rows, one large
+    /// matrix product); with many (previous relations: about 7 per MANIAC window against 3)
+    /// each (target, edge vector) group averaged first (`N + groups` rows, but one small
+    /// product per edge vector and a pass over the sources). The factor 1.5 is that pass's
+    /// cost, read off `manigraph bench` on MANIAC windows.
     fn forward(&self, x: &Array2<f32>, graph: &MessageGraph) -> Array2<f32> {
+        let n = x.nrows();
+        if 2 * n * (1 + graph.num_types) > 3 * (n + graph.groups.len()) {
+            self.forward_grouped(x, graph)
+        } else {
+            self.forward_stacked(x, graph)
+        }
+    }
+
+    /// `[W_root | W_1 | ... | W_U]`, `[cin, (1 + U) cout]`, for the window's edge vectors
+    /// (cached per set of vectors: categorical edge features repeat from window to window).
+    fn stacked(&self, graph: &MessageGraph) -> Arc<Array2<f32>> {
+        let key: Vec<u32> = graph.unique_attr.iter().map(|v| v.to_bits()).collect();
+        if let Ok(cache) = self.stacked.lock()
+            && let Some(m) = cache.get(&key)
+        {
+            return Arc::clone(m);
+        }
+        let mut blocks = vec![self.root_t.view().to_owned()];
+        for u in 0..graph.num_types {
+            let attr = &graph.unique_attr[u * graph.edge_features..(u + 1) * graph.edge_features];
+            blocks.push(self.matrix(attr).as_ref().clone());
+        }
+        let views: Vec<_> = blocks.iter().map(|b| b.view()).collect();
+        let stacked = Arc::new(
+            ndarray::concatenate(ndarray::Axis(1), &views).unwrap_or_else(|_| self.root_t.clone()),
+        );
+        if let Ok(mut cache) = self.stacked.lock() {
+            cache.insert(key, Arc::clone(&stacked));
+        }
+        stacked
+    }
+
+    /// The stacked order: one matrix product gives every node's root term and its message
+    /// under every edge vector (`x [W_root | W_1 | ... | W_U]`); each edge then adds its
+    /// (source, type) block to its target.
+    fn forward_stacked(&self, x: &Array2<f32>, graph: &MessageGraph) -> Array2<f32> {
+        let cout = self.cout;
+        let products = x.dot(self.stacked(graph).as_ref());
+        let stride = products.ncols();
+        let products = products.into_raw_vec_and_offset().0;
+        let n = x.nrows();
+        let mut out = Array2::<f32>::zeros((n, cout));
+        for (i, mut row) in out.rows_mut().into_iter().enumerate() {
+            for ((o, p), b) in row
+                .iter_mut()
+                .zip(&products[i * stride..])
+                .zip(&self.root_bias)
+            {
+                *o = p + b;
+            }
+        }
+        for group in &graph.groups {
+            let block = (1 + group.edge_type) * cout;
+            let inv = 1.0 / graph.in_degree[group.target];
+            let mut message = vec![0.0f32; cout];
+            for &s in graph.sources_of(group) {
+                axpy(
+                    1.0,
+                    &products[s * stride + block..s * stride + block + cout],
+                    &mut message,
+                );
+            }
+            let mut target = out.row_mut(group.target);
+            for (o, m) in target.iter_mut().zip(&message) {
+                *o += inv * m;
+            }
+        }
+        out
+    }
+
+    /// The grouped order: a message is linear in its source row, so each (target, edge
+    /// vector) group first averages its sources' rows (`sum_j x_j / in_degree`) and each edge
+    /// vector's matrix then multiplies only the rows of its groups.
+    fn forward_grouped(&self, x: &Array2<f32>, graph: &MessageGraph) -> Array2<f32> {
         let cin = self.cin;
         let mut out = x.dot(&self.root_t);
         for mut row in out.rows_mut() {
