@@ -363,10 +363,6 @@ pub fn previous_relation_columns(
         .map(|(i, o)| ((instance_of[i], o.step), i))
         .collect();
     node_at.sort_by_key(|&(key, _)| key);
-    let find_node = |key: (usize, u32)| {
-        let end = node_at.partition_point(|&(k, _)| k <= key);
-        (end > 0 && node_at[end - 1].0 == key).then(|| node_at[end - 1].1)
-    };
     // (source node, target node) -> spatial relation types, the later one as above.
     let mut relation_of: Vec<((usize, usize), crate::graph::RelationSet)> = graph
         .relations
@@ -375,10 +371,6 @@ pub fn previous_relation_columns(
         .map(|r| ((r.source, r.target), r.types))
         .collect();
     relation_of.sort_by_key(|&(key, _)| key);
-    let find_relation = |key: (usize, usize)| {
-        let end = relation_of.partition_point(|&(k, _)| k <= key);
-        (end > 0 && relation_of[end - 1].0 == key).then(|| relation_of[end - 1].1)
-    };
     let order = edge_order(graph);
     let mut columns = vec![0.0f32; order.len() * width];
     for (row, &k) in order.iter().enumerate() {
@@ -391,9 +383,12 @@ pub fn previous_relation_columns(
             continue;
         }
         let step_before = source.step - 1;
-        let earlier = find_node((instance_of[relation.source], step_before))
-            .zip(find_node((instance_of[relation.target], step_before)))
-            .and_then(|(a, b)| find_relation((a, b)));
+        let earlier = last_with_key(&node_at, (instance_of[relation.source], step_before))
+            .zip(last_with_key(
+                &node_at,
+                (instance_of[relation.target], step_before),
+            ))
+            .and_then(|(a, b)| last_with_key(&relation_of, (a, b)));
         let out = &mut columns[row * width..(row + 1) * width];
         match earlier {
             Some(types) => {
@@ -407,6 +402,15 @@ pub fn previous_relation_columns(
         }
     }
     columns
+}
+
+/// The value of the last entry with `key` in `table`, sorted (stably) by key: the same
+/// entry a hash map filled in table order would keep.
+fn last_with_key<K: Ord + Copy, V: Copy>(table: &[(K, V)], key: K) -> Option<V> {
+    let end = table.partition_point(|&(k, _)| k <= key);
+    end.checked_sub(1)
+        .map(|last| table[last])
+        .and_then(|(k, v)| (k == key).then_some(v))
 }
 
 /// `t` with [`previous_relation_columns`] appended to every edge's features (`graphs` are
