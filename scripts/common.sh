@@ -6,4 +6,9 @@ export MANIGRAPH_SHARED="${MANIGRAPH_SHARED:-$(cd "$REPO_ROOT/.." && pwd)/shared
 # Heavy installs are cached per user, outside the clone, keyed by version.
 export MANIGRAPH_CACHE="${MANIGRAPH_CACHE:-$HOME/.cache/manigraph}"
 export MANIGRAPH_PYTHON="$MANIGRAPH_CACHE/venv/bin/python"
+# libtorch allocates each training step's large tensors afresh; glibc's defaults hand freed
+# memory back to the kernel, so the next step pays page faults again (about a tenth of an
+# end-to-end training step, `perf record`). Keeping it changes no result. 32 MiB is the
+# largest mmap threshold glibc takes.
+export GLIBC_TUNABLES="${GLIBC_TUNABLES:-glibc.malloc.mmap_threshold=33554432:glibc.malloc.trim_threshold=1073741824}"
 log() { printf '[manigraph] %s\n' "$*" >&2; }

@@ -91,6 +91,112 @@ enum Decoder {
     },
 }
 
+/// Which slot pairs the count decoder's pair head runs on.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum PairEvaluation {
+    /// Every (i, j) pair of slots.
+    Every,
+    /// Only pairs of two filled slots: the same edge logits everywhere and the same relation
+    /// logits on those pairs, which are all that the loss reads.
+    FilledOnly,
+}
+
+/// Logit of a pair with an empty slot: it has no edge.
+const EMPTY_PAIR_LOGIT: f64 = -30.0;
+
+/// The count decoder's pair head over slot vectors `[B, N, W]`: source and target
+/// projections added (and, with `product_pairs`, their product's projection), ReLU, then
+/// R relation logits and one edge logit per ordered pair.
+struct PairHead<'a> {
+    source: &'a nn::Linear,
+    target: &'a nn::Linear,
+    product: Option<&'a (nn::Linear, nn::Linear)>,
+    out: &'a nn::Linear,
+}
+
+impl PairHead<'_> {
+    /// The head's logits from rows of projected sources and targets and (for the product)
+    /// the slot vectors they came from, all paired row by row (or broadcast).
+    fn logits(
+        &self,
+        projected: (&Tensor, &Tensor),
+        slots: impl FnOnce() -> (Tensor, Tensor),
+    ) -> Tensor {
+        let mut pair = projected.0 + projected.1;
+        if let Some((product, hidden)) = self.product {
+            let (sources, targets) = slots();
+            pair = hidden.forward(&(pair + product.forward(&(sources * targets))).relu());
+        }
+        self.out.forward(&pair.relu())
+    }
+
+    /// Every (i, j) pair: relation logits `[B, N, N, R]` and edge logits `[B, N, N]`; pairs
+    /// with an empty slot get the fixed edge logit, and their relation logits are what the
+    /// head makes of the empty slot.
+    fn every_pair(&self, slots: &Tensor, filled: &[f32], relations: i64) -> (Tensor, Tensor) {
+        let size = slots.size();
+        let (b, n) = (size[0], size[1]);
+        let logits = self.logits(
+            (
+                &self.source.forward(slots).unsqueeze(2),
+                &self.target.forward(slots).unsqueeze(1),
+            ),
+            || (slots.unsqueeze(2), slots.unsqueeze(1)),
+        );
+        let filled = Tensor::from_slice(filled).view([b, n]);
+        let both = filled.unsqueeze(2) * filled.unsqueeze(1);
+        let exists = logits.select(3, relations) * &both + (&both - 1.0) * -EMPTY_PAIR_LOGIT;
+        (logits.narrow(3, 0, relations), exists)
+    }
+
+    /// The same edge logits, and the same relation logits wherever both slots are filled,
+    /// with the head run on those pairs only (training: a window fills about half its slots,
+    /// so a quarter of the pairs). Relation logits of the other pairs are 0: no loss reads
+    /// them (they have no edge), and so nothing of them reaches the gradient either way.
+    fn filled_pairs(&self, slots: &Tensor, filled: &[f32], relations: i64) -> (Tensor, Tensor) {
+        let size = slots.size();
+        let (b, n, width) = (size[0], size[1], size[2]);
+        let (mut sources, mut targets, mut cells) = (Vec::new(), Vec::new(), Vec::new());
+        for g in 0..b {
+            let rows: Vec<i64> = (0..n)
+                .filter(|&i| filled.get((g * n + i) as usize).is_some_and(|f| *f > 0.5))
+                .map(|i| g * n + i)
+                .collect();
+            for &i in &rows {
+                for &j in &rows {
+                    sources.push(i);
+                    targets.push(j);
+                    cells.push(i * n + j % n);
+                }
+            }
+        }
+        let (sources, targets) = (Tensor::from_slice(&sources), Tensor::from_slice(&targets));
+        let flat = slots.view([b * n, width]);
+        // Project each slot once, then pair the projections.
+        let (source_rows, target_rows) = (self.source.forward(&flat), self.target.forward(&flat));
+        let logits = self.logits(
+            (
+                &source_rows.index_select(0, &sources),
+                &target_rows.index_select(0, &targets),
+            ),
+            || {
+                (
+                    flat.index_select(0, &sources),
+                    flat.index_select(0, &targets),
+                )
+            },
+        ); // [P, R + 1]
+        let mut empty = vec![0f32; (relations + 1) as usize];
+        empty[relations as usize] = EMPTY_PAIR_LOGIT as f32;
+        let every = Tensor::from_slice(&empty)
+            .view([1, relations + 1])
+            .repeat([b * n * n, 1])
+            .index_copy(0, &Tensor::from_slice(&cells), &logits)
+            .view([b, n, n, relations + 1]);
+        (every.narrow(3, 0, relations), every.select(3, relations))
+    }
+}
+
 /// A per-node variational code (`node_codes`): mean and log-variance from the VAE's node
 /// input, and the map of a sample into its slot's decoder vector.
 #[derive(Debug)]
@@ -523,6 +629,23 @@ impl SceneGraphNet {
 
     /// As [`forward_t`](Self::forward_t) with the edge-type speed-up chosen explicitly.
     pub fn forward_with(&self, batch: &Batch, train: bool, distinct_edge_types: bool) -> Forward {
+        let pairs = if train {
+            PairEvaluation::FilledOnly
+        } else {
+            PairEvaluation::Every
+        };
+        self.forward_with_pairs(batch, train, distinct_edge_types, pairs)
+    }
+
+    /// [`Self::forward_with`] with the count decoder's pair head run as `pairs` says
+    /// (training runs it on filled pairs only, inference on every pair).
+    pub fn forward_with_pairs(
+        &self,
+        batch: &Batch,
+        train: bool,
+        distinct_edge_types: bool,
+        pairs: PairEvaluation,
+    ) -> Forward {
         let mut classes = batch.x.shallow_clone();
         // Categories come from the class before masking: what dropout and the unknown-class
         // rule hide is which object it is, not what kind.
@@ -681,12 +804,15 @@ impl SceneGraphNet {
             } else {
                 h1.shallow_clone()
             };
-            let mu_nodes = vae
-                .mu
-                .forward(&vae_input, batch, &vae.edge_net, distinct_edge_types);
-            let logvar_nodes =
-                vae.logvar
-                    .forward(&vae_input, batch, &vae.edge_net, distinct_edge_types);
+            // Both convolutions read one edge network and aggregate alike (max), so their
+            // messages are the same: computed once, they differ only in the root term.
+            let aggregated = vae.mu.aggregate(
+                &vae.mu
+                    .message(&vae_input, batch, &vae.edge_net, distinct_edge_types),
+                batch,
+            );
+            let mu_nodes = vae.mu.update(&aggregated, &vae_input);
+            let logvar_nodes = vae.logvar.update(&aggregated, &vae_input);
             // The slot decoder must know how many nodes there are: pool by sum (scaled by
             // N) there; the thesis pooled by mean.
             let sizes = match vae.decoder {
@@ -832,21 +958,22 @@ impl SceneGraphNet {
                         node_code_moments =
                             Some((by_slot(&mu).view([b, -1]), by_slot(&logvar).view([b, -1])));
                     }
+                    let head = PairHead {
+                        source: pair_source,
+                        target: pair_target,
+                        product: pair_product.as_ref(),
+                        out: pair_out,
+                    };
                     let slot_vectors = slot_vectors.relu();
-                    let mut pair = pair_source.forward(&slot_vectors).unsqueeze(2)
-                        + pair_target.forward(&slot_vectors).unsqueeze(1);
-                    if let Some((product, hidden)) = pair_product {
-                        let both = slot_vectors.unsqueeze(2) * slot_vectors.unsqueeze(1);
-                        pair = hidden.forward(&(pair + product.forward(&both)).relu());
-                    }
-                    let logits = pair_out.forward(&pair.relu()); // [B, N, N, R + 1]
-                    let filled = Tensor::from_slice(&layout.filled).view([b, n]);
-                    let both = filled.unsqueeze(2) * filled.unsqueeze(1);
-                    // A pair with an empty slot has no edge: a fixed, very negative logit.
-                    let exists =
-                        logits.select(3, self.shape.num_relations) * &both + (&both - 1.0) * 30.0;
-                    result.relation_logits = Some(logits.narrow(3, 0, self.shape.num_relations));
-                    result.adjacency_logits = Some(exists);
+                    let r = self.shape.num_relations;
+                    let (relation_logits, edge_logits) = match pairs {
+                        PairEvaluation::FilledOnly => {
+                            head.filled_pairs(&slot_vectors, &layout.filled, r)
+                        }
+                        PairEvaluation::Every => head.every_pair(&slot_vectors, &layout.filled, r),
+                    };
+                    result.relation_logits = Some(relation_logits);
+                    result.adjacency_logits = Some(edge_logits);
                     result.slot_classes = Some(ids(&layout.class));
                     result.slot_steps = Some(ids(&layout.step));
                     result.count_estimates = Some(count_estimates);

@@ -225,6 +225,88 @@ fn distinct_edge_type_speedup_equals_the_per_edge_path() {
     }
 }
 
+/// Training runs the count decoder's pair head on pairs of filled slots only: the edge
+/// logits (every pair), the relation logits of filled pairs, the loss and every gradient
+/// are those of the head run on every pair.
+#[test]
+fn training_on_filled_pairs_equals_every_pair() {
+    use manigraph_model::network::PairEvaluation;
+    let _torch = seeded_torch(12);
+    let (schema, data) = windows(4, 12);
+    let refs: Vec<_> = data.iter().map(|(g, l)| (g, Some(*l))).collect();
+    // The count-slot variants (plain counts, histogram, step codes, product pairs, node codes).
+    for (model, objective) in variants().into_iter().skip(3) {
+        let vs = nn::VarStore::new(Device::Cpu);
+        let net =
+            SceneGraphNet::new(&vs.root(), &model, shape(&schema, 52), true).expect("network");
+        let batch = net.batch(&refs, &schema);
+        let config = TrainConfig {
+            objective,
+            model: model.clone(),
+            balanced_relations: true,
+            ..Default::default()
+        };
+        let run = |pairs: PairEvaluation| {
+            for mut v in vs.trainable_variables() {
+                v.zero_grad();
+            }
+            // Training mode draws the VAE's noise: the same seed gives both runs the same.
+            manigraph_model::tch::manual_seed(5);
+            let out = net.forward_with_pairs(&batch, true, true, pairs);
+            let (loss, _) = total_loss(&out, &batch, &config, None);
+            loss.backward();
+            let grads: Vec<Tensor> = vs
+                .trainable_variables()
+                .iter()
+                .map(|v| v.grad().copy())
+                .collect();
+            (out, loss.double_value(&[]), grads)
+        };
+        let (filled, filled_loss, filled_grads) = run(PairEvaluation::FilledOnly);
+        let (every, every_loss, every_grads) = run(PairEvaluation::Every);
+        // Relative to each tensor's own largest entry: small gradients must agree too.
+        let close = |a: &Tensor, b: &Tensor, what: &str| {
+            let diff = (a - b).abs().max().double_value(&[]);
+            let scale = b.abs().max().double_value(&[]);
+            assert!(
+                diff <= 1e-5 * scale + 1e-12,
+                "{what}: max difference {diff} at scale {scale}"
+            );
+        };
+        let edge = |out: &manigraph_model::network::Forward| {
+            out.adjacency_logits
+                .as_ref()
+                .expect("edges")
+                .shallow_clone()
+        };
+        close(&edge(&filled), &edge(&every), "edge logits");
+        // Relation logits where both slots are filled (the only ones the loss reads).
+        let both = batch.adjacency_target().ones_like()
+            * batch
+                .slot_class_target()
+                .lt(schema.objects.len() as i64)
+                .unsqueeze(2)
+            * batch
+                .slot_class_target()
+                .lt(schema.objects.len() as i64)
+                .unsqueeze(1);
+        let mask = both.unsqueeze(3).to_kind(Kind::Float);
+        let relations = |out: &manigraph_model::network::Forward| {
+            out.relation_logits.as_ref().expect("relations") * &mask
+        };
+        assert!(mask.sum(Kind::Float).double_value(&[]) > 100.0);
+        close(&relations(&filled), &relations(&every), "relation logits");
+        assert!(
+            (filled_loss - every_loss).abs() <= 1e-5 * every_loss.abs().max(1.0),
+            "loss {filled_loss} vs {every_loss}"
+        );
+        assert_eq!(filled_grads.len(), every_grads.len());
+        for (a, b) in filled_grads.iter().zip(&every_grads) {
+            close(a, b, "gradient");
+        }
+    }
+}
+
 /// The eval outputs before saving and after loading, and the directory (kept alive by the
 /// guard).
 type RoundTrip = (

@@ -111,6 +111,9 @@ pub struct BenchArgs {
     /// Leave out the (slow) per-edge path.
     #[arg(long)]
     pub skip_per_edge: bool,
+    /// libtorch threads, instead of the config's `threads` (this machine has 2 cores).
+    #[arg(long)]
+    pub threads: Option<i32>,
 }
 
 fn apply_overrides(config: &mut TrainConfig, args: &TrainArgs) {
@@ -442,7 +445,10 @@ fn percentile(sorted: &[f64], q: f64) -> f64 {
 }
 
 pub fn run_bench(args: &BenchArgs) -> Result<()> {
-    let config = TrainConfig::from_yaml_file(&args.config)?;
+    let mut config = TrainConfig::from_yaml_file(&args.config)?;
+    if let Some(threads) = args.threads {
+        config.threads = threads;
+    }
     let data = prepare(&config).context("preparing the benchmark windows")?;
     let mut results = serde_json::Map::new();
     results.insert("config".into(), json!(args.config));
