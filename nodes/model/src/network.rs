@@ -166,6 +166,7 @@ impl PairHead<'_> {
                 for &j in &rows {
                     sources.push(i);
                     targets.push(j);
+                    // Rows are g * n + slot, so this is the cell (g, i, j) of [B, N, N].
                     cells.push(i * n + j % n);
                 }
             }
@@ -637,8 +638,10 @@ impl SceneGraphNet {
         self.forward_with_pairs(batch, train, distinct_edge_types, pairs)
     }
 
-    /// [`Self::forward_with`] with the count decoder's pair head run as `pairs` says
-    /// (training runs it on filled pairs only, inference on every pair).
+    /// [`Self::forward_with`] with the count decoder's pair head run as `pairs` says.
+    /// Training runs it on filled pairs only. Inference runs it on every pair: with learned
+    /// counts the decoded slots can differ from the true ones, and the reports read the
+    /// relation logits of true edges whatever the decoded slots are.
     pub fn forward_with_pairs(
         &self,
         batch: &Batch,
