@@ -246,21 +246,30 @@ fn training_on_filled_pairs_equals_every_pair() {
             balanced_relations: true,
             ..Default::default()
         };
+        // Training mode samples the codes. Other tests of this file draw from torch's one
+        // generator at the same time, so a shared seed would not give both runs the same
+        // noise: log-variances far below exp's range make every sample its mean exactly.
+        manigraph_model::tch::no_grad(|| {
+            for (name, mut bias) in vs.variables() {
+                if name.contains("logvar") && name.ends_with("bias") {
+                    let _ = bias.fill_(-1e4);
+                }
+            }
+        });
         let run = |pairs: PairEvaluation| {
             for mut v in vs.trainable_variables() {
                 v.zero_grad();
             }
-            // Training mode draws the VAE's noise: the same seed gives both runs the same.
-            manigraph_model::tch::manual_seed(5);
             let out = net.forward_with_pairs(&batch, true, true, pairs);
-            let (loss, _) = total_loss(&out, &batch, &config, None);
+            let (loss, parts) = total_loss(&out, &batch, &config, None);
             loss.backward();
             let grads: Vec<Tensor> = vs
                 .trainable_variables()
                 .iter()
                 .map(|v| v.grad().copy())
                 .collect();
-            (out, loss.double_value(&[]), grads)
+            // The reconstruction term alone: the KL term of those log-variances dwarfs it.
+            (out, parts.reconstruction, grads)
         };
         let (filled, filled_loss, filled_grads) = run(PairEvaluation::FilledOnly);
         let (every, every_loss, every_grads) = run(PairEvaluation::Every);
@@ -298,7 +307,7 @@ fn training_on_filled_pairs_equals_every_pair() {
         close(&relations(&filled), &relations(&every), "relation logits");
         assert!(
             (filled_loss - every_loss).abs() <= 1e-5 * every_loss.abs().max(1.0),
-            "loss {filled_loss} vs {every_loss}"
+            "reconstruction loss {filled_loss} vs {every_loss}"
         );
         assert_eq!(filled_grads.len(), every_grads.len());
         for (a, b) in filled_grads.iter().zip(&every_grads) {
