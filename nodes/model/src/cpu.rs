@@ -231,11 +231,6 @@ impl Conv {
         for mut row in out.rows_mut() {
             row += &self.root_bias;
         }
-        let rows = x
-            .as_standard_layout()
-            .into_owned()
-            .into_raw_vec_and_offset()
-            .0;
         let mut groups_of_type: Vec<Vec<&Group>> = vec![Vec::new(); graph.num_types];
         for group in &graph.groups {
             groups_of_type[group.edge_type].push(group);
@@ -247,9 +242,7 @@ impl Conv {
             let mut means = Array2::<f32>::zeros((groups.len(), cin));
             for (mut mean, group) in means.rows_mut().into_iter().zip(groups) {
                 for &s in graph.sources_of(group) {
-                    for (m, v) in mean.iter_mut().zip(&rows[s * cin..(s + 1) * cin]) {
-                        *m += v;
-                    }
+                    mean += &x.row(s);
                 }
                 mean *= 1.0 / graph.in_degree[group.target];
             }

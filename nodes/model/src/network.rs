@@ -130,19 +130,24 @@ impl PairHead<'_> {
         self.out.forward(&pair.relu())
     }
 
+    /// The head on every (i, j) pair of slot vectors `[B, N, W]`: `[B, N, N, R + 1]`.
+    fn every_pair_logits(&self, slots: &Tensor) -> Tensor {
+        self.logits(
+            (
+                &self.source.forward(slots).unsqueeze(2),
+                &self.target.forward(slots).unsqueeze(1),
+            ),
+            || (slots.unsqueeze(2), slots.unsqueeze(1)),
+        )
+    }
+
     /// Every (i, j) pair: relation logits `[B, N, N, R]` and edge logits `[B, N, N]`; pairs
     /// with an empty slot get the fixed edge logit, and their relation logits are what the
     /// head makes of the empty slot.
     fn every_pair(&self, slots: &Tensor, filled: &[f32], relations: i64) -> (Tensor, Tensor) {
         let size = slots.size();
         let (b, n) = (size[0], size[1]);
-        let logits = self.logits(
-            (
-                &self.source.forward(slots).unsqueeze(2),
-                &self.target.forward(slots).unsqueeze(1),
-            ),
-            || (slots.unsqueeze(2), slots.unsqueeze(1)),
-        );
+        let logits = self.every_pair_logits(slots);
         let filled = Tensor::from_slice(filled).view([b, n]);
         let both = filled.unsqueeze(2) * filled.unsqueeze(1);
         let exists = logits.select(3, relations) * &both + (&both - 1.0) * -EMPTY_PAIR_LOGIT;
@@ -890,10 +895,13 @@ impl SceneGraphNet {
                         .view([b, n, *slot_width])
                         .relu();
                     result.slot_class_logits = Some(class.forward(&s));
-                    let pair = (pair_source.forward(&s).unsqueeze(2)
-                        + pair_target.forward(&s).unsqueeze(1))
-                    .relu();
-                    let logits = pair_out.forward(&pair); // [B, N, N, R + 1]
+                    let head = PairHead {
+                        source: pair_source,
+                        target: pair_target,
+                        product: None,
+                        out: pair_out,
+                    };
+                    let logits = head.every_pair_logits(&s); // [B, N, N, R + 1]
                     let r = self.shape.num_relations;
                     result.relation_logits = Some(logits.narrow(3, 0, r));
                     result.adjacency_logits = Some(logits.select(3, r));
