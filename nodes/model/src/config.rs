@@ -342,6 +342,10 @@ pub struct TrainConfig {
     /// Train exactly this many epochs of the `epochs`-long schedule and keep the last one
     /// instead of the best on validation (0 = early stopping on validation).
     pub fixed_epochs: usize,
+    /// Decay of an exponential moving average of the weights (and batch-norm statistics),
+    /// updated after every optimizer step; validation, the checkpoint and the saved model
+    /// use the average instead of the last step's weights (Polyak averaging; 0 = off).
+    pub weight_average_decay: f64,
     /// MANIAC: k-fold cross-validation over the training and validation demonstrations
     /// together (0 = the fixed split). Each action's demonstrations, in number order, go to
     /// fold `index % folds`; fold `cross_validation_fold` is validated on and the others are
@@ -405,6 +409,7 @@ impl Default for TrainConfig {
             training_demonstrations: 0,
             train_on_validation: false,
             fixed_epochs: 0,
+            weight_average_decay: 0.0,
             cross_validation_folds: 0,
             cross_validation_fold: 0,
             cross_validation_grouping: FoldGrouping::Demonstration,
@@ -463,6 +468,12 @@ impl TrainConfig {
             return invalid(format!(
                 "fixed_epochs ({}) exceeds epochs ({}), the length of the learning-rate schedule",
                 self.fixed_epochs, self.epochs
+            ));
+        }
+        if !(0.0..1.0).contains(&self.weight_average_decay) {
+            return invalid(format!(
+                "weight_average_decay ({}) must be in [0, 1): 0 is off, values near 1 average over more steps",
+                self.weight_average_decay
             ));
         }
         if self.model.class_dropout_per_object && self.model.class_dropout <= 0.0 {

@@ -110,6 +110,69 @@ fn restore(vs: &VarStore, saved: &[(String, Tensor)]) {
     });
 }
 
+/// An exponential moving average of every variable, kept beside the live weights
+/// (`weight_average_decay`).
+struct WeightAverage {
+    decay: f64,
+    /// Updates so far: the first ones use a lower decay, so the random initial weights do
+    /// not linger in the average (the warm-up of TensorFlow's and timm's averages).
+    updates: u64,
+    /// (average, live variable) pairs; the live tensors share storage with the var store.
+    pairs: Vec<(Tensor, Tensor)>,
+    /// The averages by name, for `restore`.
+    names: Vec<String>,
+}
+
+impl WeightAverage {
+    fn new(vs: &VarStore, decay: f64) -> Self {
+        let mut live: Vec<(String, Tensor)> = vs.variables().into_iter().collect();
+        live.sort_by(|a, b| a.0.cmp(&b.0));
+        let names = live.iter().map(|(name, _)| name.clone()).collect();
+        let pairs = live
+            .into_iter()
+            .map(|(_, var)| (var.detach().copy(), var))
+            .collect();
+        Self {
+            decay,
+            updates: 0,
+            pairs,
+            names,
+        }
+    }
+
+    /// The decay of update `t` (0-based): `min(decay, (1 + t) / (10 + t))`.
+    fn decay_at(&self, t: u64) -> f64 {
+        self.decay.min((1.0 + t as f64) / (10.0 + t as f64))
+    }
+
+    /// Moves the average towards the live weights (after an optimizer step).
+    fn update(&mut self) {
+        let step = 1.0 - self.decay_at(self.updates);
+        self.updates += 1;
+        tch::no_grad(|| {
+            for (average, live) in &mut self.pairs {
+                if average.is_floating_point() {
+                    let _ = average.lerp_(live, step);
+                } else {
+                    average.copy_(live);
+                }
+            }
+        });
+    }
+
+    fn snapshot(&self) -> Snapshot {
+        self.names
+            .iter()
+            .cloned()
+            .zip(
+                self.pairs
+                    .iter()
+                    .map(|(average, _)| average.shallow_clone()),
+            )
+            .collect()
+    }
+}
+
 fn selection_score(evaluation: &Evaluation, selection: Selection) -> f64 {
     match (
         selection,
@@ -221,6 +284,8 @@ pub fn train(
     let weights = config
         .class_balanced
         .then(|| class_weights(&data.train.labels, schema.actions.len()));
+    let mut average = (config.weight_average_decay > 0.0)
+        .then(|| WeightAverage::new(&vs, config.weight_average_decay));
 
     let mut rng = SplitMix64::new(config.seed);
     // Its own stream: the shuffles stay those of a run without noise.
@@ -285,12 +350,22 @@ pub fn train(
             optimizer.zero_grad();
             loss.backward();
             optimizer.step();
+            if let Some(average) = &mut average {
+                average.update();
+            }
             sums[0] += parts.total;
             sums[1] += parts.action;
             sums[2] += parts.reconstruction;
             sums[3] += parts.kl;
             batches += 1;
         }
+        // With weight averaging, validation and the checkpoint see the average; the live
+        // weights come back before the next epoch.
+        let live = average.as_ref().map(|average| {
+            let live = snapshot(&vs);
+            restore(&vs, &average.snapshot());
+            live
+        });
         let validation = evaluate(&net, &data.validation, schema, 256);
         let score = selection_score(&validation, config.selection);
         let n = batches.max(1) as f64;
@@ -364,6 +439,9 @@ pub fn train(
             .is_some_and(|(_, e, _)| epoch - e >= config.patience)
         {
             break;
+        }
+        if let Some(live) = live {
+            restore(&vs, &live);
         }
     }
     progress.finish_and_clear();
@@ -462,15 +540,28 @@ pub fn write_history(dir: &Path, title: &str, history: &[EpochLog]) -> Result<()
     )
 }
 
+/// Mean seconds per training step, in total and by phase.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct StepTimes {
+    pub total: f64,
+    /// Featurising the windows into a batch.
+    pub batch: f64,
+    pub forward: f64,
+    pub loss: f64,
+    /// `zero_grad` and `backward`.
+    pub backward: f64,
+    pub optimizer: f64,
+}
+
 /// Times training steps (forward, backward, Adam step) of a freshly initialised network
 /// over the first `max_batches` training batches, with or without the edge-type speed-up.
-/// Returns (mean seconds per step, batches per epoch).
+/// Returns the mean times per step and the batches per epoch.
 pub fn time_training_steps(
     config: &TrainConfig,
     data: &PreparedData,
     distinct_edge_types: bool,
     max_batches: usize,
-) -> Result<(f64, usize)> {
+) -> Result<(StepTimes, usize)> {
     tch::set_num_threads(config.threads.max(1));
     tch::manual_seed(config.seed as i64);
     let schema = &data.schema;
@@ -486,7 +577,8 @@ pub fn time_training_steps(
     let mut optimizer = nn::Adam::default().build(&vs, config.learning_rate)?;
     let indices: Vec<usize> = (0..data.train.len()).collect();
     let batches: Vec<&[usize]> = indices.chunks(config.batch_size.max(1)).collect();
-    let mut seconds = Vec::new();
+    let mut sums = StepTimes::default();
+    let mut steps = 0usize;
     for chunk in batches.iter().take(max_batches.max(1)) {
         let started = Instant::now();
         let refs: Vec<_> = chunk
@@ -494,23 +586,75 @@ pub fn time_training_steps(
             .map(|&i| (&data.train.graphs[i], Some(data.train.labels[i])))
             .collect();
         let batch = net.batch(&refs, schema);
+        let batched = Instant::now();
         let out = net.forward_with(&batch, true, distinct_edge_types);
+        let forwarded = Instant::now();
         let (loss, _) = total_loss(&out, &batch, config, None);
+        let lossed = Instant::now();
         optimizer.zero_grad();
         loss.backward();
+        let backwarded = Instant::now();
         optimizer.step();
-        seconds.push(started.elapsed().as_secs_f64());
+        let stepped = Instant::now();
+        sums.batch += (batched - started).as_secs_f64();
+        sums.forward += (forwarded - batched).as_secs_f64();
+        sums.loss += (lossed - forwarded).as_secs_f64();
+        sums.backward += (backwarded - lossed).as_secs_f64();
+        sums.optimizer += (stepped - backwarded).as_secs_f64();
+        sums.total += (stepped - started).as_secs_f64();
+        steps += 1;
     }
-    Ok((
-        seconds.iter().sum::<f64>() / seconds.len().max(1) as f64,
-        batches.len(),
-    ))
+    let n = steps.max(1) as f64;
+    let mean = StepTimes {
+        total: sums.total / n,
+        batch: sums.batch / n,
+        forward: sums.forward / n,
+        loss: sums.loss / n,
+        backward: sums.backward / n,
+        optimizer: sums.optimizer / n,
+    };
+    Ok((mean, batches.len()))
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
     use crate::metrics::ClassificationReport;
+
+    #[test]
+    fn the_weight_average_moves_by_one_minus_the_decay_and_restores_by_name() {
+        let vs = VarStore::new(Device::Cpu);
+        let mut weight = vs.root().zeros("weight", &[2]);
+        let mut average = WeightAverage::new(&vs, 0.75);
+        // The warm-up: update t decays by (1 + t) / (10 + t) until that reaches 0.75 (t = 26).
+        assert_eq!(average.decay_at(0), 0.1);
+        assert_eq!(average.decay_at(1), 2.0 / 11.0);
+        assert_eq!(average.decay_at(2), 0.25);
+        assert_eq!(average.decay_at(100), 0.75);
+        tch::no_grad(|| {
+            let _ = weight.copy_(&Tensor::from_slice(&[4.0f32, -8.0]));
+        });
+        average.update();
+        tch::no_grad(|| {
+            let _ = weight.copy_(&Tensor::from_slice(&[0.0f32, 2.0]));
+        });
+        average.update();
+        // 0 + 0.9 * (4 - 0) = 3.6, then 3.6 + (9/11) * (0 - 3.6) = 0.6545...;
+        // 0 + 0.9 * (-8 - 0) = -7.2, then -7.2 + (9/11) * (2 + 7.2) = 0.3272...
+        let expected = [3.6 - 9.0 / 11.0 * 3.6, -7.2 + 9.0 / 11.0 * 9.2];
+        let saved = average.snapshot();
+        let values = |t: &Tensor| Vec::<f32>::try_from(t.flatten(0, -1)).expect("floats");
+        let (_, averaged) = saved
+            .iter()
+            .find(|(name, _)| name == "weight")
+            .expect("named");
+        for (got, want) in values(averaged).iter().zip(expected) {
+            assert!((f64::from(*got) - want).abs() < 1e-6, "{got} != {want}");
+        }
+        assert_eq!(values(&weight), vec![0.0, 2.0], "the live weights stay");
+        restore(&vs, &saved);
+        assert_eq!(values(&weight), values(averaged));
+    }
 
     /// Half the actions right (weighted F1 1/3) and a reconstruction whose counts and
     /// classes are perfect, as the node histogram makes them.

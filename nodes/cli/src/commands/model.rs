@@ -472,9 +472,9 @@ pub fn run_bench(args: &BenchArgs) -> Result<()> {
         } else {
             args.per_edge_steps
         };
-        let (step_seconds, batches) =
+        let (step, batches) =
             manigraph_model::train::time_training_steps(&c, &data, speedup, steps)?;
-        let epoch_seconds = step_seconds * batches as f64;
+        let epoch_seconds = step.total * batches as f64;
         let net = &outcome.model.net;
         let one: Vec<_> = (0..data.test.len().min(64))
             .map(|i| (&data.test.graphs[i], None))
@@ -506,7 +506,14 @@ pub fn run_bench(args: &BenchArgs) -> Result<()> {
             "per_edge"
         };
         let entry = json!({
-            "train_step_ms_mean": step_seconds * 1e3,
+            "train_step_ms_mean": step.total * 1e3,
+            "train_step_phases_ms_mean": {
+                "batch": step.batch * 1e3,
+                "forward": step.forward * 1e3,
+                "loss": step.loss * 1e3,
+                "backward": step.backward * 1e3,
+                "optimizer": step.optimizer * 1e3,
+            },
             "train_batches_per_epoch": batches,
             "train_epoch_seconds": epoch_seconds,
             "batch1_ms_p50": percentile(&latencies, 0.5),
