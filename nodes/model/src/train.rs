@@ -632,11 +632,11 @@ mod tests {
         assert_eq!(average.decay_at(2), 0.25);
         assert_eq!(average.decay_at(100), 0.75);
         tch::no_grad(|| {
-            let _ = weight.copy_(&Tensor::from_slice(&[4.0f32, -8.0]));
+            weight.copy_(&Tensor::from_slice(&[4.0f32, -8.0]));
         });
         average.update();
         tch::no_grad(|| {
-            let _ = weight.copy_(&Tensor::from_slice(&[0.0f32, 2.0]));
+            weight.copy_(&Tensor::from_slice(&[0.0f32, 2.0]));
         });
         average.update();
         // 0 + 0.9 * (4 - 0) = 3.6, then 3.6 + (9/11) * (0 - 3.6) = 0.6545...;
