@@ -4,7 +4,7 @@ use tch::{Kind, Reduction, Tensor};
 
 use crate::batch::Batch;
 use crate::config::{Objective, TrainConfig};
-use crate::network::Forward;
+use crate::network::{EMPTY_PAIR_LOGIT, Forward, PackedPairs};
 
 /// The parts of one batch's loss (host values for logging).
 #[derive(Debug, Clone, Copy, Default)]
@@ -55,14 +55,25 @@ pub fn reconstruction_loss(
     batch: &Batch,
     balanced_relations: bool,
 ) -> Option<Tensor> {
-    let adjacency = out.adjacency_logits.as_ref()?;
     let adjacency_target = batch.adjacency_target();
-    let mut loss = adjacency.binary_cross_entropy_with_logits::<Tensor>(
-        &adjacency_target,
-        None,
-        None,
-        Reduction::Mean,
-    );
+    // With packed pairs, their edge targets (`[P]`) serve the relation term below.
+    let (mut loss, packed_edge_target) = match &out.packed_pairs {
+        Some(packed) => {
+            let (loss, edge_target) = packed_adjacency_loss(packed, &adjacency_target);
+            (loss, Some(edge_target))
+        }
+        None => (
+            out.adjacency_logits
+                .as_ref()?
+                .binary_cross_entropy_with_logits::<Tensor>(
+                    &adjacency_target,
+                    None,
+                    None,
+                    Reduction::Mean,
+                ),
+            None,
+        ),
+    };
     if let Some(classes) = &out.slot_class_logits {
         let c1 = classes.size()[2];
         let class_target = batch.slot_class_target();
@@ -89,7 +100,9 @@ pub fn reconstruction_loss(
             .sum_dim_intlist([1i64, 2].as_slice(), false, Kind::Float)
             .mean(Kind::Float);
     }
-    if let Some(relations) = &out.relation_logits {
+    if let (Some(packed), Some(edge_target)) = (&out.packed_pairs, &packed_edge_target) {
+        loss += packed_relation_loss(packed, edge_target, batch, balanced_relations);
+    } else if let Some(relations) = &out.relation_logits {
         // Relation types only matter where an edge exists.
         let relation_target = batch.relation_target();
         let mask = adjacency_target.unsqueeze(3).expand_as(&relation_target);
@@ -110,6 +123,65 @@ pub fn reconstruction_loss(
         loss += (per_entry * &mask).sum(Kind::Float) / denominator;
     }
     Some(loss)
+}
+
+/// The mean edge BCE over every cell of `[B, N, N]`, from the packed pairs' logits: every
+/// other cell holds the fixed empty-pair logit, so its term is a constant (counted by its
+/// target, in case one were set there). Also returns the packed pairs' edge targets.
+fn packed_adjacency_loss(packed: &PackedPairs, adjacency_target: &Tensor) -> (Tensor, Tensor) {
+    let edge_target = adjacency_target
+        .reshape([-1])
+        .index_select(0, &packed.cells);
+    let filled = packed
+        .logits
+        .select(1, packed.relations())
+        .binary_cross_entropy_with_logits::<Tensor>(&edge_target, None, None, Reduction::Sum);
+    let cells = adjacency_target.numel() as f64;
+    let other_cells = cells - packed.cells.size()[0] as f64;
+    let other_edges = adjacency_target.sum(Kind::Float) - edge_target.sum(Kind::Float);
+    let empty_term = |target: f32| {
+        Tensor::from(EMPTY_PAIR_LOGIT as f32).binary_cross_entropy_with_logits::<Tensor>(
+            &Tensor::from(target),
+            None,
+            None,
+            Reduction::Sum,
+        )
+    };
+    let others = (-&other_edges + other_cells) * empty_term(0.0) + other_edges * empty_term(1.0);
+    ((filled + others) / cells, edge_target)
+}
+
+/// The relation BCE where an edge exists, over the packed pairs (no other pair has an edge).
+fn packed_relation_loss(
+    packed: &PackedPairs,
+    edge_target: &Tensor,
+    batch: &Batch,
+    balanced_relations: bool,
+) -> Tensor {
+    let r = packed.relations();
+    let relation_target = batch
+        .relation_target()
+        .reshape([-1, r])
+        .index_select(0, &packed.cells);
+    let mask = edge_target.unsqueeze(1).expand_as(&relation_target);
+    let positive_weight = balanced_relations.then(|| {
+        let dims = [0i64];
+        let present =
+            (&relation_target * &mask).sum_dim_intlist(dims.as_slice(), false, Kind::Float);
+        let absent = mask.sum_dim_intlist(dims.as_slice(), false, Kind::Float) - &present;
+        (absent / present.clamp_min(1.0)).clamp(1.0, 20.0)
+    });
+    let per_entry = packed
+        .logits
+        .narrow(1, 0, r)
+        .binary_cross_entropy_with_logits::<Tensor>(
+            &relation_target,
+            None,
+            positive_weight,
+            Reduction::None,
+        );
+    let denominator = mask.sum(Kind::Float).clamp_min(1.0);
+    (per_entry * &mask).sum(Kind::Float) / denominator
 }
 
 /// Combines the terms for the run's objective.

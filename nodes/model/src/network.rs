@@ -96,13 +96,14 @@ enum Decoder {
 pub enum PairEvaluation {
     /// Every (i, j) pair of slots.
     Every,
-    /// Only pairs of two filled slots: the same edge logits everywhere and the same relation
-    /// logits on those pairs, which are all that the loss reads.
+    /// Only pairs of two filled slots, packed (`Forward::packed_pairs`): the same logits on
+    /// those pairs; every other pair has the fixed empty-pair edge logit, and no loss reads
+    /// its relation logits.
     FilledOnly,
 }
 
 /// Logit of a pair with an empty slot: it has no edge.
-const EMPTY_PAIR_LOGIT: f64 = -30.0;
+pub const EMPTY_PAIR_LOGIT: f64 = -30.0;
 
 /// The count decoder's pair head over slot vectors `[B, N, W]`: source and target
 /// projections added (and, with `product_pairs`, their product's projection), ReLU, then
@@ -154,11 +155,10 @@ impl PairHead<'_> {
         (logits.narrow(3, 0, relations), exists)
     }
 
-    /// The same edge logits, and the same relation logits wherever both slots are filled,
-    /// with the head run on those pairs only (training: a window fills about half its slots,
-    /// so a quarter of the pairs). Relation logits of the other pairs are 0: no loss reads
-    /// them (they have no edge), and so nothing of them reaches the gradient either way.
-    fn filled_pairs(&self, slots: &Tensor, filled: &[f32], relations: i64) -> (Tensor, Tensor) {
+    /// The head on the pairs of two filled slots only (training: a window fills about half
+    /// its slots, so a quarter of the pairs). Every other pair has the fixed edge logit, and
+    /// no loss reads its relation logits (it has no edge), so they are left out.
+    fn filled_pairs(&self, slots: &Tensor, filled: &[f32]) -> PackedPairs {
         let size = slots.size();
         let (b, n, width) = (size[0], size[1], size[2]);
         let (mut sources, mut targets, mut cells) = (Vec::new(), Vec::new(), Vec::new());
@@ -191,15 +191,45 @@ impl PairHead<'_> {
                     flat.index_select(0, &targets),
                 )
             },
-        ); // [P, R + 1]
-        let mut empty = vec![0f32; (relations + 1) as usize];
-        empty[relations as usize] = EMPTY_PAIR_LOGIT as f32;
+        );
+        PackedPairs {
+            logits,
+            cells: Tensor::from_slice(&cells),
+            shape: [b, n, n],
+        }
+    }
+}
+
+/// The count decoder's pair logits on the pairs of two filled slots only
+/// (`PairEvaluation::FilledOnly`); every other pair of `[B, N, N]` has no edge.
+#[derive(Debug)]
+pub struct PackedPairs {
+    /// `[P, R + 1]`: R relation logits, then the edge logit, per pair.
+    pub logits: Tensor,
+    /// `[P]`: each pair's cell in `[B, N, N]` flattened.
+    pub cells: Tensor,
+    /// `[B, N, N]`.
+    pub shape: [i64; 3],
+}
+
+impl PackedPairs {
+    pub fn relations(&self) -> i64 {
+        self.logits.size()[1] - 1
+    }
+
+    /// The dense `[B, N, N, R]` relation logits (0 off the filled pairs) and `[B, N, N]`
+    /// edge logits (the fixed empty-pair logit off them), as `PairEvaluation::Every` gives.
+    pub fn dense(&self) -> (Tensor, Tensor) {
+        let [b, n, _] = self.shape;
+        let r = self.relations();
+        let mut empty = vec![0f32; (r + 1) as usize];
+        empty[r as usize] = EMPTY_PAIR_LOGIT as f32;
         let every = Tensor::from_slice(&empty)
-            .view([1, relations + 1])
+            .view([1, r + 1])
             .repeat([b * n * n, 1])
-            .index_copy(0, &Tensor::from_slice(&cells), &logits)
-            .view([b, n, n, relations + 1]);
-        (every.narrow(3, 0, relations), every.select(3, relations))
+            .index_copy(0, &self.cells, &self.logits)
+            .view([b, n, n, r + 1]);
+        (every.narrow(3, 0, r), every.select(3, r))
     }
 }
 
@@ -263,6 +293,9 @@ pub struct Forward {
     pub slot_classes: Option<Tensor>,
     /// `[B, N]` the window step of each slot (count decoder; empty slots: 0).
     pub slot_steps: Option<Tensor>,
+    /// The count decoder's pair logits on filled pairs only, in place of
+    /// `adjacency_logits` and `relation_logits` (`PairEvaluation::FilledOnly`).
+    pub packed_pairs: Option<PackedPairs>,
 }
 
 /// Width of one pooled graph vector of the temporal head.
@@ -805,6 +838,7 @@ impl SceneGraphNet {
             count_estimates: None,
             slot_classes: None,
             slot_steps: None,
+            packed_pairs: None,
         };
         if let Some(vae) = &self.vae {
             let vae_input = if self.config.vae_skip {
@@ -977,14 +1011,18 @@ impl SceneGraphNet {
                     };
                     let slot_vectors = slot_vectors.relu();
                     let r = self.shape.num_relations;
-                    let (relation_logits, edge_logits) = match pairs {
+                    match pairs {
                         PairEvaluation::FilledOnly => {
-                            head.filled_pairs(&slot_vectors, &layout.filled, r)
+                            result.packed_pairs =
+                                Some(head.filled_pairs(&slot_vectors, &layout.filled));
                         }
-                        PairEvaluation::Every => head.every_pair(&slot_vectors, &layout.filled, r),
-                    };
-                    result.relation_logits = Some(relation_logits);
-                    result.adjacency_logits = Some(edge_logits);
+                        PairEvaluation::Every => {
+                            let (relation_logits, edge_logits) =
+                                head.every_pair(&slot_vectors, &layout.filled, r);
+                            result.relation_logits = Some(relation_logits);
+                            result.adjacency_logits = Some(edge_logits);
+                        }
+                    }
                     result.slot_classes = Some(ids(&layout.class));
                     result.slot_steps = Some(ids(&layout.step));
                     result.count_estimates = Some(count_estimates);

@@ -282,13 +282,16 @@ fn training_on_filled_pairs_equals_every_pair() {
                 "{what}: max difference {diff} at scale {scale}"
             );
         };
-        let edge = |out: &manigraph_model::network::Forward| {
-            out.adjacency_logits
-                .as_ref()
-                .expect("edges")
-                .shallow_clone()
-        };
-        close(&edge(&filled), &edge(&every), "edge logits");
+        // The packed pairs, laid out densely, against the head run on every pair.
+        let packed = filled
+            .packed_pairs
+            .as_ref()
+            .expect("packed pairs in training");
+        assert!(filled.adjacency_logits.is_none() && filled.relation_logits.is_none());
+        assert!(packed.cells.size()[0] < batch.adjacency_target().numel() as i64 / 2);
+        let (filled_relations, filled_edges) = packed.dense();
+        let every_edges = every.adjacency_logits.as_ref().expect("edges");
+        close(&filled_edges, every_edges, "edge logits");
         // Relation logits where both slots are filled (the only ones the loss reads).
         let both = batch.adjacency_target().ones_like()
             * batch
@@ -300,11 +303,13 @@ fn training_on_filled_pairs_equals_every_pair() {
                 .lt(schema.objects.len() as i64)
                 .unsqueeze(1);
         let mask = both.unsqueeze(3).to_kind(Kind::Float);
-        let relations = |out: &manigraph_model::network::Forward| {
-            out.relation_logits.as_ref().expect("relations") * &mask
-        };
         assert!(mask.sum(Kind::Float).double_value(&[]) > 100.0);
-        close(&relations(&filled), &relations(&every), "relation logits");
+        let every_relations = every.relation_logits.as_ref().expect("relations");
+        close(
+            &(filled_relations * &mask),
+            &(every_relations * &mask),
+            "relation logits",
+        );
         assert!(
             (filled_loss - every_loss).abs() <= 1e-5 * every_loss.abs().max(1.0),
             "reconstruction loss {filled_loss} vs {every_loss}"
@@ -1112,6 +1117,7 @@ fn decoding_the_true_slots_and_pairs_gives_back_the_input_windows() {
         count_estimates: None,
         slot_classes: Some(slots(&layout.class)),
         slot_steps: Some(slots(&layout.step)),
+        packed_pairs: None,
     };
     let inputs: Vec<_> = data.iter().map(|(g, _)| g).collect();
     let decoded =
