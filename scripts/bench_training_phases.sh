@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Where a training step's time goes: `manigraph bench` for the end-to-end model and the action
+# Where a training step's time goes: `manigraph bench` for the end-to-end model (batch 32 and 64) and the action
 # choice on one and two threads, ROUNDS (default 3) interleaved rounds so that a noisy host
 # hits every case alike; prints each phase's min-max over the rounds (ms per step).
 #   usage: scripts/bench_training_phases.sh [OUT_FILE (default runs/bench_phases/phases.jsonl)]
@@ -9,7 +9,7 @@ cd "$REPO_ROOT"
 out="${1:-runs/bench_phases/phases.jsonl}"
 M="${MANIGRAPH_BIN:-./target/release/manigraph}"
 [ -x "$M" ] || bash scripts/setup.sh
-configs="${CONFIGS:-configs/maniac_ours_e2e_node_codes.yaml configs/ablations/ours_action_steps_previous_relations.yaml}"
+configs="${CONFIGS:-configs/maniac_ours_e2e_node_codes.yaml configs/ablations/ours_e2e_node_codes_batch_64.yaml configs/ablations/ours_action_steps_previous_relations.yaml}"
 mkdir -p "$(dirname "$out")"
 : > "$out"
 for round in $(seq 1 "${ROUNDS:-3}"); do
