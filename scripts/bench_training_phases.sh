@@ -7,8 +7,7 @@ set -euo pipefail
 source "$(dirname "${BASH_SOURCE[0]}")/common.sh"
 cd "$REPO_ROOT"
 out="${1:-runs/bench_phases/phases.jsonl}"
-M="${MANIGRAPH_BIN:-./target/release/manigraph}"
-[ -x "$M" ] || bash scripts/setup.sh
+use_manigraph_binary
 configs="${CONFIGS:-configs/maniac_ours_e2e_node_codes.yaml configs/ablations/ours_e2e_node_codes_batch_64.yaml configs/ablations/ours_action_steps_previous_relations.yaml}"
 mkdir -p "$(dirname "$out")"
 : > "$out"

@@ -6,8 +6,7 @@ set -euo pipefail
 source "$(dirname "${BASH_SOURCE[0]}")/common.sh"
 cd "$REPO_ROOT"
 out="${1:-runs/bimacs}"
-M="${MANIGRAPH_BIN:-./target/release/manigraph}"
-[ -x "$M" ] || bash scripts/setup.sh
+use_manigraph_binary
 root="$MANIGRAPH_SHARED/datasets/bimacs_zed"
 for subject in 2 3; do
   dir="$out/ours_action/w4/test_subject$subject"

@@ -12,3 +12,9 @@ export MANIGRAPH_PYTHON="$MANIGRAPH_CACHE/venv/bin/python"
 # largest mmap threshold glibc takes.
 export GLIBC_TUNABLES="${GLIBC_TUNABLES:-glibc.malloc.mmap_threshold=33554432:glibc.malloc.trim_threshold=1073741824}"
 log() { printf '[manigraph] %s\n' "$*" >&2; }
+# Sets M to the manigraph binary (MANIGRAPH_BIN, or the release build), building the project
+# with setup.sh first when it is missing.
+use_manigraph_binary() {
+  M="${MANIGRAPH_BIN:-$REPO_ROOT/target/release/manigraph}"
+  [ -x "$M" ] || bash "$REPO_ROOT/scripts/setup.sh"
+}

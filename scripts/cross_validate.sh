@@ -10,8 +10,7 @@ set -euo pipefail
 source "$(dirname "${BASH_SOURCE[0]}")/common.sh"
 cd "$REPO_ROOT"
 candidates="$1"; out="$2"; jobs="${3:-2}"
-M="${MANIGRAPH_BIN:-./target/release/manigraph}"
-[ -x "$M" ] || bash scripts/setup.sh
+use_manigraph_binary
 folds="${FOLDS:-4}"
 window="${WINDOW:-4}"
 seeds="${SEEDS:-0}"

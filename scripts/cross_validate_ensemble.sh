@@ -10,8 +10,7 @@ source "$(dirname "${BASH_SOURCE[0]}")/common.sh"
 cd "$REPO_ROOT"
 out="$1"; name="$2"; shift 2
 [ "$#" -ge 1 ] || { log "usage: $0 OUT_DIR NAME CANDIDATE [CANDIDATE ...]"; exit 2; }
-M="${MANIGRAPH_BIN:-./target/release/manigraph}"
-[ -x "$M" ] || bash scripts/setup.sh
+use_manigraph_binary
 folds=$(ls -d "$out/$1"/seed0/fold*/ 2>/dev/null | wc -l)
 [ "$folds" -ge 2 ] || { log "$out/$1/seed0 holds no folds"; exit 2; }
 for fold in $(seq 0 $((folds - 1))); do

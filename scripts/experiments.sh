@@ -8,8 +8,7 @@ source "$(dirname "${BASH_SOURCE[0]}")/common.sh"
 cd "$REPO_ROOT"
 out="${1:-runs/maniac}"
 jobs="${2:-2}"
-M="${MANIGRAPH_BIN:-./target/release/manigraph}"
-[ -x "$M" ] || bash scripts/setup.sh
+use_manigraph_binary
 seeds="${SEEDS:-0 1 2}"
 windows="${WINDOWS:-1 2 4}"
 variants="${VARIANTS:-thesis_action thesis_e2e ours_action ours_action_steps ours_e2e ours_e2e_counts ours_e2e_histogram ours_e2e_node_codes ours_e2e_cross_validated}"

@@ -9,8 +9,7 @@ source "$(dirname "${BASH_SOURCE[0]}")/common.sh"
 cd "$REPO_ROOT"
 graphs="$1"; out="$2"; shift 2
 [ "$#" -gt 0 ] || { echo "usage: $0 GRAPHS_JSON OUT_DIR MODEL_DIR..." >&2; exit 2; }
-M="${MANIGRAPH_BIN:-./target/release/manigraph}"
-[ -x "$M" ] || bash scripts/setup.sh
+use_manigraph_binary
 mkdir -p "$out"
 for model in "$@"; do
   name="$(echo "$model" | sed 's#^\./##; s#/$##; s#/#_#g')"

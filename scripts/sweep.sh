@@ -8,8 +8,7 @@ set -euo pipefail
 source "$(dirname "${BASH_SOURCE[0]}")/common.sh"
 cd "$REPO_ROOT"
 base="$1"; candidates="$2"; out="$3"; jobs="${4:-2}"
-M="${MANIGRAPH_BIN:-./target/release/manigraph}"
-[ -x "$M" ] || bash scripts/setup.sh
+use_manigraph_binary
 window="${WINDOW:-4}"
 seeds="${SEEDS:-0 1 2}"
 tasks=()

@@ -14,8 +14,7 @@ cd "$REPO_ROOT"
 detections="$1"; model="$2"; out="$3"; shift 3
 [ "$#" -gt 0 ] || { echo "usage: $0 DETECTIONS_FILE MODEL_DIR OUT_DIR MISSED:CONSECUTIVE..." >&2; exit 2; }
 base="${BUILDER_CONFIG:-launch_scripts/config/builder_synthetic.yaml}"
-M="${MANIGRAPH_BIN:-./target/release/manigraph}"
-[ -x "$M" ] || bash scripts/setup.sh
+use_manigraph_binary
 mkdir -p "$out"
 for setting in "$@"; do
   IFS=: read -r missed consecutive still_missed still_detections <<< "$setting"
