@@ -103,24 +103,13 @@ pub fn reconstruction_loss(
     if let (Some(packed), Some(edge_target)) = (&out.packed_pairs, &packed_edge_target) {
         loss += packed_relation_loss(packed, edge_target, batch, balanced_relations);
     } else if let Some(relations) = &out.relation_logits {
-        // Relation types only matter where an edge exists.
-        let relation_target = batch.relation_target();
-        let mask = adjacency_target.unsqueeze(3).expand_as(&relation_target);
-        let positive_weight = balanced_relations.then(|| {
-            let dims = [0i64, 1, 2];
-            let present =
-                (&relation_target * &mask).sum_dim_intlist(dims.as_slice(), false, Kind::Float);
-            let absent = mask.sum_dim_intlist(dims.as_slice(), false, Kind::Float) - &present;
-            (absent / present.clamp_min(1.0)).clamp(1.0, 20.0)
-        });
-        let per_entry = relations.binary_cross_entropy_with_logits::<Tensor>(
-            &relation_target,
-            None,
-            positive_weight,
-            Reduction::None,
+        let r = relations.size()[3];
+        loss += relation_loss(
+            &relations.reshape([-1, r]),
+            &batch.relation_target().reshape([-1, r]),
+            &adjacency_target.reshape([-1]),
+            balanced_relations,
         );
-        let denominator = mask.sum(Kind::Float).clamp_min(1.0);
-        loss += (per_entry * &mask).sum(Kind::Float) / denominator;
     }
     Some(loss)
 }
@@ -151,7 +140,7 @@ fn packed_adjacency_loss(packed: &PackedPairs, adjacency_target: &Tensor) -> (Te
     ((filled + others) / cells, edge_target)
 }
 
-/// The relation BCE where an edge exists, over the packed pairs (no other pair has an edge).
+/// The relation BCE over the packed pairs (no other pair has an edge).
 fn packed_relation_loss(
     packed: &PackedPairs,
     edge_target: &Tensor,
@@ -163,23 +152,37 @@ fn packed_relation_loss(
         .relation_target()
         .reshape([-1, r])
         .index_select(0, &packed.cells);
-    let mask = edge_target.unsqueeze(1).expand_as(&relation_target);
+    relation_loss(
+        &packed.logits.narrow(1, 0, r),
+        &relation_target,
+        edge_target,
+        balanced_relations,
+    )
+}
+
+/// The relation BCE of `[M, R]` logits against `[M, R]` targets, averaged over the pairs
+/// where an edge exists (`edges`, `[M]`): relation types only matter there. With
+/// `balanced_relations`, each type's present pairs weigh as much rarer as they are than its
+/// absent ones (at most 20x), so rare contacts are not decoded away.
+fn relation_loss(
+    relations: &Tensor,
+    targets: &Tensor,
+    edges: &Tensor,
+    balanced_relations: bool,
+) -> Tensor {
+    let mask = edges.unsqueeze(1).expand_as(targets);
     let positive_weight = balanced_relations.then(|| {
         let dims = [0i64];
-        let present =
-            (&relation_target * &mask).sum_dim_intlist(dims.as_slice(), false, Kind::Float);
+        let present = (targets * &mask).sum_dim_intlist(dims.as_slice(), false, Kind::Float);
         let absent = mask.sum_dim_intlist(dims.as_slice(), false, Kind::Float) - &present;
         (absent / present.clamp_min(1.0)).clamp(1.0, 20.0)
     });
-    let per_entry = packed
-        .logits
-        .narrow(1, 0, r)
-        .binary_cross_entropy_with_logits::<Tensor>(
-            &relation_target,
-            None,
-            positive_weight,
-            Reduction::None,
-        );
+    let per_entry = relations.binary_cross_entropy_with_logits::<Tensor>(
+        targets,
+        None,
+        positive_weight,
+        Reduction::None,
+    );
     let denominator = mask.sum(Kind::Float).clamp_min(1.0);
     (per_entry * &mask).sum(Kind::Float) / denominator
 }

@@ -216,21 +216,6 @@ impl PackedPairs {
     pub fn relations(&self) -> i64 {
         self.logits.size()[1] - 1
     }
-
-    /// The dense `[B, N, N, R]` relation logits (0 off the filled pairs) and `[B, N, N]`
-    /// edge logits (the fixed empty-pair logit off them), as `PairEvaluation::Every` gives.
-    pub fn dense(&self) -> (Tensor, Tensor) {
-        let [b, n, _] = self.shape;
-        let r = self.relations();
-        let mut empty = vec![0f32; (r + 1) as usize];
-        empty[r as usize] = EMPTY_PAIR_LOGIT as f32;
-        let every = Tensor::from_slice(&empty)
-            .view([1, r + 1])
-            .repeat([b * n * n, 1])
-            .index_copy(0, &self.cells, &self.logits)
-            .view([b, n, n, r + 1]);
-        (every.narrow(3, 0, r), every.select(3, r))
-    }
 }
 
 /// A per-node variational code (`node_codes`): mean and log-variance from the VAE's node

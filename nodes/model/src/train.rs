@@ -117,26 +117,21 @@ struct WeightAverage {
     /// Updates so far: the first ones use a lower decay, so the random initial weights do
     /// not linger in the average (the warm-up of TensorFlow's and timm's averages).
     updates: u64,
-    /// (average, live variable) pairs; the live tensors share storage with the var store.
-    pairs: Vec<(Tensor, Tensor)>,
-    /// The averages by name, for `restore`.
-    names: Vec<String>,
+    /// (name, average, live variable); the live tensors share storage with the var store.
+    variables: Vec<(String, Tensor, Tensor)>,
 }
 
 impl WeightAverage {
     fn new(vs: &VarStore, decay: f64) -> Self {
-        let mut live: Vec<(String, Tensor)> = vs.variables().into_iter().collect();
-        live.sort_by(|a, b| a.0.cmp(&b.0));
-        let names = live.iter().map(|(name, _)| name.clone()).collect();
-        let pairs = live
+        let variables = vs
+            .variables()
             .into_iter()
-            .map(|(_, var)| (var.detach().copy(), var))
+            .map(|(name, var)| (name, var.detach().copy(), var))
             .collect();
         Self {
             decay,
             updates: 0,
-            pairs,
-            names,
+            variables,
         }
     }
 
@@ -150,7 +145,7 @@ impl WeightAverage {
         let step = 1.0 - self.decay_at(self.updates);
         self.updates += 1;
         tch::no_grad(|| {
-            for (average, live) in &mut self.pairs {
+            for (_, average, live) in &mut self.variables {
                 if average.is_floating_point() {
                     let _ = average.lerp_(live, step);
                 } else {
@@ -161,14 +156,9 @@ impl WeightAverage {
     }
 
     fn snapshot(&self) -> Snapshot {
-        self.names
+        self.variables
             .iter()
-            .cloned()
-            .zip(
-                self.pairs
-                    .iter()
-                    .map(|(average, _)| average.shallow_clone()),
-            )
+            .map(|(name, average, _)| (name.clone(), average.shallow_clone()))
             .collect()
     }
 }

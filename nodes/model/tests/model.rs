@@ -289,7 +289,7 @@ fn training_on_filled_pairs_equals_every_pair() {
             .expect("packed pairs in training");
         assert!(filled.adjacency_logits.is_none() && filled.relation_logits.is_none());
         assert!(packed.cells.size()[0] < batch.adjacency_target().numel() as i64 / 2);
-        let (filled_relations, filled_edges) = packed.dense();
+        let (filled_relations, filled_edges) = dense(packed);
         let every_edges = every.adjacency_logits.as_ref().expect("edges");
         close(&filled_edges, every_edges, "edge logits");
         // Relation logits where both slots are filled (the only ones the loss reads).
@@ -319,6 +319,21 @@ fn training_on_filled_pairs_equals_every_pair() {
             close(a, b, "gradient");
         }
     }
+}
+
+/// Packed pairs laid out as `PairEvaluation::Every` gives them: `[B, N, N, R]` relation
+/// logits (0 off the filled pairs) and `[B, N, N]` edge logits (the empty-pair logit off them).
+fn dense(packed: &manigraph_model::network::PackedPairs) -> (Tensor, Tensor) {
+    let [b, n, _] = packed.shape;
+    let r = packed.relations();
+    let mut empty = vec![0f32; (r + 1) as usize];
+    empty[r as usize] = manigraph_model::network::EMPTY_PAIR_LOGIT as f32;
+    let every = Tensor::from_slice(&empty)
+        .view([1, r + 1])
+        .repeat([b * n * n, 1])
+        .index_copy(0, &packed.cells, &packed.logits)
+        .view([b, n, n, r + 1]);
+    (every.narrow(3, 0, r), every.select(3, r))
 }
 
 /// The eval outputs before saving and after loading, and the directory (kept alive by the
