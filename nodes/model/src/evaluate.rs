@@ -292,6 +292,18 @@ fn relation_f1_scores(names: &[String], counts: &[[usize; 3]]) -> Option<Vec<(St
     (!scores.is_empty()).then_some(scores)
 }
 
+/// Test-time class masks: the class probabilities are the mean of `passes` eval-mode passes,
+/// each with every node's class hidden (as an unknown class) with probability `rate`, as
+/// class dropout hides them in training. A network trained with class dropout never saw a
+/// window with every class shown; this scores it on the windows it was trained on.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ClassMasks {
+    pub passes: usize,
+    pub rate: f64,
+    /// Seeds the masks, so a score can be rerun exactly.
+    pub seed: i64,
+}
+
 /// Runs the network over a window set in eval mode and scores it.
 pub fn evaluate(
     net: &SceneGraphNet,
@@ -299,8 +311,41 @@ pub fn evaluate(
     schema: &Schema,
     batch_size: usize,
 ) -> Evaluation {
+    evaluate_with_class_masks(net, set, schema, batch_size, None)
+}
+
+/// The mean over `masks.passes` masked passes of the class probabilities.
+fn masked_probabilities(net: &SceneGraphNet, batch: &Batch, masks: &ClassMasks) -> Option<Tensor> {
+    let mut sum: Option<Tensor> = None;
+    for _ in 0..masks.passes {
+        let keep = Tensor::ones([batch.num_nodes, 1], (Kind::Float, tch::Device::Cpu))
+            .bernoulli_float_(1.0 - masks.rate);
+        let probs = net
+            .forward_with_class_keep(batch, &keep)
+            .action_logits?
+            .softmax(-1, Kind::Float);
+        sum = Some(match sum {
+            Some(s) => s + probs,
+            None => probs,
+        });
+    }
+    sum.map(|s| s / masks.passes.max(1) as f64)
+}
+
+/// As [`evaluate`]; with `masks`, the class probabilities are those of [`ClassMasks`] (the
+/// reconstruction still comes from the unmasked pass).
+pub fn evaluate_with_class_masks(
+    net: &SceneGraphNet,
+    set: &WindowSet,
+    schema: &Schema,
+    batch_size: usize,
+    masks: Option<ClassMasks>,
+) -> Evaluation {
     let mut predictions = Vec::with_capacity(set.len());
     let mut reconstruction = ReconstructionAccumulator::default();
+    if let Some(m) = &masks {
+        tch::manual_seed(m.seed);
+    }
     tch::no_grad(|| {
         for start in (0..set.len()).step_by(batch_size.max(1)) {
             let end = (start + batch_size.max(1)).min(set.len());
@@ -309,8 +354,14 @@ pub fn evaluate(
                 .collect();
             let batch = net.batch(&refs, schema);
             let out = net.forward_t(&batch, false);
-            if let Some(logits) = &out.action_logits {
-                let probs = logits.softmax(-1, Kind::Float);
+            let probs = match &masks {
+                Some(m) if m.passes > 0 => masked_probabilities(net, &batch, m),
+                _ => out
+                    .action_logits
+                    .as_ref()
+                    .map(|l| l.softmax(-1, Kind::Float)),
+            };
+            if let Some(probs) = probs {
                 let a = probs.size()[1] as usize;
                 let flat = host_vec(&probs);
                 for (k, i) in (start..end).enumerate() {

@@ -672,6 +672,31 @@ impl SceneGraphNet {
         distinct_edge_types: bool,
         pairs: PairEvaluation,
     ) -> Forward {
+        self.forward_masked(batch, train, distinct_edge_types, pairs, None)
+    }
+
+    /// An eval-mode pass with the node classes that `class_keep` (`[num_nodes, 1]`, 1 =
+    /// shown, 0 = hidden as an unknown class) leaves: the masks class dropout draws in
+    /// training, drawn by the caller (see `evaluate::ClassMasks`).
+    pub fn forward_with_class_keep(&self, batch: &Batch, class_keep: &Tensor) -> Forward {
+        let speedup = self.config.edge_type_speedup;
+        self.forward_masked(
+            batch,
+            false,
+            speedup,
+            PairEvaluation::Every,
+            Some(class_keep),
+        )
+    }
+
+    fn forward_masked(
+        &self,
+        batch: &Batch,
+        train: bool,
+        distinct_edge_types: bool,
+        pairs: PairEvaluation,
+        class_keep: Option<&Tensor>,
+    ) -> Forward {
         let mut classes = batch.x.shallow_clone();
         // Categories come from the class before masking: what dropout and the unknown-class
         // rule hide is which object it is, not what kind.
@@ -682,7 +707,9 @@ impl SceneGraphNet {
         if let Some(known) = &self.known_classes {
             classes = &classes * known;
         }
-        if train && self.config.class_dropout > 0.0 {
+        if let Some(keep) = class_keep {
+            classes = &classes * keep;
+        } else if train && self.config.class_dropout > 0.0 {
             let keep = if self.config.class_dropout_per_object {
                 Tensor::ones([batch.num_objects, 1], (Kind::Float, tch::Device::Cpu))
                     .bernoulli_float_(1.0 - self.config.class_dropout)

@@ -8,7 +8,7 @@ use clap::Args;
 
 use manigraph_model::config::{DatasetName, TrainConfig};
 use manigraph_model::data::{WindowSet, prepare};
-use manigraph_model::evaluate::{Evaluation, evaluate};
+use manigraph_model::evaluate::{ClassMasks, Evaluation, evaluate_with_class_masks};
 use manigraph_model::train::{train, validation_report, write_history};
 use serde_json::json;
 
@@ -88,6 +88,17 @@ pub struct EvaluateArgs {
     /// Also write every window's prediction into the JSON.
     #[arg(long)]
     pub with_predictions: bool,
+    /// Test-time class masks: score the mean class probabilities of this many passes, each
+    /// hiding every node's class with the model's training class-dropout rate (0: one
+    /// unmasked pass).
+    #[arg(long, default_value_t = 0)]
+    pub class_masks: usize,
+    /// The masks' hiding rate instead of the model's training class dropout.
+    #[arg(long)]
+    pub class_mask_rate: Option<f64>,
+    /// Seed of the masks.
+    #[arg(long, default_value_t = 0)]
+    pub class_mask_seed: i64,
 }
 
 #[derive(Debug, Args)]
@@ -323,6 +334,30 @@ fn refuse_overwriting_a_model_record(json: &Path, models: &[PathBuf]) -> Result<
     Ok(())
 }
 
+/// The test-time class masks `args` ask for on model `m` (none for `--class-masks 0`).
+fn class_masks(
+    args: &EvaluateArgs,
+    m: &manigraph_model::manifest::TrainedModel,
+) -> Result<Option<ClassMasks>> {
+    if args.class_masks == 0 {
+        return Ok(None);
+    }
+    let rate = args.class_mask_rate.unwrap_or(m.net.config.class_dropout);
+    if !(rate > 0.0 && rate < 1.0) {
+        bail!(
+            "--class-masks {}: the hiding rate must be in (0, 1), got {rate} for {} \
+             (it was trained without class dropout: give --class-mask-rate)",
+            args.class_masks,
+            m.manifest.model_id
+        );
+    }
+    Ok(Some(ClassMasks {
+        passes: args.class_masks,
+        rate,
+        seed: args.class_mask_seed,
+    }))
+}
+
 pub fn run_evaluate(args: &EvaluateArgs) -> Result<()> {
     refuse_overwriting_a_model_record(&args.json, &args.model)?;
     // An ensemble folder (ensemble.json) stands for its members.
@@ -363,12 +398,23 @@ pub fn run_evaluate(args: &EvaluateArgs) -> Result<()> {
         }
     }
     let (schema, set, data_description) = model_windows(model, &args.data, args.window_mode)?;
-    let evaluations = models
-        .iter()
-        .map(|m| evaluate(&m.net, &set, &schema, 256))
-        .collect();
+    let mut evaluations = Vec::with_capacity(models.len());
+    for m in &models {
+        let masks = class_masks(args, m)?;
+        evaluations.push(evaluate_with_class_masks(&m.net, &set, &schema, 256, masks));
+    }
     let evaluation = manigraph_model::evaluate::ensemble(evaluations, &schema)
         .context("the models scored different windows")?;
+    // The masks change the score, so the report says which were used.
+    let data_description = match args.class_masks {
+        0 => data_description,
+        n => format!(
+            "{data_description}, mean of {n} class-masked passes (rate {}, seed {})",
+            args.class_mask_rate
+                .map_or("of training".to_string(), |r| r.to_string()),
+            args.class_mask_seed
+        ),
+    };
     let description = if models.len() > 1 {
         format!(
             "{data_description}, split {:?}, ensemble of {} models",
