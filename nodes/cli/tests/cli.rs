@@ -1055,3 +1055,40 @@ fn reconstruct_draws_windows_beside_their_decoded_graphs() {
     let err = failure_stderr(&run(&repo_file("models/maniac-ours-action-w4"), "1"));
     assert!(err.contains("count-slots"), "{err}");
 }
+
+#[test]
+fn class_masks_on_a_model_trained_without_class_dropout_need_a_rate() {
+    let tmp = tempfile::tempdir().expect("tempdir");
+    let model = repo_file("models/maniac-ours-action-steps-w4");
+    let json = tmp.path().join("masked.json");
+    let root = maniac_dir();
+    let mut args = vec!["evaluate", "--model", &model, "--dataset", "maniac"];
+    args.extend([
+        "--root",
+        path(&root),
+        "--split",
+        "test",
+        "--json",
+        path(&json),
+    ]);
+    args.extend(["--class-masks", "2"]);
+    let out = manigraph(&args);
+    assert!(!out.status.success());
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        stderr.contains("--class-mask-rate") && stderr.contains("ours_action_steps"),
+        "{stderr}"
+    );
+    // With a rate it scores, and the report says the masks were used.
+    args.extend(["--class-mask-rate", "0.2"]);
+    let out = manigraph(&args);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let report: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&json).expect("json")).expect("parse");
+    let data = report["data"].as_str().expect("data");
+    assert!(data.contains("2 class-masked passes (rate 0.2"), "{data}");
+}

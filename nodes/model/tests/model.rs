@@ -1178,3 +1178,55 @@ fn decoding_the_true_slots_and_pairs_gives_back_the_input_windows() {
         .to_string();
     assert!(err.contains("count-slots"), "{err}");
 }
+
+#[test]
+fn class_masks_are_seeded_and_hide_classes_as_training_does() {
+    use manigraph_model::evaluate::{ClassMasks, evaluate_with_class_masks};
+    // The masks draw from torch's global generator: hold it as the seeded tests do.
+    let _torch = seeded_torch(0);
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../../models/maniac-ours-refit-w4/seed0");
+    let model = TrainedModel::load(&dir).expect("committed model");
+    assert!(
+        model.net.config.class_dropout > 0.0,
+        "trained with class dropout"
+    );
+    let (_, set) = maniac_test_windows(4);
+    let schema = &model.manifest.schema;
+    let probabilities = |masks: Option<ClassMasks>| -> Vec<Vec<f32>> {
+        evaluate_with_class_masks(&model.net, &set, schema, 64, masks)
+            .predictions
+            .into_iter()
+            .map(|p| p.probabilities)
+            .collect()
+    };
+    let masks = |rate: f64, seed: i64| {
+        Some(ClassMasks {
+            passes: 3,
+            rate,
+            seed,
+        })
+    };
+    let largest_gap = |a: &[Vec<f32>], b: &[Vec<f32>]| {
+        a.iter()
+            .flatten()
+            .zip(b.iter().flatten())
+            .map(|(x, y)| (x - y).abs())
+            .fold(0.0f32, f32::max)
+    };
+    let unmasked = probabilities(None);
+    assert_eq!(unmasked.len(), set.len());
+    // A rate that hides nothing is the unmasked pass; one that hides is not.
+    assert!(largest_gap(&probabilities(masks(1e-12, 0)), &unmasked) < 1e-5);
+    let hidden = probabilities(masks(0.6, 7));
+    assert!(largest_gap(&hidden, &unmasked) > 1e-2);
+    // The same seed draws the same masks; another seed draws others.
+    assert_eq!(probabilities(masks(0.6, 7)), hidden);
+    assert!(largest_gap(&probabilities(masks(0.6, 8)), &hidden) > 1e-4);
+    for p in &hidden {
+        assert!(
+            (p.iter().sum::<f32>() - 1.0).abs() < 1e-4,
+            "a mean of distributions"
+        );
+    }
+}

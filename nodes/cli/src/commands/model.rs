@@ -344,9 +344,12 @@ fn class_masks(
     }
     let rate = args.class_mask_rate.unwrap_or(m.net.config.class_dropout);
     if !(rate > 0.0 && rate < 1.0) {
+        let hint = match args.class_mask_rate {
+            Some(_) => "",
+            None => " (it was trained without class dropout: give --class-mask-rate)",
+        };
         bail!(
-            "--class-masks {}: the hiding rate must be in (0, 1), got {rate} for {} \
-             (it was trained without class dropout: give --class-mask-rate)",
+            "--class-masks {}: the hiding rate must be in (0, 1), got {rate} for {}{hint}",
             args.class_masks,
             m.manifest.model_id
         );
