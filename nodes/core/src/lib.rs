@@ -9,6 +9,7 @@
 //! - [`augment`]: detection noise for training windows.
 
 pub mod augment;
+pub mod class_swap;
 pub mod features;
 pub mod graph;
 pub mod nodelink;

@@ -360,6 +360,11 @@ pub struct TrainConfig {
     /// epoch (objects missed in a step, contacts flipped), so the model learns on graphs
     /// as imperfect as the ones our perception networks build (ours; default off).
     pub detection_noise: manigraph_core::augment::DetectionNoise,
+    /// Training only: each object of a training window (never a hand) takes another class
+    /// of its group with probability `rate`, in every step alike, drawn afresh every epoch
+    /// (before any detection noise), so actions meet objects their demonstrations never had
+    /// (ours; default off). Only classes of the training windows are taken.
+    pub class_substitution: manigraph_core::class_swap::ClassSubstitution,
     pub model: ModelConfig,
 }
 
@@ -414,6 +419,7 @@ impl Default for TrainConfig {
             cross_validation_fold: 0,
             cross_validation_grouping: FoldGrouping::Demonstration,
             detection_noise: manigraph_core::augment::DetectionNoise::default(),
+            class_substitution: Default::default(),
             model: ModelConfig::default(),
         }
     }
@@ -618,6 +624,20 @@ mod tests {
         assert!(e.to_string().contains("key.path=value"), "{e}");
         let e = set(&["window.size=3"]).expect_err("not a mapping");
         assert!(e.to_string().contains("`window` is not a mapping"), "{e}");
+    }
+
+    #[test]
+    fn class_substitution_is_read_and_refuses_unknown_keys() {
+        let c = TrainConfig::from_yaml_str(
+            "class_substitution:\n  rate: 0.5\n  groups:\n    - [Cup, Bowl]\n",
+        )
+        .expect("yaml");
+        assert_eq!(c.class_substitution.rate, 0.5);
+        assert_eq!(c.class_substitution.groups, [["Cup", "Bowl"]]);
+        assert!(TrainConfig::default().class_substitution.is_off());
+        let e = TrainConfig::from_yaml_str("class_substitution:\n  rat: 0.5\n")
+            .expect_err("misspelt key");
+        assert!(e.to_string().contains("rat"), "{e}");
     }
 
     #[test]

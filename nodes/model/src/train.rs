@@ -277,9 +277,26 @@ pub fn train(
     let mut average = (config.weight_average_decay > 0.0)
         .then(|| WeightAverage::new(&vs, config.weight_average_decay));
 
+    let class_swaps = (!config.class_substitution.is_off())
+        .then(|| {
+            let mut in_training = vec![false; schema.objects.len()];
+            for o in data.train.graphs.iter().flat_map(|g| &g.objects) {
+                if let Some(k) = in_training.get_mut(usize::from(o.class)) {
+                    *k = true;
+                }
+            }
+            config
+                .class_substitution
+                .resolve(schema, &in_training)
+                .map_err(|m| ModelError::Invalid(format!("class_substitution: {m}")))
+        })
+        .transpose()?;
+
     let mut rng = SplitMix64::new(config.seed);
     // Its own stream: the shuffles stay those of a run without noise.
     let mut noise_rng = SplitMix64::new(config.seed ^ 0xD1B5_4A32_D192_ED03);
+    // And the swaps theirs: the noise stays that of a run without swaps.
+    let mut swap_rng = SplitMix64::new(config.seed ^ 0x8CB9_2BA7_2F3D_8DD7);
     let mut order: Vec<usize> = (0..data.train.len()).collect();
     let mut history = Vec::new();
     let mut best: Option<Best> = None;
@@ -313,16 +330,28 @@ pub fn train(
             if chunk.len() < 2 {
                 continue;
             }
+            let swapped: Vec<SceneGraph> = match &class_swaps {
+                None => Vec::new(),
+                Some(swaps) => {
+                    let mut uniform = || swap_rng.next_f64();
+                    chunk
+                        .iter()
+                        .map(|&i| swaps.apply(&data.train.graphs[i], &mut uniform))
+                        .collect()
+                }
+            };
+            let clean = |k: usize, i: usize| swapped.get(k).unwrap_or(&data.train.graphs[i]);
             let noisy: Vec<SceneGraph> = if config.detection_noise.is_off() {
                 Vec::new()
             } else {
                 let mut uniform = || noise_rng.next_f64();
                 chunk
                     .iter()
-                    .map(|&i| {
+                    .enumerate()
+                    .map(|(k, &i)| {
                         config
                             .detection_noise
-                            .apply(&data.train.graphs[i], schema, &mut uniform)
+                            .apply(clean(k, i), schema, &mut uniform)
                     })
                     .collect()
             };
@@ -330,7 +359,7 @@ pub fn train(
                 .iter()
                 .enumerate()
                 .map(|(k, &i)| {
-                    let graph = noisy.get(k).unwrap_or(&data.train.graphs[i]);
+                    let graph = noisy.get(k).unwrap_or_else(|| clean(k, i));
                     (graph, Some(data.train.labels[i]))
                 })
                 .collect();
