@@ -198,23 +198,7 @@ impl DetectionNoise {
 mod tests {
     use super::*;
     use crate::graph::SceneObject;
-    use crate::test_support::maniac_scene;
-    use crate::window::concat_window;
-
-    /// The same scene in two steps (frames 1 and 2), joined into one window.
-    fn two_step_window(
-        schema: &Schema,
-        objects: &[(&str, &str)],
-        relations: &[(usize, usize, &str)],
-    ) -> SceneGraph {
-        let step = |frame| {
-            let mut g = maniac_scene(schema, objects, relations);
-            g.frames = vec![frame];
-            g
-        };
-        let (a, b) = (step(1), step(2));
-        concat_window(&[&a, &b], schema.temporal_relation)
-    }
+    use crate::test_support::two_step_window;
 
     /// Hand, cup and box in two steps: the hand holds the cup, the cup stands on the box.
     fn window(schema: &Schema) -> SceneGraph {

@@ -50,7 +50,9 @@ impl ClassSubstitution {
         for group in &self.groups {
             let mut ids = Vec::with_capacity(group.len());
             for name in group {
-                let id = schema.class_id(name).map_err(|e| format!("groups: {name}: {e}"))?;
+                let id = schema
+                    .class_id(name)
+                    .map_err(|e| format!("groups: {name}: {e}"))?;
                 if hands.contains(&id) {
                     return Err(format!("groups: {name} is a hand; hands keep their class"));
                 }
@@ -65,8 +67,11 @@ impl ClassSubstitution {
                 .filter(|&id| allowed.get(usize::from(id)).copied().unwrap_or(false))
                 .collect();
             for &id in &ids {
-                alternatives[usize::from(id)] =
-                    usable.iter().copied().filter(|&other| other != id).collect();
+                alternatives[usize::from(id)] = usable
+                    .iter()
+                    .copied()
+                    .filter(|&other| other != id)
+                    .collect();
             }
         }
         Ok(ClassSwaps {
@@ -119,8 +124,7 @@ impl ClassSwaps {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::test_support::maniac_scene;
-    use crate::window::concat_window;
+    use crate::test_support::two_step_window;
 
     /// A hand cutting a cucumber with a knife on a plate, in two steps.
     fn cutting(schema: &Schema) -> SceneGraph {
@@ -131,13 +135,7 @@ mod tests {
             ("plate", "Plate"),
         ];
         let relations = [(0, 1, "touching"), (1, 2, "touching"), (2, 3, "touching")];
-        let step = |frame| {
-            let mut g = maniac_scene(schema, &objects, &relations);
-            g.frames = vec![frame];
-            g
-        };
-        let (a, b) = (step(1), step(2));
-        concat_window(&[&a, &b], schema.temporal_relation)
+        two_step_window(schema, &objects, &relations)
     }
 
     fn groups(names: &[&[&str]]) -> Vec<Vec<String>> {
@@ -168,7 +166,9 @@ mod tests {
         // Draws per object in order: knife (swap, pick), cucumber (swap, pick); the hand and
         // the plate (in no group) draw nothing.
         let mut draws = vec![0.0, 0.9, 0.0, 0.6].into_iter();
-        let out = swaps.apply(&w, &mut || draws.next().expect("no more draws than objects"));
+        let out = swaps.apply(&w, &mut || {
+            draws.next().expect("no more draws than objects")
+        });
         assert_eq!(draws.next(), None);
         assert_eq!(class_of(&schema, &out, "knife"), ["Chopper", "Chopper"]);
         // Cucumber's alternatives are Banana and Carrot, in group order: 0.6 picks Carrot.
@@ -212,6 +212,12 @@ mod tests {
             groups: groups(&[&["Cup", "Bowl"], &["Bowl", "Box"]]),
         };
         assert!(error(twice).contains("Bowl is in more than one group"));
-        assert!(error(ClassSubstitution { rate: 1.5, ..fruit(&["Cup"]) }).contains("1.5"));
+        assert!(
+            error(ClassSubstitution {
+                rate: 1.5,
+                ..fruit(&["Cup"])
+            })
+            .contains("1.5")
+        );
     }
 }

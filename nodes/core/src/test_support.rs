@@ -21,3 +21,18 @@ pub(crate) fn maniac_scene(
     }
     g
 }
+
+/// The same scene in two steps (frames 1 and 2), joined into one window.
+pub(crate) fn two_step_window(
+    schema: &Schema,
+    objects: &[(&str, &str)],
+    relations: &[(usize, usize, &str)],
+) -> SceneGraph {
+    let step = |frame| {
+        let mut g = maniac_scene(schema, objects, relations);
+        g.frames = vec![frame];
+        g
+    };
+    let (a, b) = (step(1), step(2));
+    crate::window::concat_window(&[&a, &b], schema.temporal_relation)
+}

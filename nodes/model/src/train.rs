@@ -19,6 +19,17 @@ use crate::loss::{class_weights, total_loss};
 use crate::manifest::{MANIFEST_FORMAT, Manifest, TrainedModel, parameter_count};
 use crate::network::{NetworkShape, SceneGraphNet};
 
+/// Which of `num_classes` object classes occur in `graphs` (indexed by class id).
+fn classes_in(graphs: &[SceneGraph], num_classes: usize) -> Vec<bool> {
+    let mut present = vec![false; num_classes];
+    for o in graphs.iter().flat_map(|g| &g.objects) {
+        if let Some(p) = present.get_mut(usize::from(o.class)) {
+            *p = true;
+        }
+    }
+    present
+}
+
 /// Deterministic shuffling (SplitMix64), independent of torch's generator.
 #[derive(Debug, Clone)]
 pub struct SplitMix64(u64);
@@ -257,14 +268,9 @@ pub fn train(
     let with_head = config.objective != Objective::Reconstruction;
     let mut net = SceneGraphNet::new(&vs.root(), &config.model, shape, with_head)?;
     net.set_class_categories(schema)?;
+    let in_training = classes_in(&data.train.graphs, schema.objects.len());
     if config.model.unknown_unseen_classes {
-        let mut known = vec![false; schema.objects.len()];
-        for o in data.train.graphs.iter().flat_map(|g| &g.objects) {
-            if let Some(k) = known.get_mut(usize::from(o.class)) {
-                *k = true;
-            }
-        }
-        net.set_known_classes(&known);
+        net.set_known_classes(&in_training);
     }
     let mut optimizer = nn::AdamW {
         wd: config.weight_decay,
@@ -279,12 +285,6 @@ pub fn train(
 
     let class_swaps = (!config.class_substitution.is_off())
         .then(|| {
-            let mut in_training = vec![false; schema.objects.len()];
-            for o in data.train.graphs.iter().flat_map(|g| &g.objects) {
-                if let Some(k) = in_training.get_mut(usize::from(o.class)) {
-                    *k = true;
-                }
-            }
             config
                 .class_substitution
                 .resolve(schema, &in_training)
