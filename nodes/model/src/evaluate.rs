@@ -8,6 +8,7 @@ use crate::batch::Batch;
 use crate::data::WindowSet;
 use crate::metrics::{ClassificationReport, average_precision, roc_auc, within_tolerances};
 use crate::network::SceneGraphNet;
+use crate::train::SplitMix64;
 
 /// Tolerances of the node / edge count reports.
 pub const COUNT_TOLERANCES: [i64; 4] = [0, 1, 2, 4];
@@ -300,8 +301,8 @@ fn relation_f1_scores(names: &[String], counts: &[[usize; 3]]) -> Option<Vec<(St
 pub struct ClassMasks {
     pub passes: usize,
     pub rate: f64,
-    /// Seeds the masks, so a score can be rerun exactly.
-    pub seed: i64,
+    /// Seeds the masks' own generator (not torch's), so a score can be rerun exactly.
+    pub seed: u64,
 }
 
 /// Runs the network over a window set in eval mode and scores it.
@@ -315,11 +316,24 @@ pub fn evaluate(
 }
 
 /// The mean over `masks.passes` masked passes of the class probabilities.
-fn masked_probabilities(net: &SceneGraphNet, batch: &Batch, masks: &ClassMasks) -> Option<Tensor> {
+fn masked_probabilities(
+    net: &SceneGraphNet,
+    batch: &Batch,
+    masks: &ClassMasks,
+    rng: &mut SplitMix64,
+) -> Option<Tensor> {
     let mut sum: Option<Tensor> = None;
     for _ in 0..masks.passes {
-        let keep = Tensor::ones([batch.num_nodes, 1], (Kind::Float, tch::Device::Cpu))
-            .bernoulli_float_(1.0 - masks.rate);
+        let keep: Vec<f32> = (0..batch.num_nodes)
+            .map(|_| {
+                if rng.next_f64() < masks.rate {
+                    0.0
+                } else {
+                    1.0
+                }
+            })
+            .collect();
+        let keep = Tensor::from_slice(&keep).view([batch.num_nodes, 1]);
         let probs = net
             .forward_with_class_keep(batch, &keep)
             .action_logits?
@@ -343,9 +357,8 @@ pub fn evaluate_with_class_masks(
 ) -> Evaluation {
     let mut predictions = Vec::with_capacity(set.len());
     let mut reconstruction = ReconstructionAccumulator::default();
-    if let Some(m) = &masks {
-        tch::manual_seed(m.seed);
-    }
+    // Their own stream: torch's global generator is shared with whatever else runs.
+    let mut rng = SplitMix64::new(masks.map_or(0, |m| m.seed));
     tch::no_grad(|| {
         for start in (0..set.len()).step_by(batch_size.max(1)) {
             let end = (start + batch_size.max(1)).min(set.len());
@@ -355,7 +368,7 @@ pub fn evaluate_with_class_masks(
             let batch = net.batch(&refs, schema);
             let out = net.forward_t(&batch, false);
             let probs = match &masks {
-                Some(m) if m.passes > 0 => masked_probabilities(net, &batch, m),
+                Some(m) if m.passes > 0 => masked_probabilities(net, &batch, m, &mut rng),
                 _ => out
                     .action_logits
                     .as_ref()

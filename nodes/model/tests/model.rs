@@ -750,15 +750,19 @@ fn a_batch_numbers_each_object_once_per_window_and_marks_the_hands() {
 
 #[test]
 fn every_sweep_candidate_applies_to_its_base_config() {
-    // configs/sweeps/<name>[.<purpose>].txt holds candidates for configs/maniac_<name>.yaml.
+    // configs/sweeps/<name>[.<purpose>].txt holds candidates for configs/maniac_<name>.yaml,
+    // unless a `# base config: PATH` line (relative to the repository) names another.
     let configs = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../configs");
     let mut checked = 0;
     for entry in std::fs::read_dir(configs.join("sweeps")).expect("configs/sweeps") {
         let path = entry.expect("entry").path();
         let stem = path.file_stem().and_then(|s| s.to_str()).expect("name");
         let name = stem.split('.').next().unwrap_or(stem);
-        let base = configs.join(format!("maniac_{name}.yaml"));
         let text = std::fs::read_to_string(&path).expect("candidates");
+        let base = match text.lines().find_map(|l| l.strip_prefix("# base config: ")) {
+            Some(relative) => configs.join("..").join(relative.trim()),
+            None => configs.join(format!("maniac_{name}.yaml")),
+        };
         for line in text
             .lines()
             .filter(|l| !l.trim().is_empty() && !l.starts_with('#'))
@@ -1182,8 +1186,6 @@ fn decoding_the_true_slots_and_pairs_gives_back_the_input_windows() {
 #[test]
 fn class_masks_are_seeded_and_hide_classes_as_training_does() {
     use manigraph_model::evaluate::{ClassMasks, evaluate_with_class_masks};
-    // The masks draw from torch's global generator: hold it as the seeded tests do.
-    let _torch = seeded_torch(0);
     let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
         .join("../../models/maniac-ours-refit-w4/seed0");
     let model = TrainedModel::load(&dir).expect("committed model");
@@ -1200,7 +1202,7 @@ fn class_masks_are_seeded_and_hide_classes_as_training_does() {
             .map(|p| p.probabilities)
             .collect()
     };
-    let masks = |rate: f64, seed: i64| {
+    let masks = |rate: f64, seed: u64| {
         Some(ClassMasks {
             passes: 3,
             rate,

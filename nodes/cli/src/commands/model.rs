@@ -98,7 +98,7 @@ pub struct EvaluateArgs {
     pub class_mask_rate: Option<f64>,
     /// Seed of the masks.
     #[arg(long, default_value_t = 0)]
-    pub class_mask_seed: i64,
+    pub class_mask_seed: u64,
 }
 
 #[derive(Debug, Args)]
