@@ -296,7 +296,7 @@ fn relation_f1_scores(names: &[String], counts: &[[usize; 3]]) -> Option<Vec<(St
 /// Test-time class masks: the class probabilities are the mean of `passes` eval-mode passes,
 /// each with every node's class hidden (as an unknown class) with probability `rate`, as
 /// class dropout hides them in training. A network trained with class dropout never saw a
-/// window with every class shown; this scores it on the windows it was trained on.
+/// window with every class shown; this scores it on windows masked as its training ones were.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ClassMasks {
     pub passes: usize,
