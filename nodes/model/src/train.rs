@@ -330,36 +330,30 @@ pub fn train(
             if chunk.len() < 2 {
                 continue;
             }
-            let swapped: Vec<SceneGraph> = match &class_swaps {
-                None => Vec::new(),
-                Some(swaps) => {
-                    let mut uniform = || swap_rng.next_f64();
+            // This epoch's swaps and noise, each from its own stream (nothing when both are off).
+            let augmented: Vec<SceneGraph> =
+                if class_swaps.is_none() && config.detection_noise.is_off() {
+                    Vec::new()
+                } else {
                     chunk
                         .iter()
-                        .map(|&i| swaps.apply(&data.train.graphs[i], &mut uniform))
+                        .map(|&i| {
+                            let window = &data.train.graphs[i];
+                            let swapped = class_swaps
+                                .as_ref()
+                                .map(|swaps| swaps.apply(window, &mut || swap_rng.next_f64()));
+                            let window = swapped.as_ref().unwrap_or(window);
+                            config
+                                .detection_noise
+                                .apply(window, schema, &mut || noise_rng.next_f64())
+                        })
                         .collect()
-                }
-            };
-            let clean = |k: usize, i: usize| swapped.get(k).unwrap_or(&data.train.graphs[i]);
-            let noisy: Vec<SceneGraph> = if config.detection_noise.is_off() {
-                Vec::new()
-            } else {
-                let mut uniform = || noise_rng.next_f64();
-                chunk
-                    .iter()
-                    .enumerate()
-                    .map(|(k, &i)| {
-                        config
-                            .detection_noise
-                            .apply(clean(k, i), schema, &mut uniform)
-                    })
-                    .collect()
-            };
+                };
             let refs: Vec<_> = chunk
                 .iter()
                 .enumerate()
                 .map(|(k, &i)| {
-                    let graph = noisy.get(k).unwrap_or_else(|| clean(k, i));
+                    let graph = augmented.get(k).unwrap_or(&data.train.graphs[i]);
                     (graph, Some(data.train.labels[i]))
                 })
                 .collect();
