@@ -56,6 +56,7 @@ fn help_is_available_on_every_command() {
         vec!["dataset", "export", "--help"],
         vec!["plot-graph", "--help"],
         vec!["reconstruct", "--help"],
+        vec!["compare", "--help"],
     ] {
         let out = manigraph(&args);
         assert!(out.status.success(), "{args:?}");
@@ -1091,4 +1092,113 @@ fn class_masks_on_a_model_trained_without_class_dropout_need_a_rate() {
         serde_json::from_str(&std::fs::read_to_string(&json).expect("json")).expect("parse");
     let data = report["data"].as_str().expect("data");
     assert!(data.contains("2 class-masked passes (rate 0.2"), "{data}");
+}
+
+#[test]
+fn the_demonstration_bootstrap_gives_intervals_and_compares_two_reports() {
+    let tmp = tempfile::tempdir().expect("tempdir");
+    let root = maniac_dir();
+    let evaluate = |model: &str, json: &Path, extra: &[&str]| {
+        let model = repo_file(model);
+        let mut args = vec!["evaluate", "--model", &model, "--dataset", "maniac"];
+        args.extend([
+            "--root",
+            path(&root),
+            "--split",
+            "test",
+            "--json",
+            path(json),
+        ]);
+        args.extend(extra);
+        assert_success(&manigraph(&args));
+        json_file(json)
+    };
+    let steps_json = tmp.path().join("steps.json");
+    let bootstrap = ["--with-predictions", "--bootstrap", "400"];
+    let steps = evaluate(
+        "models/maniac-ours-action-steps-w4",
+        &steps_json,
+        &bootstrap,
+    );
+    // Every test demonstration once, with its windows and hits.
+    let demonstrations = steps["per_demonstration"].as_array().expect("list");
+    assert_eq!(demonstrations.len(), 16);
+    let total = |key: &str| -> u64 {
+        demonstrations
+            .iter()
+            .map(|d| d[key].as_u64().unwrap_or(0))
+            .sum()
+    };
+    let n = steps["n_samples"].as_u64().expect("n_samples");
+    assert_eq!(total("windows"), n);
+    let accuracy = steps["accuracy"].as_f64().expect("accuracy");
+    assert_eq!(total("correct"), (accuracy * n as f64).round() as u64);
+    for d in demonstrations {
+        let name = d["demonstration"]
+            .as_str()
+            .expect("name")
+            .to_lowercase()
+            .replace('_', " ");
+        let label = d["label"].as_str().expect("label");
+        assert!(name.starts_with(label), "{name} labelled {label}");
+    }
+    let b = &steps["bootstrap"];
+    assert_eq!(
+        (b["resamples"].as_u64(), b["demonstrations"].as_u64()),
+        (Some(400), Some(16))
+    );
+    let (low, high) = (
+        b["accuracy"]["low"].as_f64().expect("low"),
+        b["accuracy"]["high"].as_f64().expect("high"),
+    );
+    assert!(low < accuracy && accuracy < high, "{low} {accuracy} {high}");
+
+    // A report against itself differs nowhere; against another model by its accuracy.
+    let compare = |first: &Path, second: &Path, out: &Path| {
+        manigraph(&[
+            "compare",
+            "--first",
+            path(first),
+            "--second",
+            path(second),
+            "--resamples",
+            "300",
+            "--json",
+            path(out),
+        ])
+    };
+    let itself = tmp.path().join("itself.json");
+    assert_success(&compare(&steps_json, &steps_json, &itself));
+    let paired = &json_file(&itself)["paired_bootstrap"];
+    assert_eq!(paired["accuracy_difference"]["low"].as_f64(), Some(0.0));
+    assert_eq!(paired["accuracy_difference"]["high"].as_f64(), Some(0.0));
+    let refit_json = tmp.path().join("refit.json");
+    let refit = evaluate(
+        "models/maniac-ours-refit-w4",
+        &refit_json,
+        &["--with-predictions"],
+    );
+    let against = tmp.path().join("against.json");
+    assert_success(&compare(&steps_json, &refit_json, &against));
+    let v = json_file(&against);
+    assert_eq!(v["first"]["accuracy"].as_f64(), Some(accuracy));
+    assert_eq!(v["second"]["accuracy"].as_f64(), refit["accuracy"].as_f64());
+
+    // A report without predictions, or on other windows, is refused, naming the file.
+    let plain_json = tmp.path().join("plain.json");
+    evaluate("models/maniac-ours-action-steps-w4", &plain_json, &[]);
+    let err = failure_stderr(&compare(&steps_json, &plain_json, &against));
+    assert!(
+        err.contains("plain.json") && err.contains("--with-predictions"),
+        "{err}"
+    );
+    let mut fewer = json_file(&refit_json);
+    fewer["predictions"].as_array_mut().expect("list").pop();
+    let fewer_json = tmp.path().join("fewer.json");
+    std::fs::write(&fewer_json, fewer.to_string()).expect("write");
+    let err = failure_stderr(&compare(&steps_json, &fewer_json, &against));
+    assert!(
+        err.contains("fewer.json") && err.contains("not the same windows"),
+        "{err}"
+    );
 }

@@ -121,6 +121,10 @@ fn tolerances(within: &[(i64, f64)]) -> Vec<i64> {
 /// One window's prediction.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Prediction {
+    /// The demonstration (recording) the window comes from, for per-demonstration scores
+    /// and the demonstration bootstrap.
+    #[serde(default)]
+    pub demonstration: String,
     pub label: usize,
     pub predicted: usize,
     pub probabilities: Vec<f32>,
@@ -381,6 +385,7 @@ pub fn evaluate_with_class_masks(
                     let p = flat[k * a..(k + 1) * a].to_vec();
                     let predicted = crate::metrics::top_k(&p, 1).first().copied().unwrap_or(0);
                     predictions.push(Prediction {
+                        demonstration: set.graphs[i].sequence.clone(),
                         label: usize::from(set.labels[i]),
                         predicted,
                         probabilities: p,
@@ -420,7 +425,10 @@ pub fn ensemble(evaluations: Vec<Evaluation>, schema: &Schema) -> Option<Evaluat
             return None;
         }
         for (p, q) in predictions.iter_mut().zip(&e.predictions) {
-            if p.label != q.label || p.probabilities.len() != q.probabilities.len() {
+            if p.label != q.label
+                || p.demonstration != q.demonstration
+                || p.probabilities.len() != q.probabilities.len()
+            {
                 return None;
             }
             for (a, b) in p.probabilities.iter_mut().zip(&q.probabilities) {

@@ -3,12 +3,13 @@
 //! - pre-process: [`data`] (windows from a dataset), [`batch`] (graphs -> tensors, targets);
 //! - model: [`layers`] (edge network, NNConv as message / aggregate / update, pooling),
 //!   [`recurrent`], [`network`] (thesis network and our variant), [`loss`];
-//! - post-process: [`evaluate`], [`metrics`], [`plot`], [`reconstruct`] (decoded graphs);
+//! - post-process: [`evaluate`], [`metrics`], [`bootstrap`], [`plot`], [`reconstruct`] (decoded graphs);
 //! - [`train`] (the loop), [`manifest`] (weights + manifest on disk), [`config`] (YAML).
 //!
 //! This is the only library crate that links libtorch.
 
 pub mod batch;
+pub mod bootstrap;
 pub mod config;
 pub mod cpu;
 pub mod data;

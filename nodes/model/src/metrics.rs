@@ -55,7 +55,7 @@ pub fn top_k(scores: &[f32], k: usize) -> Vec<usize> {
 }
 
 /// P/R/F1 per class, micro, macro and weighted, over the labels present in either list.
-fn prf_table(
+pub(crate) fn prf_table(
     truth: &[usize],
     predicted: &[usize],
     labels: &[String],

@@ -2,6 +2,7 @@
 
 use clap::{Parser, Subcommand};
 
+pub mod compare;
 pub mod dataset;
 pub mod demo_accuracy;
 pub mod demo_files;
@@ -32,6 +33,9 @@ pub enum Command {
     Train(model::TrainArgs),
     /// Score a trained model on a dataset split (metrics JSON + confusion matrix PNG).
     Evaluate(model::EvaluateArgs),
+    /// Compare two `evaluate --with-predictions` reports on the same windows: a paired
+    /// demonstration bootstrap of the second model's scores minus the first's.
+    Compare(compare::CompareArgs),
     /// Time a training epoch and single-window / batched inference, with and without the
     /// edge-type speed-up.
     Bench(model::BenchArgs),
@@ -56,6 +60,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Dataset { command } => dataset::run(command),
         Command::Train(args) => model::run_train(&args),
         Command::Evaluate(args) => model::run_evaluate(&args),
+        Command::Compare(args) => compare::run_compare(&args),
         Command::Bench(args) => model::run_bench(&args),
         Command::Synth(args) => synth::run_synth(&args),
         Command::EvaluateDemos(args) => demo_accuracy::run_demo_accuracy(&args),

@@ -99,6 +99,13 @@ pub struct EvaluateArgs {
     /// Seed of the masks.
     #[arg(long, default_value_t = 0)]
     pub class_mask_seed: u64,
+    /// Demonstration-bootstrap resamples for 95 % intervals of accuracy, weighted and macro
+    /// F1 (each action's demonstrations drawn with replacement; 0: no intervals).
+    #[arg(long, default_value_t = 0)]
+    pub bootstrap: usize,
+    /// Seed of the bootstrap's draws.
+    #[arg(long, default_value_t = 0)]
+    pub bootstrap_seed: u64,
 }
 
 #[derive(Debug, Args)]
@@ -432,7 +439,13 @@ pub fn run_evaluate(args: &EvaluateArgs) -> Result<()> {
         .map(|m| m.manifest.model_id.as_str())
         .collect::<Vec<_>>()
         .join("+");
-    let v = evaluation_json(&evaluation, &model_id, &description, args.with_predictions);
+    let mut v = evaluation_json(&evaluation, &model_id, &description, args.with_predictions);
+    let bootstrap = super::compare::add_demonstration_scores(
+        &mut v,
+        &evaluation.predictions,
+        args.bootstrap,
+        args.bootstrap_seed,
+    )?;
     if let Some(parent) = args.json.parent().filter(|p| !p.as_os_str().is_empty()) {
         std::fs::create_dir_all(parent)
             .with_context(|| format!("creating {}", parent.display()))?;
@@ -461,6 +474,20 @@ pub fn run_evaluate(args: &EvaluateArgs) -> Result<()> {
         println!(
             "{}: accuracy {:.4}, weighted F1 {:.4}, macro F1 {:.4}, top-3 {:.4} on {} windows",
             shown_name, c.accuracy, c.weighted.f1, c.macro_avg.f1, c.top3_accuracy, c.n_samples
+        );
+    }
+    if let Some(b) = &bootstrap {
+        println!(
+            "{:.0} % demonstration-bootstrap intervals ({} resamples of {} demonstrations): accuracy [{:.4}, {:.4}], weighted F1 [{:.4}, {:.4}], macro F1 [{:.4}, {:.4}]",
+            100.0 * b.level,
+            b.resamples,
+            b.demonstrations,
+            b.accuracy.low,
+            b.accuracy.high,
+            b.weighted_f1.low,
+            b.weighted_f1.high,
+            b.macro_f1.low,
+            b.macro_f1.high
         );
     }
     if let Some(r) = &evaluation.reconstruction {

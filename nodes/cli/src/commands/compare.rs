@@ -1,0 +1,176 @@
+//! Demonstration-level uncertainty of test scores: per-demonstration hits and bootstrap
+//! intervals in `evaluate`'s JSON, and `manigraph compare` for two models' reports.
+
+use std::path::{Path, PathBuf};
+
+use anyhow::{Context, Result, bail};
+use clap::Args;
+use manigraph_model::bootstrap::{
+    BootstrapReport, demonstration_bootstrap, paired_bootstrap, per_demonstration,
+};
+use manigraph_model::evaluate::Prediction;
+use serde_json::json;
+
+/// The intervals' level: the 2.5th to the 97.5th percentile of the resamples.
+const LEVEL: f64 = 0.95;
+
+#[derive(Debug, Args)]
+pub struct CompareArgs {
+    /// The first model's metrics JSON (`evaluate --with-predictions`).
+    #[arg(long)]
+    pub first: PathBuf,
+    /// The second model's metrics JSON, on the same windows.
+    #[arg(long)]
+    pub second: PathBuf,
+    /// Bootstrap resamples.
+    #[arg(long, default_value_t = 10_000)]
+    pub resamples: usize,
+    /// Seed of the bootstrap's draws.
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// Also write the comparison as JSON here.
+    #[arg(long)]
+    pub json: Option<PathBuf>,
+}
+
+/// Adds `per_demonstration` (every demonstration's windows and hits) to an evaluation's
+/// JSON and, with `resamples > 0`, `bootstrap` (the demonstration bootstrap's intervals).
+pub fn add_demonstration_scores(
+    v: &mut serde_json::Value,
+    predictions: &[Prediction],
+    resamples: usize,
+    seed: u64,
+) -> Result<Option<BootstrapReport>> {
+    if predictions.is_empty() {
+        return Ok(None);
+    }
+    let (truth, predicted, demonstrations) = columns(predictions);
+    let labels = v["labels"].clone();
+    v["per_demonstration"] = per_demonstration(&truth, &predicted, &demonstrations)
+        .context("scoring the demonstrations")?
+        .into_iter()
+        .map(|d| {
+            json!({
+                "demonstration": d.demonstration,
+                "label": labels.get(d.label).cloned().unwrap_or(json!(d.label)),
+                "windows": d.windows,
+                "correct": d.correct,
+            })
+        })
+        .collect();
+    if resamples == 0 {
+        return Ok(None);
+    }
+    let report =
+        demonstration_bootstrap(&truth, &predicted, &demonstrations, resamples, LEVEL, seed)
+            .context("the demonstration bootstrap")?;
+    v["bootstrap"] = serde_json::to_value(&report)?;
+    Ok(Some(report))
+}
+
+fn columns(predictions: &[Prediction]) -> (Vec<usize>, Vec<usize>, Vec<String>) {
+    (
+        predictions.iter().map(|p| p.label).collect(),
+        predictions.iter().map(|p| p.predicted).collect(),
+        predictions
+            .iter()
+            .map(|p| p.demonstration.clone())
+            .collect(),
+    )
+}
+
+/// A report's model name and window predictions.
+fn read_predictions(path: &Path) -> Result<(String, Vec<Prediction>)> {
+    let text =
+        std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
+    let v: serde_json::Value =
+        serde_json::from_str(&text).with_context(|| format!("{}: not JSON", path.display()))?;
+    let Some(list) = v.get("predictions") else {
+        bail!(
+            "{}: no \"predictions\" (write it with `manigraph evaluate --with-predictions`)",
+            path.display()
+        );
+    };
+    let predictions: Vec<Prediction> = serde_json::from_value(list.clone()).with_context(|| {
+        format!(
+            "{}: \"predictions\" is not a list of predictions",
+            path.display()
+        )
+    })?;
+    if let Some(i) = predictions.iter().position(|p| p.demonstration.is_empty()) {
+        bail!(
+            "{}: prediction {i} names no demonstration (written before reports named them; evaluate again)",
+            path.display()
+        );
+    }
+    let name = v["model_id"].as_str().unwrap_or("?").to_string();
+    Ok((name, predictions))
+}
+
+pub fn run_compare(args: &CompareArgs) -> Result<()> {
+    let (first_name, first) = read_predictions(&args.first)?;
+    let (second_name, second) = read_predictions(&args.second)?;
+    if first.len() != second.len() {
+        bail!(
+            "{} has {} windows and {} has {}: not the same windows",
+            args.first.display(),
+            first.len(),
+            args.second.display(),
+            second.len()
+        );
+    }
+    if let Some(i) = first
+        .iter()
+        .zip(&second)
+        .position(|(a, b)| a.label != b.label || a.demonstration != b.demonstration)
+    {
+        bail!(
+            "window {i} differs between {} and {} (label or demonstration): not the same windows",
+            args.first.display(),
+            args.second.display()
+        );
+    }
+    let (truth, first_predicted, demonstrations) = columns(&first);
+    let second_predicted: Vec<usize> = second.iter().map(|p| p.predicted).collect();
+    let report = paired_bootstrap(
+        &truth,
+        &first_predicted,
+        &second_predicted,
+        &demonstrations,
+        args.resamples,
+        LEVEL,
+        args.seed,
+    )
+    .context("the paired demonstration bootstrap")?;
+    let accuracy = |p: &[usize]| {
+        p.iter().zip(&truth).filter(|(p, t)| p == t).count() as f64 / truth.len() as f64
+    };
+    println!(
+        "second ({}) minus first ({}) on {} windows of {} demonstrations: accuracy {:+.4} ({:.0} % interval [{:+.4}, {:+.4}]), weighted F1 [{:+.4}, {:+.4}], macro F1 [{:+.4}, {:+.4}]; the second is more accurate in {:.1} % of {} resamples, less in {:.1} %",
+        args.second.display(),
+        args.first.display(),
+        truth.len(),
+        report.demonstrations,
+        accuracy(&second_predicted) - accuracy(&first_predicted),
+        100.0 * report.level,
+        report.accuracy_difference.low,
+        report.accuracy_difference.high,
+        report.weighted_f1_difference.low,
+        report.weighted_f1_difference.high,
+        report.macro_f1_difference.low,
+        report.macro_f1_difference.high,
+        100.0 * report.second_more_accurate,
+        report.resamples,
+        100.0 * report.second_less_accurate,
+    );
+    if let Some(path) = &args.json {
+        let v = json!({
+            "first": {"report": args.first, "model_id": first_name, "accuracy": accuracy(&first_predicted)},
+            "second": {"report": args.second, "model_id": second_name, "accuracy": accuracy(&second_predicted)},
+            "paired_bootstrap": report,
+        });
+        std::fs::write(path, serde_json::to_string_pretty(&v)?)
+            .with_context(|| format!("writing {}", path.display()))?;
+    }
+    Ok(())
+}
