@@ -38,6 +38,19 @@ pub enum Readout {
     MeanAttention,
 }
 
+/// How the encoder's convolutions average the messages arriving at a node.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum MessageAggregation {
+    /// The mean over all incoming edges (PyG `NNConv(aggr="mean")`, the thesis).
+    Mean,
+    /// The mean over the incoming edges of each edge-feature vector, summed over the
+    /// vectors (as R-GCN normalises per relation): in MANIAC's complete graphs every other
+    /// object sends a "no connection" message, so with one mean over all edges a contact's
+    /// message shrinks as the scene holds more objects; per vector it does not.
+    MeanPerEdgeType,
+}
+
 /// The sum readout divided by 8 (MANIAC graphs hold 3-13 nodes), near the mean's scale.
 pub const SUM_READOUT_SCALE: f64 = 0.125;
 
@@ -93,6 +106,8 @@ pub struct ModelConfig {
     pub gru_hidden: i64,
     /// Dropout on node features between the convolutions (0 in the thesis).
     pub conv_dropout: f64,
+    /// How the two encoder convolutions average their messages (the VAE's take the max).
+    pub message_aggregation: MessageAggregation,
     /// Temporal head: pool each graph's (and step's) nodes by their mean, or by the mean
     /// beside a second readout (see [`Readout`]).
     pub readout: Readout,
@@ -207,6 +222,7 @@ impl Default for ModelConfig {
             head_dropout: 0.1,
             gru_hidden: 64,
             conv_dropout: 0.0,
+            message_aggregation: MessageAggregation::Mean,
             readout: Readout::Mean,
             reconstruction: Reconstruction::None,
             latent: 256,

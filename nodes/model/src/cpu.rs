@@ -205,7 +205,7 @@ impl Conv {
         }
         for group in &graph.groups {
             let block = (1 + group.edge_type) * cout;
-            let inv = 1.0 / graph.in_degree[group.target];
+            let inv = graph.mean_scale(group);
             let mut message = vec![0.0f32; cout];
             for &s in graph.sources_of(group) {
                 axpy(
@@ -244,7 +244,7 @@ impl Conv {
                 for &s in graph.sources_of(group) {
                     mean += &x.row(s);
                 }
-                mean *= 1.0 / graph.in_degree[group.target];
+                mean *= graph.mean_scale(group);
             }
             let attr = &graph.unique_attr
                 [edge_type * graph.edge_features..(edge_type + 1) * graph.edge_features];
@@ -382,11 +382,14 @@ struct MessageGraph {
     groups: Vec<Group>,
     sources: Vec<usize>,
     in_degree: Vec<f32>,
+    /// Messages averaged per (target, edge vector) group instead of per target
+    /// (`message_aggregation: mean-per-edge-type`).
+    per_edge_type: bool,
 }
 
 impl MessageGraph {
     /// Edge vectors are matched by linear search: a window has only a handful of them.
-    fn new(messages: &GraphTensors, num_nodes: usize) -> Self {
+    fn new(messages: &GraphTensors, num_nodes: usize, per_edge_type: bool) -> Self {
         let r = messages.edge_features.max(1);
         let mut unique_attr: Vec<f32> = Vec::new();
         let edge_type: Vec<usize> = (0..messages.num_edges)
@@ -445,6 +448,16 @@ impl MessageGraph {
             groups,
             sources,
             in_degree,
+            per_edge_type,
+        }
+    }
+
+    /// The weight of each message of `group` in its target's mean.
+    fn mean_scale(&self, group: &Group) -> f32 {
+        if self.per_edge_type {
+            1.0 / (group.end - group.start).max(1) as f32
+        } else {
+            1.0 / self.in_degree[group.target]
         }
     }
 
@@ -519,6 +532,8 @@ pub struct CpuActionModel {
     conv2: Conv,
     head: CpuHead,
     messages: crate::batch::MessageOptions,
+    /// `message_aggregation: mean-per-edge-type`.
+    per_edge_type_mean: bool,
     /// `relu(encoder(input)) W` per (node input, edge vector or root): see `first_layer`.
     first_layer_cache: std::sync::Mutex<FirstLayerCache>,
 }
@@ -588,6 +603,8 @@ impl CpuActionModel {
             conv2: Conv::new(&net.conv2, second),
             head,
             messages: net.message_options(schema),
+            per_edge_type_mean: net.config.message_aggregation
+                == crate::config::MessageAggregation::MeanPerEdgeType,
             first_layer_cache: std::sync::Mutex::new(FirstLayerCache::default()),
         })
     }
@@ -669,7 +686,7 @@ impl CpuActionModel {
                     &mut message,
                 );
             }
-            let inv = 1.0 / graph.in_degree[group.target];
+            let inv = graph.mean_scale(group);
             let mut row = out.row_mut(group.target);
             for (o, m) in row.iter_mut().zip(&message) {
                 *o += inv * m;
@@ -711,7 +728,11 @@ impl CpuActionModel {
         };
         let host = self.messages.collate(&[(window, None)], &[window], schema);
         let messages = crate::batch::message_tensors(&host, &[window], schema, self.messages);
-        let graph = MessageGraph::new(messages.as_ref().unwrap_or(&host), host.num_nodes);
+        let graph = MessageGraph::new(
+            messages.as_ref().unwrap_or(&host),
+            host.num_nodes,
+            self.per_edge_type_mean,
+        );
         let n = host.num_nodes;
         let c = host.node_features;
         let steps = window.frames.len().max(1);

@@ -34,6 +34,8 @@ impl EdgeNetwork {
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Aggregation {
     Mean,
+    /// The mean over each (target, edge-feature vector) group, summed over the groups.
+    MeanPerEdgeType,
     Max,
 }
 
@@ -111,6 +113,9 @@ impl NnConv {
         );
         match self.aggregation {
             Aggregation::Mean => zeros.index_add(0, &batch.targets, messages) / &batch.in_degree,
+            Aggregation::MeanPerEdgeType => {
+                zeros.index_add(0, &batch.targets, &(messages * &batch.edge_type_share))
+            }
             Aggregation::Max => zeros.index_reduce(0, &batch.targets, messages, "amax", false),
         }
     }
@@ -168,6 +173,60 @@ pub fn attention_pool(x: &Tensor, scores: &Tensor, groups: &Tensor, count: i64) 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_mean_per_edge_type_averages_each_edge_vector_on_its_own() {
+        use manigraph_core::window::{WindowMode, materialise, plan_windows};
+        use manigraph_datasets::maniac::{ManiacDataset, Split};
+        let ds = ManiacDataset::load(&manigraph_core::settings::maniac_dir()).expect("MANIAC");
+        let sequences = ds.sequences(Split::Validation);
+        let planned = plan_windows(&sequences, 2, WindowMode::DemoBounded);
+        let window = materialise(&sequences, &planned[0], ds.schema.temporal_relation);
+        let batch = Batch::new(&[(&window, None)], &ds.schema, 0);
+        let vs = nn::VarStore::new(tch::Device::Cpu);
+        let conv = NnConv::new(vs.root(), 1, 2, Aggregation::MeanPerEdgeType);
+        let e = batch.num_edges;
+        let messages = Tensor::arange(e * 2, (Kind::Float, tch::Device::Cpu)).view([e, 2]);
+        let got =
+            Vec::<f32>::try_from(conv.aggregate(&messages, &batch).flatten(0, -1)).expect("floats");
+        // By hand: per target, the mean of each edge type's messages, summed over the types.
+        let targets = Vec::<i64>::try_from(&batch.targets).expect("targets");
+        let types = Vec::<i64>::try_from(&batch.edge_type).expect("types");
+        let values = Vec::<f32>::try_from(messages.flatten(0, -1)).expect("floats");
+        let mut groups: std::collections::BTreeMap<(i64, i64), Vec<usize>> = Default::default();
+        for (k, (&t, &u)) in targets.iter().zip(&types).enumerate() {
+            groups.entry((t, u)).or_default().push(k);
+        }
+        let mut expected = vec![0.0f32; batch.num_nodes as usize * 2];
+        for ((t, _), edges) in &groups {
+            for channel in 0..2 {
+                let mean = edges.iter().map(|&k| values[k * 2 + channel]).sum::<f32>()
+                    / edges.len() as f32;
+                expected[*t as usize * 2 + channel] += mean;
+            }
+        }
+        for (g, x) in got.iter().zip(&expected) {
+            assert!(
+                (g - x).abs() < 1e-3 * x.abs().max(1.0),
+                "{got:?} != {expected:?}"
+            );
+        }
+        // Not a trivial case: some node hears two edge types, in groups of unequal size.
+        let sizes = |t: i64| -> Vec<usize> {
+            groups
+                .iter()
+                .filter(|((g, _), _)| *g == t)
+                .map(|(_, e)| e.len())
+                .collect()
+        };
+        assert!(
+            (0..batch.num_nodes).any(|t| {
+                let s = sizes(t);
+                s.len() >= 2 && s.iter().min() != s.iter().max()
+            }),
+            "{groups:?}"
+        );
+    }
 
     #[test]
     fn attention_pool_weighs_each_group_by_the_softmax_of_its_scores() {

@@ -4,7 +4,9 @@ use tch::nn::{self, Module};
 use tch::{Kind, Tensor};
 
 use crate::batch::{Batch, MessageOptions, SlotLayout};
-use crate::config::{ActionHead, ModelConfig, Readout, Reconstruction, SUM_READOUT_SCALE};
+use crate::config::{
+    ActionHead, MessageAggregation, ModelConfig, Readout, Reconstruction, SUM_READOUT_SCALE,
+};
 use crate::error::{ModelError, Result};
 use crate::layers::{Aggregation, EdgeNetwork, NnConv, attention_pool, max_pool, mean_pool};
 use crate::recurrent::{Cell, Recurrent};
@@ -584,6 +586,10 @@ impl SceneGraphNet {
                 })
             }
         };
+        let message_aggregation = match config.message_aggregation {
+            MessageAggregation::Mean => Aggregation::Mean,
+            MessageAggregation::MeanPerEdgeType => Aggregation::MeanPerEdgeType,
+        };
         Ok(Self {
             config: config.clone(),
             shape,
@@ -595,9 +601,9 @@ impl SceneGraphNet {
             ),
             edge_net,
             second_edge_net,
-            conv1: NnConv::new(root / "conv1", c, 2 * c, Aggregation::Mean),
+            conv1: NnConv::new(root / "conv1", c, 2 * c, message_aggregation),
             norm: nn::batch_norm1d(root / "norm", 2 * c, Default::default()),
-            conv2: NnConv::new(root / "conv2", 2 * c, c, Aggregation::Mean),
+            conv2: NnConv::new(root / "conv2", 2 * c, c, message_aggregation),
             head,
             vae,
             known_classes: config

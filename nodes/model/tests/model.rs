@@ -865,6 +865,19 @@ fn plain_rust_inference_equals_the_tch_forward() {
             previous_relations: true,
             ..ours_extras.clone()
         },
+        // The mean per edge vector, with few vectors (the stacked order) and with many
+        // (previous relations: the grouped order).
+        ModelConfig {
+            head: ActionHead::TemporalGru,
+            step_features: true,
+            message_aggregation: manigraph_model::config::MessageAggregation::MeanPerEdgeType,
+            ..Default::default()
+        },
+        ModelConfig {
+            message_aggregation: manigraph_model::config::MessageAggregation::MeanPerEdgeType,
+            previous_relations: true,
+            ..ours_extras.clone()
+        },
         ours_extras,
     ];
     for size in [1, 4] {
