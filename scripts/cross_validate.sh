@@ -32,9 +32,10 @@ fold_one() {
   for s in $sets; do args+=(--set "$s"); done
   RUST_LOG=warn "$M" train --config "$config" --window "$window" --seed "$seed" --out "$dir" \
     --model-id "cv-$name-w$window-seed$seed-fold$fold" "${args[@]}" > "$dir.log" 2>&1
-  # The model's manifest carries the fold, so `--split validation` is the held-out fold.
+  # The model's manifest carries the fold, so `--split validation` is the held-out fold. The
+  # window predictions let `manigraph compare` pool two candidates' folds.
   "$M" evaluate --model "$dir" --dataset maniac --root "$MANIGRAPH_SHARED/datasets/maniac" \
-    --split validation --json "$dir/held_out.json" >> "$dir.log" 2>&1
+    --split validation --with-predictions --json "$dir/held_out.json" >> "$dir.log" 2>&1
   grep "best epoch" "$dir.log" | cut -c1-160
 }
 export -f fold_one

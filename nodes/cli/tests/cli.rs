@@ -1057,21 +1057,34 @@ fn reconstruct_draws_windows_beside_their_decoded_graphs() {
     assert!(err.contains("count-slots"), "{err}");
 }
 
+/// `manigraph evaluate` of one model on MANIAC's test split, metrics to `json`.
+fn evaluate_on_maniac_test_args<'a>(
+    model: &'a str,
+    root: &'a Path,
+    json: &'a Path,
+) -> Vec<&'a str> {
+    vec![
+        "evaluate",
+        "--model",
+        model,
+        "--dataset",
+        "maniac",
+        "--root",
+        path(root),
+        "--split",
+        "test",
+        "--json",
+        path(json),
+    ]
+}
+
 #[test]
 fn class_masks_on_a_model_trained_without_class_dropout_need_a_rate() {
     let tmp = tempfile::tempdir().expect("tempdir");
     let model = repo_file("models/maniac-ours-action-steps-w4");
     let json = tmp.path().join("masked.json");
     let root = maniac_dir();
-    let mut args = vec!["evaluate", "--model", &model, "--dataset", "maniac"];
-    args.extend([
-        "--root",
-        path(&root),
-        "--split",
-        "test",
-        "--json",
-        path(&json),
-    ]);
+    let mut args = evaluate_on_maniac_test_args(&model, &root, &json);
     args.extend(["--class-masks", "2"]);
     let out = manigraph(&args);
     assert!(!out.status.success());
@@ -1100,15 +1113,7 @@ fn the_demonstration_bootstrap_gives_intervals_and_compares_two_reports() {
     let root = maniac_dir();
     let evaluate = |model: &str, json: &Path, extra: &[&str]| {
         let model = repo_file(model);
-        let mut args = vec!["evaluate", "--model", &model, "--dataset", "maniac"];
-        args.extend([
-            "--root",
-            path(&root),
-            "--split",
-            "test",
-            "--json",
-            path(json),
-        ]);
+        let mut args = evaluate_on_maniac_test_args(&model, &root, json);
         args.extend(extra);
         assert_success(&manigraph(&args));
         json_file(json)
@@ -1184,6 +1189,26 @@ fn the_demonstration_bootstrap_gives_intervals_and_compares_two_reports() {
     assert_eq!(v["first"]["accuracy"].as_f64(), Some(accuracy));
     assert_eq!(v["second"]["accuracy"].as_f64(), refit["accuracy"].as_f64());
 
+    // Reports pooled in the same order (the folds of a cross-validation) compare as one.
+    let pooled = manigraph(&[
+        "compare",
+        "--first",
+        path(&steps_json),
+        "--first",
+        path(&refit_json),
+        "--second",
+        path(&steps_json),
+        "--second",
+        path(&refit_json),
+        "--resamples",
+        "50",
+        "--json",
+        path(&against),
+    ]);
+    assert_success(&pooled);
+    let paired = &json_file(&against)["paired_bootstrap"];
+    assert_eq!(paired["accuracy_difference"]["high"].as_f64(), Some(0.0));
+    assert_eq!(paired["demonstrations"].as_u64(), Some(16));
     // A report without predictions, or on other windows, is refused, naming the file.
     let plain_json = tmp.path().join("plain.json");
     evaluate("models/maniac-ours-action-steps-w4", &plain_json, &[]);

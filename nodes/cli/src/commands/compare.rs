@@ -16,12 +16,13 @@ const LEVEL: f64 = 0.95;
 
 #[derive(Debug, Args)]
 pub struct CompareArgs {
-    /// The first model's metrics JSON (`evaluate --with-predictions`).
-    #[arg(long)]
-    pub first: PathBuf,
-    /// The second model's metrics JSON, on the same windows.
-    #[arg(long)]
-    pub second: PathBuf,
+    /// The first model's metrics JSON (`evaluate --with-predictions`); repeat it to pool
+    /// several reports (the held-out folds of a cross-validation, in a fixed order).
+    #[arg(long, required = true)]
+    pub first: Vec<PathBuf>,
+    /// The second model's metrics JSON(s), on the same windows in the same order.
+    #[arg(long, required = true)]
+    pub second: Vec<PathBuf>,
     /// Bootstrap resamples.
     #[arg(long, default_value_t = 10_000)]
     pub resamples: usize,
@@ -107,15 +108,34 @@ fn read_predictions(path: &Path) -> Result<(String, Vec<Prediction>)> {
     Ok((name, predictions))
 }
 
+/// The reports' model names and their predictions, pooled in the order given.
+fn read_pooled(paths: &[PathBuf]) -> Result<(String, Vec<Prediction>)> {
+    let mut names = Vec::new();
+    let mut pooled = Vec::new();
+    for path in paths {
+        let (name, predictions) = read_predictions(path)?;
+        names.push(name);
+        pooled.extend(predictions);
+    }
+    Ok((names.join(" + "), pooled))
+}
+
+/// How a side is named in messages: its report, or how many were pooled.
+fn shown(paths: &[PathBuf]) -> String {
+    match paths {
+        [one] => one.display().to_string(),
+        many => format!("{} reports from {}", many.len(), many[0].display()),
+    }
+}
+
 pub fn run_compare(args: &CompareArgs) -> Result<()> {
-    let (first_name, first) = read_predictions(&args.first)?;
-    let (second_name, second) = read_predictions(&args.second)?;
+    let (first_name, first) = read_pooled(&args.first)?;
+    let (second_name, second) = read_pooled(&args.second)?;
+    let (first_shown, second_shown) = (shown(&args.first), shown(&args.second));
     if first.len() != second.len() {
         bail!(
-            "{} has {} windows and {} has {}: not the same windows",
-            args.first.display(),
+            "{first_shown} has {} windows and {second_shown} has {}: not the same windows",
             first.len(),
-            args.second.display(),
             second.len()
         );
     }
@@ -125,9 +145,7 @@ pub fn run_compare(args: &CompareArgs) -> Result<()> {
         .position(|(a, b)| a.label != b.label || a.demonstration != b.demonstration)
     {
         bail!(
-            "window {i} differs between {} and {} (label or demonstration): not the same windows",
-            args.first.display(),
-            args.second.display()
+            "window {i} differs between {first_shown} and {second_shown} (label or demonstration): not the same windows"
         );
     }
     let (truth, first_predicted, demonstrations) = columns(&first);
@@ -147,8 +165,8 @@ pub fn run_compare(args: &CompareArgs) -> Result<()> {
     };
     println!(
         "second ({}) minus first ({}) on {} windows of {} demonstrations: accuracy {:+.4} ({:.0} % interval [{:+.4}, {:+.4}]), weighted F1 [{:+.4}, {:+.4}], macro F1 [{:+.4}, {:+.4}]; the second is more accurate in {:.1} % of {} resamples, less in {:.1} %",
-        args.second.display(),
-        args.first.display(),
+        second_shown,
+        first_shown,
         truth.len(),
         report.demonstrations,
         accuracy(&second_predicted) - accuracy(&first_predicted),
@@ -165,8 +183,8 @@ pub fn run_compare(args: &CompareArgs) -> Result<()> {
     );
     if let Some(path) = &args.json {
         let v = json!({
-            "first": {"report": args.first, "model_id": first_name, "accuracy": accuracy(&first_predicted)},
-            "second": {"report": args.second, "model_id": second_name, "accuracy": accuracy(&second_predicted)},
+            "first": {"reports": args.first, "model_id": first_name, "accuracy": accuracy(&first_predicted)},
+            "second": {"reports": args.second, "model_id": second_name, "accuracy": accuracy(&second_predicted)},
             "paired_bootstrap": report,
         });
         std::fs::write(path, serde_json::to_string_pretty(&v)?)
