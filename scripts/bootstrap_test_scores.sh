@@ -47,3 +47,17 @@ for pair in "${pairs[@]}"; do
   "$M" compare --first "$out/$first.json" --second "$out/$second.json" --resamples "$resamples" \
     --json "$out/compare_${second}_minus_${first}.json"
 done
+# The intervals against the goals, as PNG (rows top first; a missing report is left out).
+rows=()
+for entry in \
+  "thesis network, 3 seeds=thesis_network_w4" \
+  "ours_action_steps, seed 0=action_steps_w4" \
+  "refit of the second cross-validation choice, 3 seeds=refit_w4" \
+  "scene-grouped choice, 12 fold models=reversed_put_on_top_leader_folds" \
+  "end to end, node codes, seed 0=e2e_node_codes_w4" \
+  "end to end, batch 64, 3 seeds=e2e_batch_64" \
+  "end to end, alpha 0.3, 3 seeds=e2e_alpha_0.3"; do
+  [ -f "$out/${entry#*=}.json" ] && rows+=(--report "${entry%=*}=$out/${entry#*=}.json")
+done
+"$M" plot-intervals "${rows[@]}" --metric accuracy --goal 0.93 --goal 0.90 --out "$out/test_accuracy_intervals.png"
+"$M" plot-intervals "${rows[@]}" --metric macro-f1 --goal 0.85 --out "$out/test_macro_f1_intervals.png"

@@ -57,6 +57,7 @@ fn help_is_available_on_every_command() {
         vec!["plot-graph", "--help"],
         vec!["reconstruct", "--help"],
         vec!["compare", "--help"],
+        vec!["plot-intervals", "--help"],
     ] {
         let out = manigraph(&args);
         assert!(out.status.success(), "{args:?}");
@@ -1209,6 +1210,24 @@ fn the_demonstration_bootstrap_gives_intervals_and_compares_two_reports() {
     let paired = &json_file(&against)["paired_bootstrap"];
     assert_eq!(paired["accuracy_difference"]["high"].as_f64(), Some(0.0));
     assert_eq!(paired["demonstrations"].as_u64(), Some(16));
+    // The intervals drawn against a goal; a report without intervals is named.
+    let png = tmp.path().join("intervals.png");
+    let plot = |reports: &[&str]| {
+        let mut args = vec!["plot-intervals", "--goal", "0.93", "--out", path(&png)];
+        for r in reports {
+            args.extend(["--report", r]);
+        }
+        manigraph(&args)
+    };
+    let named = format!("steps={}", path(&steps_json));
+    assert_success(&plot(&[&named]));
+    assert!(std::fs::metadata(&png).expect("png").len() > 1000);
+    let err = failure_stderr(&plot(&[&named, path(&refit_json)]));
+    assert!(
+        err.contains("refit.json") && err.contains("--bootstrap"),
+        "{err}"
+    );
+
     // A report without predictions, or on other windows, is refused, naming the file.
     let plain_json = tmp.path().join("plain.json");
     evaluate("models/maniac-ours-action-steps-w4", &plain_json, &[]);

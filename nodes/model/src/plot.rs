@@ -1,5 +1,5 @@
 //! PNG plots people would rather look at than read: training curves, confusion matrices,
-//! scene graphs.
+//! scores with their intervals, scene graphs.
 
 use std::path::Path;
 use std::sync::OnceLock;
@@ -123,6 +123,109 @@ pub fn training_curves(
         .label_font(("sans-serif", 14))
         .draw()
         .map_err(|e| plot_error(path, e))?;
+    root.present().map_err(|e| plot_error(path, e))
+}
+
+/// One row of an interval plot: a score and its interval.
+pub struct IntervalRow<'a> {
+    pub name: &'a str,
+    pub value: f64,
+    pub low: f64,
+    pub high: f64,
+}
+
+/// Scores with their intervals, one row each (top first), and dashed vertical lines at the
+/// goals: where a goal lies against an interval is seen at a glance.
+pub fn intervals(
+    path: &Path,
+    title: &str,
+    x_label: &str,
+    rows: &[IntervalRow],
+    goals: &[(&str, f64)],
+) -> Result<()> {
+    ensure_font()?;
+    let height = 120 + 48 * rows.len().max(1) as u32;
+    let root = BitMapBackend::new(path, (960, height)).into_drawing_area();
+    root.fill(&WHITE).map_err(|e| plot_error(path, e))?;
+    let values = rows
+        .iter()
+        .flat_map(|r| [r.low, r.high, r.value])
+        .chain(goals.iter().map(|g| g.1))
+        .filter(|v| v.is_finite());
+    let (min, max) = values.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| {
+        (a.min(v), b.max(v))
+    });
+    let (min, max) = if min.is_finite() {
+        (min, max)
+    } else {
+        (0.0, 1.0)
+    };
+    let pad = 0.05 * (max - min).max(0.02);
+    let n = rows.len().max(1) as f64;
+    let mut chart = ChartBuilder::on(&root)
+        .caption(title, ("sans-serif", 20))
+        .margin(12)
+        .x_label_area_size(40)
+        .build_cartesian_2d((min - pad)..(max + pad), -0.5f64..n)
+        .map_err(|e| plot_error(path, e))?;
+    chart
+        .configure_mesh()
+        .disable_y_mesh()
+        .disable_y_axis()
+        .x_desc(x_label)
+        .label_style(("sans-serif", 14))
+        .draw()
+        .map_err(|e| plot_error(path, e))?;
+    for (name, goal) in goals {
+        let dashes: Vec<PathElement<(f64, f64)>> = (0..(4.0 * n) as usize)
+            .map(|k| {
+                let y = -0.5 + k as f64 * 0.25;
+                PathElement::new(vec![(*goal, y), (*goal, y + 0.15)], RED.stroke_width(2))
+            })
+            .collect();
+        chart.draw_series(dashes).map_err(|e| plot_error(path, e))?;
+        chart
+            .draw_series(std::iter::once(Text::new(
+                format!("goal {name}"),
+                (*goal, n - 0.25),
+                ("sans-serif", 14).into_font().color(&RED),
+            )))
+            .map_err(|e| plot_error(path, e))?;
+    }
+    for (k, row) in rows.iter().enumerate() {
+        // The first row at the top.
+        let y = n - 1.0 - k as f64;
+        chart
+            .draw_series([
+                PathElement::new(vec![(row.low, y), (row.high, y)], BLUE.stroke_width(3)),
+                PathElement::new(
+                    vec![(row.low, y - 0.1), (row.low, y + 0.1)],
+                    BLUE.stroke_width(2),
+                ),
+                PathElement::new(
+                    vec![(row.high, y - 0.1), (row.high, y + 0.1)],
+                    BLUE.stroke_width(2),
+                ),
+            ])
+            .map_err(|e| plot_error(path, e))?;
+        chart
+            .draw_series(std::iter::once(Circle::new(
+                (row.value, y),
+                5,
+                BLACK.filled(),
+            )))
+            .map_err(|e| plot_error(path, e))?;
+        chart
+            .draw_series(std::iter::once(Text::new(
+                format!(
+                    "{} {:.3} ({:.3}-{:.3})",
+                    row.name, row.value, row.low, row.high
+                ),
+                (min - pad * 0.8, y + 0.38),
+                ("sans-serif", 14),
+            )))
+            .map_err(|e| plot_error(path, e))?;
+    }
     root.present().map_err(|e| plot_error(path, e))
 }
 

@@ -1,10 +1,11 @@
 //! Demonstration-level uncertainty of test scores: per-demonstration hits and bootstrap
-//! intervals in `evaluate`'s JSON, and `manigraph compare` for two models' reports.
+//! intervals in `evaluate`'s JSON, `manigraph compare` for two models' reports, and
+//! `manigraph plot-intervals` to draw several reports' intervals against a goal.
 
 use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result, bail};
-use clap::Args;
+use clap::{Args, ValueEnum};
 use manigraph_model::bootstrap::{
     BootstrapReport, demonstration_bootstrap, paired_bootstrap, per_demonstration,
 };
@@ -190,5 +191,104 @@ pub fn run_compare(args: &CompareArgs) -> Result<()> {
         std::fs::write(path, serde_json::to_string_pretty(&v)?)
             .with_context(|| format!("writing {}", path.display()))?;
     }
+    Ok(())
+}
+
+/// A score that `evaluate --bootstrap` gives an interval.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum IntervalMetric {
+    Accuracy,
+    WeightedF1,
+    MacroF1,
+}
+
+impl IntervalMetric {
+    /// (the score's key, its key in `bootstrap`, its name on the plot).
+    fn keys(self) -> (&'static str, &'static str, &'static str) {
+        match self {
+            Self::Accuracy => ("accuracy", "accuracy", "accuracy"),
+            Self::WeightedF1 => ("weighted", "weighted_f1", "weighted F1"),
+            Self::MacroF1 => ("macro", "macro_f1", "macro F1"),
+        }
+    }
+}
+
+#[derive(Debug, Args)]
+pub struct PlotIntervalsArgs {
+    /// `NAME=FILE` (or just FILE, named by its stem): a metrics JSON written by
+    /// `evaluate --bootstrap N`; repeat it, one row each, top first.
+    #[arg(long, required = true)]
+    pub report: Vec<String>,
+    #[arg(long, value_enum, default_value = "accuracy")]
+    pub metric: IntervalMetric,
+    /// A goal drawn as a dashed line; repeat it for several.
+    #[arg(long)]
+    pub goal: Vec<f64>,
+    /// The PNG to write.
+    #[arg(long)]
+    pub out: PathBuf,
+    /// The plot's title.
+    #[arg(
+        long,
+        default_value = "MANIAC test split, 95 % demonstration-bootstrap intervals"
+    )]
+    pub title: String,
+}
+
+/// One report's score and interval for `metric`.
+fn report_interval(path: &Path, metric: IntervalMetric) -> Result<(f64, f64, f64)> {
+    let text =
+        std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
+    let v: serde_json::Value =
+        serde_json::from_str(&text).with_context(|| format!("{}: not JSON", path.display()))?;
+    let (score, interval, _) = metric.keys();
+    let value = match metric {
+        IntervalMetric::Accuracy => v[score].as_f64(),
+        _ => v[score]["f1"].as_f64(),
+    };
+    let bound = |end: &str| v["bootstrap"][interval][end].as_f64();
+    match (value, bound("low"), bound("high")) {
+        (Some(value), Some(low), Some(high)) => Ok((value, low, high)),
+        _ => bail!(
+            "{}: no {interval} interval (write it with `manigraph evaluate --bootstrap N`)",
+            path.display()
+        ),
+    }
+}
+
+pub fn run_plot_intervals(args: &PlotIntervalsArgs) -> Result<()> {
+    let mut named = Vec::with_capacity(args.report.len());
+    for entry in &args.report {
+        let (name, file) = match entry.split_once('=') {
+            Some((name, file)) => (name.to_string(), PathBuf::from(file)),
+            None => {
+                let file = PathBuf::from(entry);
+                let stem = file.file_stem().map(|s| s.to_string_lossy().into_owned());
+                (stem.unwrap_or_else(|| entry.clone()), file)
+            }
+        };
+        let (value, low, high) = report_interval(&file, args.metric)?;
+        named.push((name, value, low, high));
+    }
+    let rows: Vec<manigraph_model::plot::IntervalRow> = named
+        .iter()
+        .map(
+            |(name, value, low, high)| manigraph_model::plot::IntervalRow {
+                name,
+                value: *value,
+                low: *low,
+                high: *high,
+            },
+        )
+        .collect();
+    let goals: Vec<(String, f64)> = args.goal.iter().map(|g| (format!("{g}"), *g)).collect();
+    let goals: Vec<(&str, f64)> = goals.iter().map(|(n, g)| (n.as_str(), *g)).collect();
+    if let Some(parent) = args.out.parent().filter(|p| !p.as_os_str().is_empty()) {
+        std::fs::create_dir_all(parent)
+            .with_context(|| format!("creating {}", parent.display()))?;
+    }
+    manigraph_model::plot::intervals(&args.out, &args.title, args.metric.keys().2, &rows, &goals)
+        .context("drawing the intervals")?;
+    println!("{}: {} rows", args.out.display(), rows.len());
     Ok(())
 }
