@@ -31,9 +31,6 @@ pub struct Batch {
     pub step_group: Tensor,
     /// `[N, 1]` incoming edges per node, at least 1 (mean aggregation).
     pub in_degree: Tensor,
-    /// `[E, 1]` one over the number of edges with the same target and edge-feature vector
-    /// (mean per edge type).
-    pub edge_type_share: Tensor,
     /// `[B, 1]` and `[B * T, 1]` nodes per graph / per (graph, step), at least 1.
     pub nodes_per_graph: Tensor,
     pub nodes_per_step: Tensor,
@@ -60,25 +57,6 @@ pub struct Batch {
     pub node_slot: Vec<i64>,
     /// Nodes per graph.
     pub graph_sizes: Vec<i64>,
-}
-
-/// For every edge, one over the number of edges with its target and edge type.
-fn edge_type_shares(
-    targets: &[i64],
-    edge_type: &[i64],
-    num_types: usize,
-    num_nodes: usize,
-) -> Vec<f32> {
-    let key = |t: i64, u: i64| t as usize * num_types + u as usize;
-    let mut counts = vec![0u32; num_nodes * num_types.max(1)];
-    for (&t, &u) in targets.iter().zip(edge_type) {
-        counts[key(t, u)] += 1;
-    }
-    targets
-        .iter()
-        .zip(edge_type)
-        .map(|(&t, &u)| 1.0 / counts[key(t, u)] as f32)
-        .collect()
 }
 
 impl Batch {
@@ -156,13 +134,6 @@ impl Batch {
             .index_add(0, &targets, &ones_e)
             .clamp_min(1.0)
             .unsqueeze(1);
-        let edge_type_share = Tensor::from_slice(&edge_type_shares(
-            messages.targets(),
-            &types.edge_type,
-            types.num_types,
-            host.num_nodes,
-        ))
-        .unsqueeze(1);
         let ones_n = Tensor::ones([n], (Kind::Float, tch::Device::Cpu));
         let nodes_per_graph = Tensor::zeros([b], (Kind::Float, tch::Device::Cpu))
             .index_add(0, &batch, &ones_n)
@@ -218,7 +189,6 @@ impl Batch {
             batch,
             step_group,
             in_degree,
-            edge_type_share,
             nodes_per_graph,
             nodes_per_step,
             hand_contact,

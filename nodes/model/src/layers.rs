@@ -114,7 +114,15 @@ impl NnConv {
         match self.aggregation {
             Aggregation::Mean => zeros.index_add(0, &batch.targets, messages) / &batch.in_degree,
             Aggregation::MeanPerEdgeType => {
-                zeros.index_add(0, &batch.targets, &(messages * &batch.edge_type_share))
+                // Each message weighs one over the size of its (target, edge type) group.
+                let types = batch.unique_edge_attr.size()[0].max(1);
+                let group = &batch.targets * types + &batch.edge_type;
+                let ones = Tensor::ones([batch.num_edges], (Kind::Float, tch::Device::Cpu));
+                let sizes =
+                    Tensor::zeros([batch.num_nodes * types], (Kind::Float, tch::Device::Cpu))
+                        .index_add(0, &group, &ones);
+                let share = sizes.index_select(0, &group).reciprocal().unsqueeze(1);
+                zeros.index_add(0, &batch.targets, &(messages * share))
             }
             Aggregation::Max => zeros.index_reduce(0, &batch.targets, messages, "amax", false),
         }
