@@ -59,5 +59,6 @@ for entry in \
   "end to end, alpha 0.3, 3 seeds=e2e_alpha_0.3"; do
   [ -f "$out/${entry#*=}.json" ] && rows+=(--report "${entry%=*}=$out/${entry#*=}.json")
 done
+[ "${#rows[@]}" -gt 0 ] || { log "no report to draw"; exit 0; }
 "$M" plot-intervals "${rows[@]}" --metric accuracy --goal 0.93 --goal 0.90 --out "$out/test_accuracy_intervals.png"
 "$M" plot-intervals "${rows[@]}" --metric macro-f1 --goal 0.85 --out "$out/test_macro_f1_intervals.png"
