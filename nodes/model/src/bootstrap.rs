@@ -87,12 +87,13 @@ pub fn demonstration_bootstrap(
     level: f64,
     seed: u64,
 ) -> Result<BootstrapReport, BootstrapError> {
-    let [scores] = resampled_scores(truth, [predicted], demonstrations, resamples, level, seed)?;
+    let (count, [scores]) =
+        resampled_scores(truth, [predicted], demonstrations, resamples, level, seed)?;
     Ok(BootstrapReport {
         resamples,
         seed,
         level,
-        demonstrations: group(truth, demonstrations).len(),
+        demonstrations: count,
         accuracy: interval(scores.accuracy, level),
         weighted_f1: interval(scores.weighted_f1, level),
         macro_f1: interval(scores.macro_f1, level),
@@ -127,7 +128,7 @@ pub fn paired_bootstrap(
     level: f64,
     seed: u64,
 ) -> Result<PairedReport, BootstrapError> {
-    let [a, b] = resampled_scores(
+    let (count, [a, b]) = resampled_scores(
         truth,
         [first, second],
         demonstrations,
@@ -145,7 +146,7 @@ pub fn paired_bootstrap(
         resamples,
         seed,
         level,
-        demonstrations: group(truth, demonstrations).len(),
+        demonstrations: count,
         second_more_accurate: share(|d| d > 0.0),
         second_less_accurate: share(|d| d < 0.0),
         accuracy_difference: interval(accuracy, level),
@@ -162,6 +163,7 @@ struct ResampledScores {
     macro_f1: Vec<f64>,
 }
 
+/// The number of demonstrations, and each prediction set's scores on every resample.
 fn resampled_scores<const N: usize>(
     truth: &[usize],
     predictions: [&[usize]; N],
@@ -169,7 +171,7 @@ fn resampled_scores<const N: usize>(
     resamples: usize,
     level: f64,
     seed: u64,
-) -> Result<[ResampledScores; N], BootstrapError> {
+) -> Result<(usize, [ResampledScores; N]), BootstrapError> {
     for predicted in predictions {
         check_lengths(truth, predicted, demonstrations)?;
     }
@@ -210,7 +212,7 @@ fn resampled_scores<const N: usize>(
             out.macro_f1.push(macro_avg.f1);
         }
     }
-    Ok(scores)
+    Ok((groups.len(), scores))
 }
 
 /// The central `level` interval of `values`.

@@ -81,12 +81,16 @@ fn columns(predictions: &[Prediction]) -> (Vec<usize>, Vec<usize>, Vec<String>) 
     )
 }
 
-/// A report's model name and window predictions.
-fn read_predictions(path: &Path) -> Result<(String, Vec<Prediction>)> {
+/// A metrics JSON that `evaluate` wrote.
+fn read_report(path: &Path) -> Result<serde_json::Value> {
     let text =
         std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
-    let v: serde_json::Value =
-        serde_json::from_str(&text).with_context(|| format!("{}: not JSON", path.display()))?;
+    serde_json::from_str(&text).with_context(|| format!("{}: not JSON", path.display()))
+}
+
+/// A report's model name and window predictions.
+fn read_predictions(path: &Path) -> Result<(String, Vec<Prediction>)> {
+    let v = read_report(path)?;
     let Some(list) = v.get("predictions") else {
         bail!(
             "{}: no \"predictions\" (write it with `manigraph evaluate --with-predictions`)",
@@ -237,10 +241,7 @@ pub struct PlotIntervalsArgs {
 
 /// One report's score and interval for `metric`.
 fn report_interval(path: &Path, metric: IntervalMetric) -> Result<(f64, f64, f64)> {
-    let text =
-        std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
-    let v: serde_json::Value =
-        serde_json::from_str(&text).with_context(|| format!("{}: not JSON", path.display()))?;
+    let v = read_report(path)?;
     let (score, interval, _) = metric.keys();
     let value = match metric {
         IntervalMetric::Accuracy => v[score].as_f64(),
