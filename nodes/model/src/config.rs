@@ -372,6 +372,11 @@ pub struct TrainConfig {
     pub cross_validation_fold: usize,
     /// How the cross-validation folds are drawn (default: by demonstration number).
     pub cross_validation_grouping: FoldGrouping,
+    /// Scene-grouped cross-validation only: train on this share of each action's scenes
+    /// (object sets) in the training folds, at least one, the rest left out (1 = all). Which
+    /// ones follows the run's seed. For a learning curve over scenes: would demonstrations
+    /// in more scenes help on scenes not seen with the action?
+    pub training_scene_share: f64,
     /// Training only: detection noise drawn afresh for every training window in every
     /// epoch (objects missed in a step, contacts flipped), so the model learns on graphs
     /// as imperfect as the ones our perception networks build (ours; default off).
@@ -434,6 +439,7 @@ impl Default for TrainConfig {
             cross_validation_folds: 0,
             cross_validation_fold: 0,
             cross_validation_grouping: FoldGrouping::Demonstration,
+            training_scene_share: 1.0,
             detection_noise: manigraph_core::augment::DetectionNoise::default(),
             class_substitution: Default::default(),
             model: ModelConfig::default(),
@@ -552,6 +558,20 @@ impl TrainConfig {
             return invalid(format!(
                 "model.class_categories: empty class or category name (at {class:?})"
             ));
+        }
+        if !(self.training_scene_share > 0.0 && self.training_scene_share <= 1.0) {
+            return invalid(format!(
+                "training_scene_share must be in (0, 1], got {}",
+                self.training_scene_share
+            ));
+        }
+        if self.training_scene_share < 1.0
+            && !(cross_validated && self.cross_validation_grouping == FoldGrouping::ObjectSet)
+        {
+            return invalid(
+                "training_scene_share below 1 needs cross_validation_folds > 0 and cross_validation_grouping: object-set"
+                    .into(),
+            );
         }
         if !cross_validated && self.cross_validation_grouping != FoldGrouping::Demonstration {
             return invalid("cross_validation_grouping needs cross_validation_folds > 0".into());

@@ -233,6 +233,63 @@ fn cross_validation_split<K: Ord>(
     (train, held_out)
 }
 
+/// What [`keep_scene_share`] kept.
+#[derive(Debug)]
+struct KeptScenes {
+    sequences: Vec<LabelledSequence>,
+    /// Scenes (action, group) kept, and before.
+    scenes_kept: usize,
+    scenes: usize,
+}
+
+/// Of each action's scenes in `sequences` (the demonstrations sharing a `group` key), a
+/// `share` (rounded to the nearest count, at least one) with all their demonstrations; the
+/// rest are dropped.
+/// Which scenes follows `seed`, so seeds average over the subsets as well as the weights.
+fn keep_scene_share<K: Ord>(
+    mut sequences: Vec<LabelledSequence>,
+    share: f64,
+    seed: u64,
+    group: impl Fn(&LabelledSequence) -> K,
+) -> KeptScenes {
+    sequences.sort_by(|a, b| a.id.cmp(&b.id));
+    // action -> group key -> indices of its demonstrations; BTreeMaps keep this repeatable.
+    let mut groups = BTreeMap::<Option<ActionId>, BTreeMap<K, Vec<usize>>>::new();
+    for (index, sequence) in sequences.iter().enumerate() {
+        let action = sequence.labels.first().copied().flatten();
+        groups
+            .entry(action)
+            .or_default()
+            .entry(group(sequence))
+            .or_default()
+            .push(index);
+    }
+    // Its own stream: the choice of scenes must not move the shuffling of batches.
+    let mut rng = SplitMix64::new(seed ^ 0x5CE7_E5A8_E000_0001);
+    let mut kept = vec![false; sequences.len()];
+    let (mut scenes, mut scenes_kept) = (0, 0);
+    for by_key in groups.into_values() {
+        let mut members: Vec<Vec<usize>> = by_key.into_values().collect();
+        rng.shuffle(&mut members);
+        let keep = ((members.len() as f64 * share).round() as usize).clamp(1, members.len());
+        scenes += members.len();
+        scenes_kept += keep;
+        for index in members.into_iter().take(keep).flatten() {
+            kept[index] = true;
+        }
+    }
+    let sequences = sequences
+        .into_iter()
+        .zip(kept)
+        .filter_map(|(s, k)| k.then_some(s))
+        .collect();
+    KeptScenes {
+        sequences,
+        scenes_kept,
+        scenes,
+    }
+}
+
 /// The object classes a demonstration shows, hands, arms and MANIAC's "null" left out: the
 /// scene that [`FoldGrouping::ObjectSet`] keeps in one fold.
 fn scene_classes(sequence: &LabelledSequence, schema: &Schema) -> BTreeSet<ClassId> {
@@ -279,13 +336,29 @@ pub fn prepare(config: &TrainConfig) -> Result<PreparedData> {
                         scene_classes(s, &ds.schema)
                     }),
                 };
+                let (training, scenes) = if config.training_scene_share < 1.0 {
+                    let kept =
+                        keep_scene_share(training, config.training_scene_share, config.seed, |s| {
+                            scene_classes(s, &ds.schema)
+                        });
+                    let note = format!(
+                        ", training on {} of {} scenes ({} demonstrations, share {})",
+                        kept.scenes_kept,
+                        kept.scenes,
+                        kept.sequences.len(),
+                        config.training_scene_share
+                    );
+                    (kept.sequences, note)
+                } else {
+                    (training, String::new())
+                };
                 let training = augmented_training(training, &pairs, config);
                 return Ok(PreparedData {
                     train: WindowSet::from_sequences(&training, size, mode, &ds.schema, &[]),
                     validation: WindowSet::from_sequences(&held_out, size, mode, &ds.schema, &[]),
                     test: set(Split::Test),
                     description: format!(
-                        "MANIAC {folds}-fold cross-validation on training + validation (fold {} held out, grouped by {:?}), {size}-graph windows ({mode:?})",
+                        "MANIAC {folds}-fold cross-validation on training + validation (fold {} held out, grouped by {:?}{scenes}), {size}-graph windows ({mode:?})",
                         fold + 1,
                         config.cross_validation_grouping
                     ),
@@ -551,6 +624,122 @@ mod tests {
         );
         assert_eq!(held_out[1], ["Cut_02", "Cut_06"]);
         assert_eq!(held_out[2], ["Cut_04"]);
+    }
+
+    #[test]
+    fn a_scene_share_keeps_whole_scenes_of_every_action() {
+        let sequence = |id: &str, label: ActionId| LabelledSequence {
+            id: id.into(),
+            graphs: vec![SceneGraph::new(id, 0)],
+            labels: vec![Some(label)],
+        };
+        // Cut: scenes a a b c (three scenes); Chop: one scene e e.
+        let scene_of = [
+            ("Cut_01", 'a'),
+            ("Cut_02", 'a'),
+            ("Cut_03", 'b'),
+            ("Cut_04", 'c'),
+            ("Chop_01", 'e'),
+            ("Chop_02", 'e'),
+        ];
+        let all: Vec<LabelledSequence> = scene_of
+            .iter()
+            .map(|&(id, _)| sequence(id, if id.starts_with("Cut") { 1 } else { 0 }))
+            .collect();
+        let scene = |s: &LabelledSequence| {
+            scene_of
+                .iter()
+                .find(|(id, _)| *id == s.id)
+                .map(|&(_, scene)| scene)
+        };
+        for seed in 0..16 {
+            let kept = keep_scene_share(all.clone(), 0.34, seed, scene);
+            // round(3 x 0.34) = 1 of Cut's scenes; Chop keeps its only one.
+            assert_eq!((kept.scenes_kept, kept.scenes), (2, 4), "seed {seed}");
+            let cut_scenes: BTreeSet<_> = kept
+                .sequences
+                .iter()
+                .filter(|s| s.id.starts_with("Cut"))
+                .map(|s| scene(s))
+                .collect();
+            assert_eq!(cut_scenes.len(), 1, "seed {seed}");
+            let cut_kept = kept
+                .sequences
+                .iter()
+                .filter(|s| s.id.starts_with("Cut"))
+                .count();
+            let expected = if cut_scenes.contains(&Some('a')) {
+                2
+            } else {
+                1
+            };
+            assert_eq!(
+                cut_kept, expected,
+                "a scene comes with all its demonstrations"
+            );
+            assert_eq!(
+                kept.sequences
+                    .iter()
+                    .filter(|s| s.id.starts_with("Chop"))
+                    .count(),
+                2,
+                "at least one scene per action"
+            );
+        }
+        let all_kept = keep_scene_share(all.clone(), 1.0, 3, scene);
+        assert_eq!(all_kept.sequences.len(), all.len());
+        // Which scene stays follows the seed, and the same seed gives the same scenes.
+        let ids = |k: KeptScenes| k.sequences.into_iter().map(|s| s.id).collect::<Vec<_>>();
+        assert_eq!(
+            ids(keep_scene_share(all.clone(), 0.34, 5, scene)),
+            ids(keep_scene_share(all.clone(), 0.34, 5, scene))
+        );
+        let chosen: BTreeSet<Vec<String>> = (0..16)
+            .map(|seed| ids(keep_scene_share(all.clone(), 0.34, seed, scene)))
+            .collect();
+        assert!(chosen.len() > 1, "every seed kept the same scene");
+    }
+
+    #[test]
+    fn a_scene_share_trains_on_fewer_scenes_and_holds_out_the_same_fold() {
+        let base = TrainConfig {
+            root: manigraph_core::settings::maniac_dir(),
+            window: 4,
+            cross_validation_folds: 4,
+            cross_validation_fold: 2,
+            cross_validation_grouping: FoldGrouping::ObjectSet,
+            ..TrainConfig::default()
+        };
+        let all = prepare(&base).expect("grouped fold");
+        let half = prepare(&TrainConfig {
+            training_scene_share: 0.5,
+            ..base.clone()
+        })
+        .expect("half the scenes");
+        assert!(half.train.len() < all.train.len());
+        assert_eq!(half.validation.len(), all.validation.len());
+        assert_eq!(half.validation.labels, all.validation.labels);
+        assert!(
+            half.description.contains("share 0.5") && !all.description.contains("share"),
+            "{} / {}",
+            half.description,
+            all.description
+        );
+        for share in [0.0, 1.5, f64::NAN] {
+            let err = prepare(&TrainConfig {
+                training_scene_share: share,
+                ..base.clone()
+            })
+            .expect_err("refused");
+            assert!(err.to_string().contains("training_scene_share"), "{err}");
+        }
+        let err = prepare(&TrainConfig {
+            training_scene_share: 0.5,
+            cross_validation_grouping: FoldGrouping::Demonstration,
+            ..base
+        })
+        .expect_err("a scene share needs scene-grouped folds");
+        assert!(err.to_string().contains("object-set"), "{err}");
     }
 
     #[test]
