@@ -57,6 +57,7 @@ fn help_is_available_on_every_command() {
         vec!["plot-graph", "--help"],
         vec!["reconstruct", "--help"],
         vec!["compare", "--help"],
+        vec!["pool", "--help"],
         vec!["plot-intervals", "--help"],
     ] {
         let out = manigraph(&args);
@@ -1228,9 +1229,59 @@ fn the_demonstration_bootstrap_gives_intervals_and_compares_two_reports() {
         "{err}"
     );
 
+    // Pooled reports (a cross-validation's folds and seeds) score as one set of windows,
+    // with intervals that plot-intervals draws; one report pooled alone keeps its scores.
+    let pool = |reports: &[&Path], out: &Path| {
+        let mut args = vec!["pool", "--bootstrap", "200", "--json", path(out)];
+        for r in reports {
+            args.extend(["--report", path(r)]);
+        }
+        manigraph(&args)
+    };
+    let alone_json = tmp.path().join("alone.json");
+    assert_success(&pool(&[&steps_json], &alone_json));
+    let alone = json_file(&alone_json);
+    for key in ["accuracy", "n_samples", "confusion", "labels"] {
+        assert_eq!(alone[key], steps[key], "{key}");
+    }
+    assert_eq!(alone["weighted"]["f1"], steps["weighted"]["f1"]);
+    assert_eq!(alone["macro"]["f1"], steps["macro"]["f1"]);
+    let both_json = tmp.path().join("both.json");
+    assert_success(&pool(&[&steps_json, &refit_json], &both_json));
+    let both = json_file(&both_json);
+    assert_eq!(both["n_samples"].as_u64(), Some(2 * n));
+    let mean = (accuracy + refit["accuracy"].as_f64().expect("accuracy")) / 2.0;
+    let pooled_accuracy = both["accuracy"].as_f64().expect("accuracy");
+    assert!(
+        (pooled_accuracy - mean).abs() < 1e-12,
+        "{pooled_accuracy} {mean}"
+    );
+    assert_eq!(both["bootstrap"]["demonstrations"].as_u64(), Some(16));
+    assert_eq!(
+        both["per_demonstration"].as_array().map(Vec::len),
+        Some(16),
+        "a demonstration in two reports is one demonstration"
+    );
+    let named_pool = format!("pooled={}", path(&both_json));
+    assert_success(&plot(&[&named, &named_pool]));
+
     // A report without predictions, or on other windows, is refused, naming the file.
     let plain_json = tmp.path().join("plain.json");
     evaluate("models/maniac-ours-action-steps-w4", &plain_json, &[]);
+    let err = failure_stderr(&pool(&[&steps_json, &plain_json], &both_json));
+    assert!(
+        err.contains("plain.json") && err.contains("--with-predictions"),
+        "{err}"
+    );
+    let mut relabelled = json_file(&refit_json);
+    relabelled["labels"][0] = serde_json::json!("slicing");
+    let relabelled_json = tmp.path().join("relabelled.json");
+    std::fs::write(&relabelled_json, relabelled.to_string()).expect("write");
+    let err = failure_stderr(&pool(&[&steps_json, &relabelled_json], &both_json));
+    assert!(
+        err.contains("relabelled.json") && err.contains("labels"),
+        "{err}"
+    );
     let err = failure_stderr(&compare(&steps_json, &plain_json, &against));
     assert!(
         err.contains("plain.json") && err.contains("--with-predictions"),

@@ -660,7 +660,7 @@ mod tests {
                 .sequences
                 .iter()
                 .filter(|s| s.id.starts_with("Cut"))
-                .map(|s| scene(s))
+                .map(&scene)
                 .collect();
             assert_eq!(cut_scenes.len(), 1, "seed {seed}");
             let cut_kept = kept

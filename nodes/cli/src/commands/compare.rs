@@ -1,6 +1,7 @@
 //! Demonstration-level uncertainty of test scores: per-demonstration hits and bootstrap
-//! intervals in `evaluate`'s JSON, `manigraph compare` for two models' reports, and
-//! `manigraph plot-intervals` to draw several reports' intervals against a goal.
+//! intervals in `evaluate`'s JSON, `manigraph compare` for two models' reports,
+//! `manigraph pool` for one score of several reports (a cross-validation's held-out folds),
+//! and `manigraph plot-intervals` to draw several reports' intervals against a goal.
 
 use std::path::{Path, PathBuf};
 
@@ -9,7 +10,8 @@ use clap::{Args, ValueEnum};
 use manigraph_model::bootstrap::{
     BootstrapReport, demonstration_bootstrap, paired_bootstrap, per_demonstration,
 };
-use manigraph_model::evaluate::Prediction;
+use manigraph_model::evaluate::{Evaluation, Prediction};
+use manigraph_model::metrics::ClassificationReport;
 use serde_json::json;
 
 /// The intervals' level: the 2.5th to the 97.5th percentile of the resamples.
@@ -33,6 +35,24 @@ pub struct CompareArgs {
     /// Also write the comparison as JSON here.
     #[arg(long)]
     pub json: Option<PathBuf>,
+}
+
+#[derive(Debug, Args)]
+pub struct PoolArgs {
+    /// A metrics JSON written by `evaluate --with-predictions`; repeat it to pool several
+    /// (a cross-validation's held-out folds, over its seeds), all with the same labels.
+    #[arg(long, required = true)]
+    pub report: Vec<PathBuf>,
+    /// Demonstration-bootstrap resamples for the intervals (0: none).
+    #[arg(long, default_value_t = 10_000)]
+    pub bootstrap: usize,
+    /// Seed of the bootstrap's draws.
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// The pooled metrics JSON to write (the keys `evaluate` writes, with `bootstrap` and
+    /// `per_demonstration`).
+    #[arg(long)]
+    pub json: PathBuf,
 }
 
 /// Adds `per_demonstration` (every demonstration's windows and hits) to an evaluation's
@@ -125,6 +145,13 @@ fn read_pooled(paths: &[PathBuf]) -> Result<(String, Vec<Prediction>)> {
     Ok((names.join(" + "), pooled))
 }
 
+/// The label names of a report.
+fn read_labels(path: &Path) -> Result<Vec<String>> {
+    let v = read_report(path)?;
+    serde_json::from_value(v["labels"].clone())
+        .with_context(|| format!("{}: no list of \"labels\"", path.display()))
+}
+
 /// How a side is named in messages: its report, or how many were pooled.
 fn shown(paths: &[PathBuf]) -> String {
     match paths {
@@ -195,6 +222,76 @@ pub fn run_compare(args: &CompareArgs) -> Result<()> {
         std::fs::write(path, serde_json::to_string_pretty(&v)?)
             .with_context(|| format!("writing {}", path.display()))?;
     }
+    Ok(())
+}
+
+/// One score of several reports' windows together: a cross-validation's held-out folds (and
+/// its seeds) scored as one set, with the demonstration bootstrap's intervals, so that
+/// `plot-intervals` can draw pooled candidates as it draws test reports.
+pub fn run_pool(args: &PoolArgs) -> Result<()> {
+    let Some(first) = args.report.first() else {
+        bail!("pool: no --report given");
+    };
+    let labels = read_labels(first)?;
+    for path in &args.report[1..] {
+        if read_labels(path)? != labels {
+            bail!(
+                "{}: other labels than {}: not one label set to pool",
+                path.display(),
+                first.display()
+            );
+        }
+    }
+    let (model_id, predictions) = read_pooled(&args.report)?;
+    if let Some(i) = predictions
+        .iter()
+        .position(|p| p.label >= labels.len() || p.probabilities.len() != labels.len())
+    {
+        bail!(
+            "{}: prediction {i} of the pooled windows does not fit its {} labels",
+            shown(&args.report),
+            labels.len()
+        );
+    }
+    let truth: Vec<usize> = predictions.iter().map(|p| p.label).collect();
+    let scores: Vec<Vec<f32>> = predictions
+        .iter()
+        .map(|p| p.probabilities.clone())
+        .collect();
+    let evaluation = Evaluation {
+        classification: Some(ClassificationReport::compute(&truth, &scores, &labels)),
+        reconstruction: None,
+        predictions,
+    };
+    let description = format!("pooled: {}", shown(&args.report));
+    let mut v = super::model::evaluation_json(&evaluation, &model_id, &description, false);
+    v["reports"] = json!(args.report);
+    add_demonstration_scores(&mut v, &evaluation.predictions, args.bootstrap, args.seed)?;
+    if let Some(parent) = args.json.parent().filter(|p| !p.as_os_str().is_empty()) {
+        std::fs::create_dir_all(parent)
+            .with_context(|| format!("creating {}", parent.display()))?;
+    }
+    std::fs::write(&args.json, serde_json::to_string_pretty(&v)?)
+        .with_context(|| format!("writing {}", args.json.display()))?;
+    let interval = |key: &str| {
+        let b = &v["bootstrap"][key];
+        match (b["low"].as_f64(), b["high"].as_f64()) {
+            (Some(low), Some(high)) => format!(" ({low:.3}-{high:.3})"),
+            _ => String::new(),
+        }
+    };
+    println!(
+        "{}: {} windows of {} reports: accuracy {:.4}{}, weighted F1 {:.4}{}, macro F1 {:.4}{}",
+        args.json.display(),
+        v["n_samples"],
+        args.report.len(),
+        v["accuracy"].as_f64().unwrap_or(f64::NAN),
+        interval("accuracy"),
+        v["weighted"]["f1"].as_f64().unwrap_or(f64::NAN),
+        interval("weighted_f1"),
+        v["macro"]["f1"].as_f64().unwrap_or(f64::NAN),
+        interval("macro_f1"),
+    );
     Ok(())
 }
 

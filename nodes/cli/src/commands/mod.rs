@@ -36,6 +36,9 @@ pub enum Command {
     /// Compare two `evaluate --with-predictions` reports on the same windows: a paired
     /// demonstration bootstrap of the second model's scores minus the first's.
     Compare(compare::CompareArgs),
+    /// Pool several `evaluate --with-predictions` reports (a cross-validation's held-out
+    /// folds) into one metrics JSON, with the demonstration bootstrap's intervals.
+    Pool(compare::PoolArgs),
     /// Draw several `evaluate --bootstrap` reports' intervals (one row each) against goals.
     PlotIntervals(compare::PlotIntervalsArgs),
     /// Time a training epoch and single-window / batched inference, with and without the
@@ -63,6 +66,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Train(args) => model::run_train(&args),
         Command::Evaluate(args) => model::run_evaluate(&args),
         Command::Compare(args) => compare::run_compare(&args),
+        Command::Pool(args) => compare::run_pool(&args),
         Command::PlotIntervals(args) => compare::run_plot_intervals(&args),
         Command::Bench(args) => model::run_bench(&args),
         Command::Synth(args) => synth::run_synth(&args),
