@@ -7,9 +7,9 @@
 
 use std::collections::{HashMap, HashSet};
 
-use crate::features::hand_classes;
+use crate::features::{contact_relations, hand_classes, involved_instances_of};
 use crate::graph::SceneGraph;
-use crate::schema::{ClassId, Schema};
+use crate::schema::{ClassId, RelationId, Schema};
 
 /// How often, and within which groups, classes are swapped (config; off by default).
 #[derive(Debug, Clone, PartialEq, Default, serde::Serialize, serde::Deserialize)]
@@ -20,6 +20,10 @@ pub struct ClassSubstitution {
     pub rate: f64,
     /// Groups of interchangeable class names; a class in no group keeps its class.
     pub groups: Vec<Vec<String>>,
+    /// Swap only bystanders (objects that are not a hand and touch nothing in any step of
+    /// the window): what stands around an action then varies, and what it is done with
+    /// keeps its class, so a swap cannot turn a cut cucumber into something never cut.
+    pub bystanders_only: bool,
 }
 
 /// [`ClassSubstitution`] resolved against a schema: each class's alternatives.
@@ -29,6 +33,8 @@ pub struct ClassSwaps {
     /// Indexed by class id: the other classes of its group (empty: never swapped).
     alternatives: Vec<Vec<ClassId>>,
     hands: Vec<ClassId>,
+    /// With `bystanders_only`: the contact relations that make an object involved.
+    bystander_contacts: Option<Vec<RelationId>>,
 }
 
 impl ClassSubstitution {
@@ -78,6 +84,7 @@ impl ClassSubstitution {
             rate: self.rate,
             alternatives,
             hands,
+            bystander_contacts: self.bystanders_only.then(|| contact_relations(schema)),
         })
     }
 }
@@ -91,7 +98,8 @@ impl ClassSwaps {
     }
 
     /// `window` with swaps drawn from `uniform` (each call a number in [0, 1)): per object
-    /// (instance), in order of first appearance, one draw whether it swaps and, if so, one
+    /// (instance; with `bystanders_only` per bystander), in order of first appearance, one
+    /// draw whether it swaps and, if so, one
     /// that picks its new class; every step of the object takes the same class, so the
     /// temporal links still join one object. Relations are left as they are.
     pub fn apply(&self, window: &SceneGraph, uniform: &mut impl FnMut() -> f64) -> SceneGraph {
@@ -99,10 +107,21 @@ impl ClassSwaps {
         if self.rate <= 0.0 {
             return out;
         }
+        let involved = self
+            .bystander_contacts
+            .as_ref()
+            .map(|contacts| involved_instances_of(window, &self.hands, contacts));
         let mut new_class: HashMap<&str, ClassId> = HashMap::new();
         let mut seen = HashSet::new();
         for o in &window.objects {
             if !seen.insert(o.instance.as_str()) || self.hands.contains(&o.class) {
+                continue;
+            }
+            // Involved objects take no draw, so the bystanders' draws stay in step.
+            if involved
+                .as_ref()
+                .is_some_and(|set| set.contains(o.instance.as_str()))
+            {
                 continue;
             }
             let choices = self.alternatives(o.class);
@@ -160,6 +179,7 @@ mod tests {
         let substitution = ClassSubstitution {
             rate: 1.0,
             groups: groups(&[&["Cucumber", "Banana", "Carrot"], &["Knife", "Chopper"]]),
+            bystanders_only: false,
         };
         let swaps = substitution.resolve(&schema, &all).expect("resolves");
         let w = cutting(&schema);
@@ -187,6 +207,60 @@ mod tests {
     }
 
     #[test]
+    fn bystanders_only_swaps_what_touches_nothing_and_keeps_what_the_action_uses() {
+        let schema = Schema::maniac().expect("schema");
+        let all = vec![true; schema.objects.len()];
+        // The cutting scene with a cup that stands by, touching nothing in either step.
+        let objects = [
+            ("hand", "Hand"),
+            ("knife", "Knife"),
+            ("cucumber", "Cucumber"),
+            ("plate", "Plate"),
+            ("cup", "Cup"),
+        ];
+        let relations = [(0, 1, "touching"), (1, 2, "touching"), (2, 3, "touching")];
+        let w = two_step_window(&schema, &objects, &relations);
+        let swaps = ClassSubstitution {
+            rate: 1.0,
+            groups: groups(&[
+                &["Cucumber", "Banana"],
+                &["Knife", "Chopper"],
+                &["Cup", "Bowl", "Plate"],
+            ]),
+            bystanders_only: true,
+        }
+        .resolve(&schema, &all)
+        .expect("resolves");
+        // Only the cup draws (swap, pick): the knife, cucumber and plate touch something.
+        let mut draws = vec![0.0, 0.9].into_iter();
+        let out = swaps.apply(&w, &mut || draws.next().expect("two draws, the cup's"));
+        assert_eq!(draws.next(), None);
+        assert_eq!(class_of(&schema, &out, "cup"), ["Plate", "Plate"]);
+        for (instance, class) in [
+            ("knife", "Knife"),
+            ("cucumber", "Cucumber"),
+            ("plate", "Plate"),
+        ] {
+            assert_eq!(
+                class_of(&schema, &out, instance),
+                [class, class],
+                "{instance}"
+            );
+        }
+        assert_eq!(out.relations, w.relations);
+        // Without the flag the same swaps reach the objects in use as well.
+        let every = ClassSubstitution {
+            rate: 1.0,
+            groups: groups(&[&["Cucumber", "Banana"]]),
+            bystanders_only: false,
+        }
+        .resolve(&schema, &all)
+        .expect("resolves");
+        let out = every.apply(&w, &mut || 0.0);
+        assert_eq!(class_of(&schema, &out, "cucumber"), ["Banana", "Banana"]);
+    }
+
+    #[test]
     fn only_allowed_classes_are_taken_and_bad_groups_are_named() {
         let schema = Schema::maniac().expect("schema");
         let mut allowed = vec![true; schema.objects.len()];
@@ -195,6 +269,7 @@ mod tests {
         let fruit = |names: &[&str]| ClassSubstitution {
             rate: 1.0,
             groups: groups(&[names]),
+            bystanders_only: false,
         };
         let swaps = fruit(&["Cucumber", "Banana", "Carrot"])
             .resolve(&schema, &allowed)
@@ -210,6 +285,7 @@ mod tests {
         let twice = ClassSubstitution {
             rate: 1.0,
             groups: groups(&[&["Cup", "Bowl"], &["Bowl", "Box"]]),
+            bystanders_only: false,
         };
         assert!(error(twice).contains("Bowl is in more than one group"));
         assert!(

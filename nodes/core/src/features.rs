@@ -199,9 +199,17 @@ pub fn involved_instances<'a>(
     window: &'a SceneGraph,
     schema: &Schema,
 ) -> std::collections::HashSet<&'a str> {
-    let hands = hand_classes(schema);
-    let contact = contact_relations(schema);
-    let mut involved = hand_instances(window, &hands);
+    involved_instances_of(window, &hand_classes(schema), &contact_relations(schema))
+}
+
+/// [`involved_instances`] with the hand classes and contact relations already resolved
+/// (for callers that judge many windows against one schema).
+pub fn involved_instances_of<'a>(
+    window: &'a SceneGraph,
+    hands: &[crate::schema::ClassId],
+    contact: &[RelationId],
+) -> std::collections::HashSet<&'a str> {
+    let mut involved = hand_instances(window, hands);
     for relation in &window.relations {
         if contact.iter().any(|&c| relation.types.contains(c)) {
             involved.insert(window.objects[relation.source].instance.as_str());
