@@ -186,6 +186,25 @@ fn first_demonstrations(
     sequences
 }
 
+/// Action -> group key -> the indices of its demonstrations in `sequences` (in their order);
+/// BTreeMaps, so every walk over them is repeatable.
+fn groups_by_action<K: Ord>(
+    sequences: &[LabelledSequence],
+    group: impl Fn(&LabelledSequence) -> K,
+) -> BTreeMap<Option<ActionId>, BTreeMap<K, Vec<usize>>> {
+    let mut groups = BTreeMap::<Option<ActionId>, BTreeMap<K, Vec<usize>>>::new();
+    for (index, sequence) in sequences.iter().enumerate() {
+        let action = sequence.labels.first().copied().flatten();
+        groups
+            .entry(action)
+            .or_default()
+            .entry(group(sequence))
+            .or_default()
+            .push(index);
+    }
+    groups
+}
+
 /// `sequences` (one per demonstration) split for k-fold cross-validation; returns (the other
 /// folds, fold `fold`). `group` names the demonstrations that must share a fold (see
 /// [`FoldGrouping`]); each action's groups, largest first (ties: first demonstration in
@@ -198,17 +217,7 @@ fn cross_validation_split<K: Ord>(
     group: impl Fn(&LabelledSequence) -> K,
 ) -> (Vec<LabelledSequence>, Vec<LabelledSequence>) {
     sequences.sort_by(|a, b| a.id.cmp(&b.id));
-    // action -> group key -> indices of its demonstrations (in number order).
-    let mut groups = BTreeMap::<Option<ActionId>, BTreeMap<K, Vec<usize>>>::new();
-    for (index, sequence) in sequences.iter().enumerate() {
-        let action = sequence.labels.first().copied().flatten();
-        groups
-            .entry(action)
-            .or_default()
-            .entry(group(sequence))
-            .or_default()
-            .push(index);
-    }
+    let groups = groups_by_action(&sequences, group);
     let mut fold_of = vec![0; sequences.len()];
     for by_key in groups.into_values() {
         let mut members: Vec<Vec<usize>> = by_key.into_values().collect();
@@ -253,17 +262,7 @@ fn keep_scene_share<K: Ord>(
     group: impl Fn(&LabelledSequence) -> K,
 ) -> KeptScenes {
     sequences.sort_by(|a, b| a.id.cmp(&b.id));
-    // action -> group key -> indices of its demonstrations; BTreeMaps keep this repeatable.
-    let mut groups = BTreeMap::<Option<ActionId>, BTreeMap<K, Vec<usize>>>::new();
-    for (index, sequence) in sequences.iter().enumerate() {
-        let action = sequence.labels.first().copied().flatten();
-        groups
-            .entry(action)
-            .or_default()
-            .entry(group(sequence))
-            .or_default()
-            .push(index);
-    }
+    let groups = groups_by_action(&sequences, group);
     // Its own stream: the choice of scenes must not move the shuffling of batches.
     let mut rng = SplitMix64::new(seed ^ 0x5CE7_E5A8_E000_0001);
     let mut kept = vec![false; sequences.len()];
@@ -531,11 +530,6 @@ mod tests {
 
     #[test]
     fn the_demonstration_limit_keeps_the_first_of_each_action_by_number() {
-        let sequence = |id: &str, label: ActionId| LabelledSequence {
-            id: id.into(),
-            graphs: vec![SceneGraph::new(id, 0)],
-            labels: vec![Some(label)],
-        };
         let all = vec![
             sequence("Cut_03", 1),
             sequence("Chop_02", 0),
@@ -555,13 +549,17 @@ mod tests {
         );
     }
 
-    #[test]
-    fn cross_validation_folds_cover_every_demonstration_once_per_action() {
-        let sequence = |id: &str, label: ActionId| LabelledSequence {
+    /// A demonstration named `id`: one empty graph, labelled `label`.
+    fn sequence(id: &str, label: ActionId) -> LabelledSequence {
+        LabelledSequence {
             id: id.into(),
             graphs: vec![SceneGraph::new(id, 0)],
             labels: vec![Some(label)],
-        };
+        }
+    }
+
+    #[test]
+    fn cross_validation_folds_cover_every_demonstration_once_per_action() {
         let all: Vec<LabelledSequence> = (1..=5)
             .flat_map(|n| {
                 [
@@ -589,11 +587,6 @@ mod tests {
 
     #[test]
     fn grouped_folds_keep_each_group_together_and_balance_the_actions() {
-        let sequence = |id: &str, label: ActionId| LabelledSequence {
-            id: id.into(),
-            graphs: vec![SceneGraph::new(id, 0)],
-            labels: vec![Some(label)],
-        };
         // Cut: scenes a a a b c d; Chop: one scene e e.
         let scenes = [
             ("Cut_01", 'a'),
@@ -628,11 +621,6 @@ mod tests {
 
     #[test]
     fn a_scene_share_keeps_whole_scenes_of_every_action() {
-        let sequence = |id: &str, label: ActionId| LabelledSequence {
-            id: id.into(),
-            graphs: vec![SceneGraph::new(id, 0)],
-            labels: vec![Some(label)],
-        };
         // Cut: scenes a a b c (three scenes); Chop: one scene e e.
         let scene_of = [
             ("Cut_01", 'a'),
