@@ -99,9 +99,9 @@ impl ClassSwaps {
 
     /// `window` with swaps drawn from `uniform` (each call a number in [0, 1)): per object
     /// (instance; with `bystanders_only` per bystander), in order of first appearance, one
-    /// draw whether it swaps and, if so, one
-    /// that picks its new class; every step of the object takes the same class, so the
-    /// temporal links still join one object. Relations are left as they are.
+    /// draw whether it swaps and, if so, one that picks its new class; every step of the
+    /// object takes the same class, so the temporal links still join one object. Relations
+    /// are left as they are.
     pub fn apply(&self, window: &SceneGraph, uniform: &mut impl FnMut() -> f64) -> SceneGraph {
         let mut out = window.clone();
         if self.rate <= 0.0 {

@@ -253,8 +253,8 @@ struct KeptScenes {
 
 /// Of each action's scenes in `sequences` (the demonstrations sharing a `group` key), a
 /// `share` (rounded to the nearest count, at least one) with all their demonstrations; the
-/// rest are dropped.
-/// Which scenes follows `seed`, so seeds average over the subsets as well as the weights.
+/// rest are dropped. Which scenes follows `seed`, so seeds average over the subsets as well
+/// as over the weights.
 fn keep_scene_share<K: Ord>(
     mut sequences: Vec<LabelledSequence>,
     share: f64,
