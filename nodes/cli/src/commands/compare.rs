@@ -108,8 +108,15 @@ fn read_report(path: &Path) -> Result<serde_json::Value> {
     serde_json::from_str(&text).with_context(|| format!("{}: not JSON", path.display()))
 }
 
-/// A report's model name and window predictions.
-fn read_predictions(path: &Path) -> Result<(String, Vec<Prediction>)> {
+/// What `compare` and `pool` read of a report written with `--with-predictions`.
+struct ReportPredictions {
+    model_id: String,
+    labels: Vec<String>,
+    predictions: Vec<Prediction>,
+}
+
+/// A report's model name, labels and window predictions.
+fn read_predictions(path: &Path) -> Result<ReportPredictions> {
     let v = read_report(path)?;
     let Some(list) = v.get("predictions") else {
         bail!(
@@ -129,27 +136,43 @@ fn read_predictions(path: &Path) -> Result<(String, Vec<Prediction>)> {
             path.display()
         );
     }
-    let name = v["model_id"].as_str().unwrap_or("?").to_string();
-    Ok((name, predictions))
+    let labels = serde_json::from_value(v["labels"].clone())
+        .with_context(|| format!("{}: no list of \"labels\"", path.display()))?;
+    Ok(ReportPredictions {
+        model_id: v["model_id"].as_str().unwrap_or("?").to_string(),
+        labels,
+        predictions,
+    })
 }
 
-/// The reports' model names and their predictions, pooled in the order given.
-fn read_pooled(paths: &[PathBuf]) -> Result<(String, Vec<Prediction>)> {
+/// The reports' model names and their predictions, pooled in the order given; all must
+/// have the same labels.
+fn read_pooled(paths: &[PathBuf]) -> Result<ReportPredictions> {
     let mut names = Vec::new();
-    let mut pooled = Vec::new();
+    let mut pooled: Option<ReportPredictions> = None;
     for path in paths {
-        let (name, predictions) = read_predictions(path)?;
-        names.push(name);
-        pooled.extend(predictions);
+        let report = read_predictions(path)?;
+        names.push(report.model_id);
+        match &mut pooled {
+            None => {
+                pooled = Some(ReportPredictions {
+                    model_id: String::new(),
+                    ..report
+                })
+            }
+            Some(so_far) if so_far.labels != report.labels => bail!(
+                "{}: other labels than {}: not one label set to pool",
+                path.display(),
+                paths[0].display()
+            ),
+            Some(so_far) => so_far.predictions.extend(report.predictions),
+        }
     }
-    Ok((names.join(" + "), pooled))
-}
-
-/// The label names of a report.
-fn read_labels(path: &Path) -> Result<Vec<String>> {
-    let v = read_report(path)?;
-    serde_json::from_value(v["labels"].clone())
-        .with_context(|| format!("{}: no list of \"labels\"", path.display()))
+    let Some(mut pooled) = pooled else {
+        bail!("no report given");
+    };
+    pooled.model_id = names.join(" + ");
+    Ok(pooled)
 }
 
 /// How a side is named in messages: its report, or how many were pooled.
@@ -161,8 +184,9 @@ fn shown(paths: &[PathBuf]) -> String {
 }
 
 pub fn run_compare(args: &CompareArgs) -> Result<()> {
-    let (first_name, first) = read_pooled(&args.first)?;
-    let (second_name, second) = read_pooled(&args.second)?;
+    let (first, second) = (read_pooled(&args.first)?, read_pooled(&args.second)?);
+    let (first_name, first) = (first.model_id, first.predictions);
+    let (second_name, second) = (second.model_id, second.predictions);
     let (first_shown, second_shown) = (shown(&args.first), shown(&args.second));
     if first.len() != second.len() {
         bail!(
@@ -219,8 +243,7 @@ pub fn run_compare(args: &CompareArgs) -> Result<()> {
             "second": {"reports": args.second, "model_id": second_name, "accuracy": accuracy(&second_predicted)},
             "paired_bootstrap": report,
         });
-        std::fs::write(path, serde_json::to_string_pretty(&v)?)
-            .with_context(|| format!("writing {}", path.display()))?;
+        super::write_json(path, &v)?;
     }
     Ok(())
 }
@@ -229,20 +252,11 @@ pub fn run_compare(args: &CompareArgs) -> Result<()> {
 /// its seeds) scored as one set, with the demonstration bootstrap's intervals, so that
 /// `plot-intervals` can draw pooled candidates as it draws test reports.
 pub fn run_pool(args: &PoolArgs) -> Result<()> {
-    let Some(first) = args.report.first() else {
-        bail!("pool: no --report given");
-    };
-    let labels = read_labels(first)?;
-    for path in &args.report[1..] {
-        if read_labels(path)? != labels {
-            bail!(
-                "{}: other labels than {}: not one label set to pool",
-                path.display(),
-                first.display()
-            );
-        }
-    }
-    let (model_id, predictions) = read_pooled(&args.report)?;
+    let ReportPredictions {
+        model_id,
+        labels,
+        predictions,
+    } = read_pooled(&args.report)?;
     if let Some(i) = predictions
         .iter()
         .position(|p| p.label >= labels.len() || p.probabilities.len() != labels.len())
@@ -267,12 +281,7 @@ pub fn run_pool(args: &PoolArgs) -> Result<()> {
     let mut v = super::model::evaluation_json(&evaluation, &model_id, &description, false);
     v["reports"] = json!(args.report);
     add_demonstration_scores(&mut v, &evaluation.predictions, args.bootstrap, args.seed)?;
-    if let Some(parent) = args.json.parent().filter(|p| !p.as_os_str().is_empty()) {
-        std::fs::create_dir_all(parent)
-            .with_context(|| format!("creating {}", parent.display()))?;
-    }
-    std::fs::write(&args.json, serde_json::to_string_pretty(&v)?)
-        .with_context(|| format!("writing {}", args.json.display()))?;
+    super::write_json(&args.json, &v)?;
     let interval = |key: &str| {
         let b = &v["bootstrap"][key];
         match (b["low"].as_f64(), b["high"].as_f64()) {
@@ -381,10 +390,7 @@ pub fn run_plot_intervals(args: &PlotIntervalsArgs) -> Result<()> {
         .collect();
     let goals: Vec<(String, f64)> = args.goal.iter().map(|g| (format!("{g}"), *g)).collect();
     let goals: Vec<(&str, f64)> = goals.iter().map(|(n, g)| (n.as_str(), *g)).collect();
-    if let Some(parent) = args.out.parent().filter(|p| !p.as_os_str().is_empty()) {
-        std::fs::create_dir_all(parent)
-            .with_context(|| format!("creating {}", parent.display()))?;
-    }
+    super::create_parent_dir(&args.out)?;
     manigraph_model::plot::intervals(&args.out, &args.title, args.metric.keys().2, &rows, &goals)
         .context("drawing the intervals")?;
     println!("{}: {} rows", args.out.display(), rows.len());

@@ -1,5 +1,8 @@
 //! Command-line surface of `manigraph`.
 
+use std::path::Path;
+
+use anyhow::Context as _;
 use clap::{Parser, Subcommand};
 
 pub mod compare;
@@ -75,4 +78,20 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Reconstruct(args) => reconstruct::run_reconstruct(&args),
         Command::Vision { command } => vision::run(command),
     }
+}
+
+/// Creates the folder `path` is to be written in, where it has one.
+fn create_parent_dir(path: &Path) -> anyhow::Result<()> {
+    if let Some(parent) = path.parent().filter(|p| !p.as_os_str().is_empty()) {
+        std::fs::create_dir_all(parent)
+            .with_context(|| format!("creating {}", parent.display()))?;
+    }
+    Ok(())
+}
+
+/// Writes `value` as pretty JSON to `path`, creating its folder.
+fn write_json(path: &Path, value: &impl serde::Serialize) -> anyhow::Result<()> {
+    create_parent_dir(path)?;
+    std::fs::write(path, serde_json::to_string_pretty(value)?)
+        .with_context(|| format!("writing {}", path.display()))
 }

@@ -446,12 +446,7 @@ pub fn run_evaluate(args: &EvaluateArgs) -> Result<()> {
         args.bootstrap,
         args.bootstrap_seed,
     )?;
-    if let Some(parent) = args.json.parent().filter(|p| !p.as_os_str().is_empty()) {
-        std::fs::create_dir_all(parent)
-            .with_context(|| format!("creating {}", parent.display()))?;
-    }
-    std::fs::write(&args.json, serde_json::to_string_pretty(&v)?)
-        .with_context(|| format!("writing {}", args.json.display()))?;
+    super::write_json(&args.json, &v)?;
     // Several `--model`s are scored as one: say so rather than name only the first.
     let shown_name = if models.len() > 1 {
         format!("ensemble of {} models", models.len())
