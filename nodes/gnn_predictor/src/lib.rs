@@ -10,6 +10,7 @@ use manigraph_core::SceneGraph;
 use manigraph_core::window::concat_window;
 use manigraph_model::cpu::CpuActionModel;
 use manigraph_model::manifest::TrainedModel;
+use manigraph_model::smoothing::ActionSmoother;
 use manigraph_msgs::{ActionPrediction, Header, SceneGraph as SceneGraphMsg};
 use serde::{Deserialize, Serialize};
 
@@ -27,6 +28,11 @@ pub struct PredictorConfig {
     /// Fill the plain-Rust engine's caches before the first graph, so that the first
     /// predictions of a run take no longer than the rest (outputs unchanged).
     pub warm_up: bool,
+    /// Publish causally smoothed probabilities: an exponential moving average of the log
+    /// probabilities of the recording's windows so far, with this weight on the past (0: each
+    /// window alone). It steadies the prediction within an action and lags at a change (two
+    /// windows at 0.75 for confident windows); `manigraph evaluate --smoothing-decay` scores it.
+    pub smoothing_decay: f32,
 }
 
 /// Which implementation runs the network.
@@ -45,6 +51,7 @@ impl Default for PredictorConfig {
             keyframes_only: true,
             engine: Engine::PlainRust,
             warm_up: true,
+            smoothing_decay: 0.0,
         }
     }
 }
@@ -66,6 +73,8 @@ pub enum PredictorError {
     NoModel,
     #[error("ensemble member {0} differs from the first in window, labels or schema")]
     EnsembleMismatch(String),
+    #[error("config smoothing_decay: {0}")]
+    Smoothing(String),
 }
 
 /// One network of the predictor, with its plain-Rust engine where that runs it.
@@ -84,6 +93,7 @@ pub struct Predictor {
     keyframes_only: bool,
     history: VecDeque<SceneGraph>,
     last_stamp_ns: Option<i64>,
+    smoother: ActionSmoother,
 }
 
 impl Predictor {
@@ -125,6 +135,8 @@ impl Predictor {
             };
             members.push(Member { model, cpu });
         }
+        let smoother = ActionSmoother::new(config.smoothing_decay)
+            .map_err(|e| PredictorError::Smoothing(e.to_string()))?;
         let predictor = Self {
             members,
             model_id,
@@ -132,6 +144,7 @@ impl Predictor {
             keyframes_only: config.keyframes_only,
             history: VecDeque::new(),
             last_stamp_ns: None,
+            smoother,
         };
         if config.warm_up {
             predictor.warm_up();
@@ -165,6 +178,7 @@ impl Predictor {
     pub fn reset(&mut self) {
         self.history.clear();
         self.last_stamp_ns = None;
+        self.smoother.reset();
     }
 
     /// Takes one scene graph; returns a prediction once W keyframes are in the window. A
@@ -186,6 +200,7 @@ impl Predictor {
         {
             self.history.clear();
             self.last_stamp_ns = None;
+            self.smoother.reset();
         }
         let stamp_ns = time_to_nanos(&msg.header.stamp);
         if let Some(last_ns) = self.last_stamp_ns
@@ -204,6 +219,10 @@ impl Predictor {
         let graphs: Vec<&SceneGraph> = self.history.iter().collect();
         let window = concat_window(&graphs, schema.temporal_relation);
         let probabilities = Self::mean_probabilities(&self.members, &window)?;
+        let probabilities = match self.smoother.decay() {
+            0.0 => probabilities,
+            _ => self.smoother.update(&probabilities),
+        };
         let best = manigraph_model::metrics::top_k(&probabilities, 1)
             .first()
             .copied()

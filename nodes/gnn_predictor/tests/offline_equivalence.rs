@@ -6,8 +6,10 @@ use manigraph_core::settings::maniac_dir;
 use manigraph_datasets::maniac::{ManiacDataset, Split};
 use manigraph_gnn_predictor::{Engine, Predictor, PredictorConfig, PredictorError};
 use manigraph_model::data::WindowSet;
-use manigraph_model::evaluate::evaluate;
+use manigraph_model::evaluate::{Evaluation, Prediction, evaluate};
 use manigraph_model::manifest::TrainedModel;
+use manigraph_model::smoothing::smooth_predictions;
+use manigraph_msgs::ActionPrediction;
 
 fn committed_model() -> TrainedModel {
     let dir =
@@ -15,17 +17,13 @@ fn committed_model() -> TrainedModel {
     TrainedModel::load(&dir).unwrap_or_else(|e| panic!("committed model: {e}"))
 }
 
-#[test]
-fn online_predictions_equal_offline_evaluation() {
-    let ds = ManiacDataset::load(&maniac_dir()).expect("MANIAC");
-    let model = committed_model();
-    let window = model.manifest.window;
+/// The offline evaluation of the committed model on the test split's demo-bounded windows.
+fn offline_test_evaluation(ds: &ManiacDataset, model: &TrainedModel) -> Evaluation {
     let sequences = ds.sequences(Split::Test);
-    // Offline: the evaluation path over the demo-bounded windows.
     let mut offline_set = WindowSet::default();
     let planned = manigraph_core::window::plan_windows(
         &sequences,
-        window,
+        model.manifest.window,
         manigraph_core::window::WindowMode::DemoBounded,
     );
     for w in &planned {
@@ -36,46 +34,95 @@ fn online_predictions_equal_offline_evaluation() {
         ));
         offline_set.labels.push(w.label);
     }
-    let offline = evaluate(&model.net, &offline_set, &ds.schema, 64);
+    evaluate(&model.net, &offline_set, &ds.schema, 64)
+}
 
-    // Online: every keyframe as a message, one demonstration after the other; a new
-    // recording id starts a new window by itself. Both inference engines.
+/// Every test keyframe as a message, one demonstration after the other (a new recording id
+/// starts a new window by itself), through a predictor with `config`.
+fn online_test_predictions(ds: &ManiacDataset, config: &PredictorConfig) -> Vec<ActionPrediction> {
+    let mut predictor = Predictor::new(config, committed_model()).expect("predictor");
+    let mut online = Vec::new();
+    for s in &ds.sequences(Split::Test) {
+        for (k, g) in s.graphs.iter().enumerate() {
+            let msg = message_from_graph(
+                g,
+                &ds.schema,
+                nanos_to_time(1_000_000 * (k as i64 + 1)),
+                true,
+            );
+            if let Some(p) = predictor.process(&msg).expect("valid message") {
+                online.push(p);
+            }
+        }
+    }
+    online
+}
+
+fn assert_same_predictions(online: &[ActionPrediction], offline: &[Prediction], what: &str) {
+    assert_eq!(online.len(), offline.len(), "{what}");
+    for (on, off) in online.iter().zip(offline) {
+        assert_eq!(on.labels[off.predicted], on.action, "{what}");
+        let diff = on
+            .probabilities
+            .iter()
+            .zip(&off.probabilities)
+            .map(|(a, b)| (a - b).abs())
+            .fold(0.0f32, f32::max);
+        assert!(diff < 1e-5, "{what}: online and offline differ by {diff}");
+    }
+}
+
+#[test]
+fn online_predictions_equal_offline_evaluation() {
+    let ds = ManiacDataset::load(&maniac_dir()).expect("MANIAC");
+    let model = committed_model();
+    let offline = offline_test_evaluation(&ds, &model);
     for engine in [Engine::PlainRust, Engine::Tch] {
         let config = PredictorConfig {
             engine,
             ..PredictorConfig::default()
         };
-        let mut predictor = Predictor::new(&config, committed_model()).expect("predictor");
-        let mut online = Vec::new();
-        for s in &sequences {
-            for (k, g) in s.graphs.iter().enumerate() {
-                let msg = message_from_graph(
-                    g,
-                    &ds.schema,
-                    nanos_to_time(1_000_000 * (k as i64 + 1)),
-                    true,
-                );
-                if let Some(p) = predictor.process(&msg).expect("valid message") {
-                    online.push(p);
-                }
-            }
-        }
-        assert_eq!(online.len(), offline.predictions.len());
-        for (on, off) in online.iter().zip(&offline.predictions) {
-            assert_eq!(on.window_size as usize, window);
-            assert_eq!(on.labels[off.predicted], on.action, "{engine:?}");
-            let diff = on
-                .probabilities
+        let online = online_test_predictions(&ds, &config);
+        assert!(
+            online
                 .iter()
-                .zip(&off.probabilities)
-                .map(|(a, b)| (a - b).abs())
-                .fold(0.0f32, f32::max);
-            assert!(
-                diff < 1e-5,
-                "{engine:?}: online and offline differ by {diff}"
-            );
-        }
+                .all(|p| p.window_size as usize == model.manifest.window)
+        );
+        assert_same_predictions(&online, &offline.predictions, &format!("{engine:?}"));
     }
+}
+
+#[test]
+fn smoothed_online_predictions_equal_the_smoothed_offline_evaluation() {
+    let ds = ManiacDataset::load(&maniac_dir()).expect("MANIAC");
+    let mut offline = offline_test_evaluation(&ds, &committed_model());
+    let plain: Vec<usize> = offline.predictions.iter().map(|p| p.predicted).collect();
+    smooth_predictions(&mut offline.predictions, 0.75).expect("valid decay");
+    let config = PredictorConfig {
+        smoothing_decay: 0.75,
+        ..PredictorConfig::default()
+    };
+    assert_same_predictions(
+        &online_test_predictions(&ds, &config),
+        &offline.predictions,
+        "decay 0.75",
+    );
+    // Smoothing changes some windows' actions (otherwise this test would show nothing).
+    let changed = plain
+        .iter()
+        .zip(&offline.predictions)
+        .filter(|(a, b)| **a != b.predicted)
+        .count();
+    assert!(changed > 0, "smoothing changed no window");
+    let bad = PredictorConfig {
+        smoothing_decay: 1.0,
+        ..PredictorConfig::default()
+    };
+    let e = Predictor::new(&bad, committed_model()).err();
+    assert!(
+        matches!(&e, Some(PredictorError::Smoothing(m)) if m.contains("below 1")),
+        "{e:?}"
+    );
 }
 
 #[test]

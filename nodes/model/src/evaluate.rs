@@ -395,19 +395,27 @@ pub fn evaluate_with_class_masks(
             reconstruction.add(&out, &batch);
         }
     });
-    let classification = (!predictions.is_empty()).then(|| {
-        let truth: Vec<usize> = predictions.iter().map(|p| p.label).collect();
-        let scores: Vec<Vec<f32>> = predictions
-            .iter()
-            .map(|p| p.probabilities.clone())
-            .collect();
-        ClassificationReport::compute(&truth, &scores, schema.actions.names())
-    });
     Evaluation {
-        classification,
+        classification: classification_of(&predictions, schema.actions.names()),
         reconstruction: reconstruction.report(schema.relations.names()),
         predictions,
     }
+}
+
+/// The scores of window predictions (none without windows).
+pub fn classification_of(
+    predictions: &[Prediction],
+    labels: &[String],
+) -> Option<ClassificationReport> {
+    if predictions.is_empty() {
+        return None;
+    }
+    let truth: Vec<usize> = predictions.iter().map(|p| p.label).collect();
+    let scores: Vec<Vec<f32>> = predictions
+        .iter()
+        .map(|p| p.probabilities.clone())
+        .collect();
+    Some(ClassificationReport::compute(&truth, &scores, labels))
 }
 
 /// Averages the class probabilities of several evaluations of the same windows (a seed
@@ -446,18 +454,12 @@ pub fn ensemble(evaluations: Vec<Evaluation>, schema: &Schema) -> Option<Evaluat
             .copied()
             .unwrap_or(0);
     }
-    let truth: Vec<usize> = predictions.iter().map(|p| p.label).collect();
-    let scores: Vec<Vec<f32>> = predictions
-        .iter()
-        .map(|p| p.probabilities.clone())
-        .collect();
     let reconstruction = match reconstructions.is_empty() {
         true => None,
         false => Some(ReconstructionReport::mean_of(&reconstructions)?),
     };
     Some(Evaluation {
-        classification: (!predictions.is_empty())
-            .then(|| ClassificationReport::compute(&truth, &scores, schema.actions.names())),
+        classification: classification_of(&predictions, schema.actions.names()),
         reconstruction,
         predictions,
     })

@@ -3,7 +3,8 @@
 //! - pre-process: [`data`] (windows from a dataset), [`batch`] (graphs -> tensors, targets);
 //! - model: [`layers`] (edge network, NNConv as message / aggregate / update, pooling),
 //!   [`recurrent`], [`network`] (thesis network and our variant), [`loss`];
-//! - post-process: [`evaluate`], [`metrics`], [`bootstrap`], [`plot`], [`reconstruct`] (decoded graphs);
+//! - post-process: [`evaluate`], [`metrics`], [`bootstrap`], [`plot`], [`reconstruct`] (decoded graphs),
+//!   [`smoothing`] (causal smoothing of a stream's predictions);
 //! - [`train`] (the loop), [`manifest`] (weights + manifest on disk), [`config`] (YAML).
 //!
 //! This is the only library crate that links libtorch.
@@ -23,6 +24,7 @@ pub mod network;
 pub mod plot;
 pub mod reconstruct;
 pub mod recurrent;
+pub mod smoothing;
 pub mod train;
 pub mod vision;
 pub mod vision_train;

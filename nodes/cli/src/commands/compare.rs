@@ -10,8 +10,8 @@ use clap::{Args, ValueEnum};
 use manigraph_model::bootstrap::{
     BootstrapReport, demonstration_bootstrap, paired_bootstrap, per_demonstration,
 };
-use manigraph_model::evaluate::{Evaluation, Prediction};
-use manigraph_model::metrics::ClassificationReport;
+use manigraph_model::evaluate::{Evaluation, Prediction, classification_of};
+use manigraph_model::smoothing::smooth_predictions;
 use serde_json::json;
 
 /// The intervals' level: the 2.5th to the 97.5th percentile of the resamples.
@@ -53,6 +53,12 @@ pub struct PoolArgs {
     /// `per_demonstration`).
     #[arg(long)]
     pub json: PathBuf,
+    /// Smooth each report's predictions as `evaluate --smoothing-decay` does, before pooling.
+    #[arg(long, default_value_t = 0.0)]
+    pub smoothing_decay: f32,
+    /// Also write the pooled window predictions (so that `compare` can read the result).
+    #[arg(long)]
+    pub with_predictions: bool,
 }
 
 /// Adds `per_demonstration` (every demonstration's windows and hits) to an evaluation's
@@ -146,12 +152,17 @@ fn read_predictions(path: &Path) -> Result<ReportPredictions> {
 }
 
 /// The reports' model names and their predictions, pooled in the order given; all must
-/// have the same labels.
-fn read_pooled(paths: &[PathBuf]) -> Result<ReportPredictions> {
+/// have the same labels. With `smoothing_decay` above 0 each report's predictions are
+/// smoothed on their own (a demonstration's windows never run into another report's).
+fn read_pooled(paths: &[PathBuf], smoothing_decay: f32) -> Result<ReportPredictions> {
     let mut names = Vec::new();
     let mut pooled: Option<ReportPredictions> = None;
     for path in paths {
-        let report = read_predictions(path)?;
+        let mut report = read_predictions(path)?;
+        if smoothing_decay != 0.0 {
+            smooth_predictions(&mut report.predictions, smoothing_decay)
+                .with_context(|| format!("smoothing {}", path.display()))?;
+        }
         names.push(report.model_id);
         match &mut pooled {
             None => {
@@ -184,7 +195,10 @@ fn shown(paths: &[PathBuf]) -> String {
 }
 
 pub fn run_compare(args: &CompareArgs) -> Result<()> {
-    let (first, second) = (read_pooled(&args.first)?, read_pooled(&args.second)?);
+    let (first, second) = (
+        read_pooled(&args.first, 0.0)?,
+        read_pooled(&args.second, 0.0)?,
+    );
     let (first_name, first) = (first.model_id, first.predictions);
     let (second_name, second) = (second.model_id, second.predictions);
     let (first_shown, second_shown) = (shown(&args.first), shown(&args.second));
@@ -256,7 +270,7 @@ pub fn run_pool(args: &PoolArgs) -> Result<()> {
         model_id,
         labels,
         predictions,
-    } = read_pooled(&args.report)?;
+    } = read_pooled(&args.report, args.smoothing_decay)?;
     if let Some(i) = predictions
         .iter()
         .position(|p| p.label >= labels.len() || p.probabilities.len() != labels.len())
@@ -267,18 +281,20 @@ pub fn run_pool(args: &PoolArgs) -> Result<()> {
             labels.len()
         );
     }
-    let truth: Vec<usize> = predictions.iter().map(|p| p.label).collect();
-    let scores: Vec<Vec<f32>> = predictions
-        .iter()
-        .map(|p| p.probabilities.clone())
-        .collect();
     let evaluation = Evaluation {
-        classification: Some(ClassificationReport::compute(&truth, &scores, &labels)),
+        classification: classification_of(&predictions, &labels),
         reconstruction: None,
         predictions,
     };
-    let description = format!("pooled: {}", shown(&args.report));
-    let mut v = super::model::evaluation_json(&evaluation, &model_id, &description, false);
+    let description = match args.smoothing_decay {
+        0.0 => format!("pooled: {}", shown(&args.report)),
+        d => format!(
+            "pooled: {}, each smoothed over its demonstrations' windows (decay {d})",
+            shown(&args.report)
+        ),
+    };
+    let mut v =
+        super::model::evaluation_json(&evaluation, &model_id, &description, args.with_predictions);
     v["reports"] = json!(args.report);
     add_demonstration_scores(&mut v, &evaluation.predictions, args.bootstrap, args.seed)?;
     super::write_json(&args.json, &v)?;

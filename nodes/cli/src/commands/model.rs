@@ -106,6 +106,11 @@ pub struct EvaluateArgs {
     /// Seed of the bootstrap's draws.
     #[arg(long, default_value_t = 0)]
     pub bootstrap_seed: u64,
+    /// Score the causally smoothed probabilities (the predictor node's `smoothing_decay`):
+    /// each window's are an exponential moving average of the log probabilities of its
+    /// demonstration's windows so far, with this weight on the past (0: each window alone).
+    #[arg(long, default_value_t = 0.0)]
+    pub smoothing_decay: f32,
 }
 
 #[derive(Debug, Args)]
@@ -413,8 +418,19 @@ pub fn run_evaluate(args: &EvaluateArgs) -> Result<()> {
         let masks = class_masks(args, m)?;
         evaluations.push(evaluate_with_class_masks(&m.net, &set, &schema, 256, masks));
     }
-    let evaluation = manigraph_model::evaluate::ensemble(evaluations, &schema)
+    let mut evaluation = manigraph_model::evaluate::ensemble(evaluations, &schema)
         .context("the models scored different windows")?;
+    if args.smoothing_decay != 0.0 {
+        manigraph_model::smoothing::smooth_predictions(
+            &mut evaluation.predictions,
+            args.smoothing_decay,
+        )
+        .context("--smoothing-decay")?;
+        evaluation.classification = manigraph_model::evaluate::classification_of(
+            &evaluation.predictions,
+            schema.actions.names(),
+        );
+    }
     // The masks change the score, so the report says which were used.
     let data_description = match args.class_masks {
         0 => data_description,
@@ -424,6 +440,10 @@ pub fn run_evaluate(args: &EvaluateArgs) -> Result<()> {
                 .map_or("of training".to_string(), |r| r.to_string()),
             args.class_mask_seed
         ),
+    };
+    let data_description = match args.smoothing_decay {
+        0.0 => data_description,
+        d => format!("{data_description}, smoothed over each demonstration's windows (decay {d})"),
     };
     let description = if models.len() > 1 {
         format!(
