@@ -386,6 +386,10 @@ pub struct TrainConfig {
     /// (before any detection noise), so actions meet objects their demonstrations never had
     /// (ours; default off). Only classes of the training windows are taken.
     pub class_substitution: manigraph_core::class_swap::ClassSubstitution,
+    /// MANIAC, training only: also train on the labelled keyframe sequences of this file
+    /// (`manigraph evaluate-demos --save-sequences`), in every fold alike; validation and
+    /// test are untouched (ours; default none).
+    pub synthetic_training_sequences: Option<PathBuf>,
     pub model: ModelConfig,
 }
 
@@ -442,6 +446,7 @@ impl Default for TrainConfig {
             training_scene_share: 1.0,
             detection_noise: manigraph_core::augment::DetectionNoise::default(),
             class_substitution: Default::default(),
+            synthetic_training_sequences: None,
             model: ModelConfig::default(),
         }
     }
@@ -576,13 +581,15 @@ impl TrainConfig {
         if !cross_validated && self.cross_validation_grouping != FoldGrouping::Demonstration {
             return invalid("cross_validation_grouping needs cross_validation_folds > 0".into());
         }
-        let demo_options =
-            self.train_on_validation || self.training_demonstrations > 0 || cross_validated;
+        let demo_options = self.train_on_validation
+            || self.training_demonstrations > 0
+            || cross_validated
+            || self.synthetic_training_sequences.is_some();
         if demo_options
             && (self.dataset != DatasetName::Maniac || self.window_mode != WindowMode::DemoBounded)
         {
             return invalid(
-                "train_on_validation, training_demonstrations and cross_validation_folds: MANIAC demo-bounded windows only"
+                "train_on_validation, training_demonstrations, cross_validation_folds and synthetic_training_sequences: MANIAC demo-bounded windows only"
                     .into(),
             );
         }

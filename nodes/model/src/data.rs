@@ -4,6 +4,9 @@ use manigraph_core::window::{
     LabelledSequence, WindowMode, materialise, plan_windows, thin_labels,
 };
 use std::collections::{BTreeMap, BTreeSet};
+use std::path::Path;
+
+use serde::{Deserialize, Serialize};
 
 use manigraph_core::{ActionId, ClassId, SceneGraph, Schema};
 use manigraph_datasets::bimacs::{BimacsDataset, Hand};
@@ -55,6 +58,89 @@ impl WindowSet {
             .map(|g| g.objects.len())
             .max()
             .unwrap_or(0)
+    }
+}
+
+/// A file of labelled keyframe sequences to train on besides a dataset's demonstrations
+/// (`manigraph evaluate-demos --save-sequences`: scripted demonstrations, e.g. among drawn
+/// bystanders as scenes MANIAC does not have). Graphs hold class and relation ids of the
+/// vocabularies named in the file, checked against the dataset's on load.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SequencesFile {
+    /// Version of this layout, checked on load.
+    pub format: u32,
+    /// Where the sequences came from (the command and its settings).
+    pub source: String,
+    /// The object classes and relations the graphs' ids index.
+    pub object_classes: Vec<String>,
+    pub relations: Vec<String>,
+    pub sequences: Vec<SavedSequence>,
+}
+
+/// One labelled sequence of a [`SequencesFile`]: every graph has the action's label.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SavedSequence {
+    pub id: String,
+    pub action: String,
+    pub graphs: Vec<SceneGraph>,
+}
+
+impl SequencesFile {
+    pub const FORMAT: u32 = 1;
+
+    pub fn save(&self, path: &Path) -> Result<()> {
+        let bytes = serde_json::to_vec(self)
+            .map_err(|e| ModelError::Invalid(format!("{}: {e}", path.display())))?;
+        std::fs::write(path, bytes).map_err(|e| ModelError::io(path, e))
+    }
+
+    /// Reads `path` and turns its sequences into labelled sequences of `schema`.
+    pub fn load_labelled(path: &Path, schema: &Schema) -> Result<Vec<LabelledSequence>> {
+        let bad = |message: String| ModelError::Config {
+            path: path.to_owned(),
+            message,
+        };
+        let bytes = std::fs::read(path).map_err(|e| ModelError::io(path, e))?;
+        let file: SequencesFile = serde_json::from_slice(&bytes).map_err(|e| {
+            bad(format!(
+                "not a sequences file (evaluate-demos --save-sequences): {e}"
+            ))
+        })?;
+        if file.format != Self::FORMAT {
+            return Err(bad(format!(
+                "sequences file format {} (this build reads {})",
+                file.format,
+                Self::FORMAT
+            )));
+        }
+        if file.object_classes != schema.objects.names()
+            || file.relations != schema.relations.names()
+        {
+            return Err(bad(format!(
+                "its object classes or relations are not those of the {} dataset",
+                schema.name
+            )));
+        }
+        if file.sequences.is_empty() {
+            return Err(bad("no sequences".into()));
+        }
+        file.sequences
+            .into_iter()
+            .map(|s| {
+                let label = schema
+                    .actions
+                    .resolve(&s.action)
+                    .map_err(|e| bad(format!("sequence {}: {e}", s.id)))?
+                    as ActionId;
+                Ok(LabelledSequence {
+                    labels: vec![Some(label); s.graphs.len()],
+                    id: s.id,
+                    graphs: s.graphs,
+                })
+            })
+            .collect()
     }
 }
 
@@ -134,7 +220,11 @@ fn augmented_training(
     mut training: Vec<LabelledSequence>,
     pairs: &[(ActionId, ActionId)],
     config: &TrainConfig,
-) -> Vec<LabelledSequence> {
+    schema: &Schema,
+) -> Result<Vec<LabelledSequence>> {
+    if let Some(path) = &config.synthetic_training_sequences {
+        training.extend(SequencesFile::load_labelled(path, schema)?);
+    }
     if !pairs.is_empty() {
         training = add_time_reversed(training, pairs);
     }
@@ -146,7 +236,7 @@ fn augmented_training(
             config.seed,
         );
     }
-    training
+    Ok(training)
 }
 
 /// The action ids of `config.time_reversed_pairs` (names resolved in `schema`).
@@ -351,7 +441,7 @@ pub fn prepare(config: &TrainConfig) -> Result<PreparedData> {
                 } else {
                     (training, String::new())
                 };
-                let training = augmented_training(training, &pairs, config);
+                let training = augmented_training(training, &pairs, config, &ds.schema)?;
                 return Ok(PreparedData {
                     train: WindowSet::from_sequences(&training, size, mode, &ds.schema, &[]),
                     validation: WindowSet::from_sequences(&held_out, size, mode, &ds.schema, &[]),
@@ -375,7 +465,7 @@ pub fn prepare(config: &TrainConfig) -> Result<PreparedData> {
             if config.train_on_validation {
                 training.extend(ds.sequences(Split::Validation));
             }
-            let training = augmented_training(training, &pairs, config);
+            let training = augmented_training(training, &pairs, config, &ds.schema)?;
             let train = WindowSet::from_sequences(&training, size, mode, &ds.schema, &[]);
             Ok(PreparedData {
                 train,
@@ -873,5 +963,79 @@ mod tests {
         })
         .expect_err("refused");
         assert!(err.to_string().contains("fixed_epochs"), "{err}");
+    }
+
+    #[test]
+    fn synthetic_sequences_join_the_training_windows_only_and_bad_files_are_named() {
+        let base = TrainConfig {
+            root: manigraph_core::settings::maniac_dir(),
+            window: 4,
+            cross_validation_folds: 4,
+            cross_validation_grouping: FoldGrouping::ObjectSet,
+            ..TrainConfig::default()
+        };
+        let plain = prepare(&base).expect("MANIAC loads");
+        let ds = ManiacDataset::load(&base.root).expect("MANIAC loads");
+        // Two MANIAC test demonstrations stand in for scripted ones: 6 and 5 graphs.
+        let borrowed: Vec<SavedSequence> = ds
+            .sequences(Split::Test)
+            .into_iter()
+            .take(2)
+            .enumerate()
+            .map(|(k, s)| SavedSequence {
+                id: format!("synth_{k}"),
+                action: "pushing".into(),
+                graphs: s.graphs[..6 - k].to_vec(),
+            })
+            .collect();
+        let file = SequencesFile {
+            format: SequencesFile::FORMAT,
+            source: "test".into(),
+            object_classes: ds.schema.objects.names().to_vec(),
+            relations: ds.schema.relations.names().to_vec(),
+            sequences: borrowed,
+        };
+        let dir = std::env::temp_dir().join(format!("manigraph-seqs-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).expect("temp dir");
+        let path = dir.join("sequences.json");
+        file.save(&path).expect("saved");
+        let with = prepare(&TrainConfig {
+            synthetic_training_sequences: Some(path.clone()),
+            ..base.clone()
+        })
+        .expect("with synthetic sequences");
+        // W = 4: 3 + 2 windows more, all labelled pushing; the held-out fold and test unchanged.
+        assert_eq!(with.train.len(), plain.train.len() + 5);
+        let pushing = ds.schema.actions.resolve("pushing").expect("pushing") as ActionId;
+        let added = &with.train.labels[with.train.len() - 5..];
+        assert!(added.iter().all(|&l| l == pushing), "{added:?}");
+        assert_eq!(with.validation.len(), plain.validation.len());
+        assert_eq!(with.test.len(), plain.test.len());
+        // A file of another vocabulary, an unknown action, or no file at all: errors naming it.
+        let mut other = file.clone();
+        other.object_classes.reverse();
+        let unknown = SequencesFile {
+            sequences: vec![SavedSequence {
+                action: "juggling".into(),
+                ..file.sequences[0].clone()
+            }],
+            ..file.clone()
+        };
+        for (bad, expected) in [(other, "object classes"), (unknown, "juggling")] {
+            bad.save(&path).expect("saved");
+            let err = SequencesFile::load_labelled(&path, &ds.schema).expect_err("refused");
+            let message = err.to_string();
+            assert!(
+                message.contains("sequences.json") && message.contains(expected),
+                "{message}"
+            );
+        }
+        let err = prepare(&TrainConfig {
+            synthetic_training_sequences: Some(dir.join("missing.json")),
+            ..base
+        })
+        .expect_err("refused");
+        assert!(err.to_string().contains("missing.json"), "{err}");
+        std::fs::remove_dir_all(&dir).ok();
     }
 }

@@ -43,9 +43,63 @@ fn bystanders(action: &str) -> &'static [&'static str] {
     }
 }
 
-/// The bystanders of `action`, side by side along the back row, centred, each yawed a little.
-fn back_row(action: &str, rng: &mut SeededRandom) -> Vec<(Entity, Placement)> {
-    let names = bystanders(action);
+/// Which objects stand by in a demonstration's back row.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Bystanders {
+    /// The fixed set of [`bystanders`]: the scene looks like the action's MANIAC scenes.
+    #[default]
+    ManiacLike,
+    /// Drawn from the seed out of [`bystander_pool`]: each object of the action's pool joins
+    /// with probability one half, at most [`MAX_DRAWN_BYSTANDERS`], in a drawn order. New
+    /// combinations of the objects MANIAC has around the action, e.g. as extra training scenes.
+    Drawn,
+}
+
+/// The most bystanders drawn into one back row.
+pub const MAX_DRAWN_BYSTANDERS: usize = 4;
+
+/// The bystanders a [`Bystanders::Drawn`] scene of `action` draws from: the catalogue
+/// objects whose MANIAC class is in at least one of the action's 13 training and validation
+/// demonstrations, less the objects the script acts with (one box stands for MANIAC's
+/// `Box`; liquid only ever stands in a bowl). Chopping also has a knife in 3 of 13, stirring
+/// a knife in 3 and a cup in 2, pushing a spoon in 1, uncover a cucumber in 1.
+pub fn bystander_pool(action: &str) -> &'static [&'static str] {
+    match action {
+        "chopping" => &["bowl", "carrot", "plate", "bread", "sausage", "knife"],
+        "cutting" => &["carrot", "plate", "bread", "bowl"],
+        "hiding" => &["cup", "small_box"],
+        "pushing" => &["cup", "ball", "bowl", "spoon"],
+        "put on top" => &["bowl", "ball", "plate", "spoon"],
+        "stirring" => &["cup", "small_box", "knife", "plate"],
+        "take down" => &["bowl", "apple", "plate"],
+        "uncover" => &["plate", "cup", "small_box", "cucumber"],
+        _ => &[],
+    }
+}
+
+/// The bystanders of one demonstration of `action`, as `choice` says.
+fn bystander_names(action: &str, choice: Bystanders, seed: u64) -> Vec<&'static str> {
+    match choice {
+        Bystanders::ManiacLike => bystanders(action).to_vec(),
+        Bystanders::Drawn => {
+            // A stream of its own, so the draw does not shift the script's other jitters.
+            let mut rng = SeededRandom::new(seed ^ 0xB75A_4DE2);
+            let mut pool = bystander_pool(action).to_vec();
+            // Fisher-Yates: the drawn order is the order along the row.
+            for i in (1..pool.len()).rev() {
+                let j = (rng.next_u64() % (i as u64 + 1)) as usize;
+                pool.swap(i, j);
+            }
+            pool.into_iter()
+                .filter(|_| rng.unit() < 0.5)
+                .take(MAX_DRAWN_BYSTANDERS)
+                .collect()
+        }
+    }
+}
+
+/// The bystanders `names`, side by side along the back row, centred, each yawed a little.
+fn back_row(names: &[&str], rng: &mut SeededRandom) -> Vec<(Entity, Placement)> {
     let widths: Vec<f64> = names.iter().map(|n| model_size(n)[0]).collect();
     let total = widths.iter().sum::<f64>() + BACK_ROW_GAP * names.len().saturating_sub(1) as f64;
     let mut x = -total / 2.0 + rng.jitter(0.02);
@@ -390,8 +444,20 @@ fn on_table(x: f64, y: f64, size: [f64; 3], yaw: f64) -> Placement {
     }
 }
 
-/// The demonstration of `action` (one of [`ACTIONS`]) for `seed`; `None` for another label.
+/// The demonstration of `action` (one of [`ACTIONS`]) for `seed`, among MANIAC-like
+/// bystanders; `None` for another label.
 pub fn demonstration(action: &str, seed: u64, camera: Camera, fps: f64) -> Option<Demonstration> {
+    demonstration_among(action, seed, camera, fps, Bystanders::ManiacLike)
+}
+
+/// As [`demonstration`], with the bystanders `choice` says.
+pub fn demonstration_among(
+    action: &str,
+    seed: u64,
+    camera: Camera,
+    fps: f64,
+    choice: Bystanders,
+) -> Option<Demonstration> {
     let mut rng = SeededRandom::new(seed.wrapping_mul(31).wrapping_add(action.len() as u64));
     // Objects have fixed dimensions (as DOPE's objects do); see `OBJECT_MODELS`.
     let small_box = model_size("small_box");
@@ -401,7 +467,7 @@ pub fn demonstration(action: &str, seed: u64, camera: Camera, fps: f64) -> Optio
     let rest = [0.20 + rng.jitter(0.02), -0.02 + rng.jitter(0.02), 0.20];
     let left = (-0.10 + dx, 0.06 + dy);
     let right = (0.08 + dx, 0.08 - dy);
-    let bystanders = back_row(action, &mut rng);
+    let bystanders = back_row(&bystander_names(action, choice, seed), &mut rng);
 
     let mut choreo = match action {
         "chopping" | "cutting" => {
@@ -587,6 +653,20 @@ pub fn demonstration(action: &str, seed: u64, camera: Camera, fps: f64) -> Optio
 mod tests {
     use super::*;
 
+    /// The catalogue objects a script of `action` moves or acts with.
+    fn acting_objects(action: &str) -> &'static [&'static str] {
+        match action {
+            "chopping" => &["cleaver", "cucumber"],
+            "cutting" => &["knife", "cucumber"],
+            "hiding" => &["bowl", "ball"],
+            "uncover" => &["bowl", "apple"],
+            "pushing" => &["small_box"],
+            "put on top" | "take down" => &["cup", "big_box"],
+            "stirring" => &["spoon", "bowl", "liquid"],
+            _ => &[],
+        }
+    }
+
     #[test]
     fn every_action_has_a_deterministic_script() {
         for action in ACTIONS {
@@ -604,6 +684,56 @@ mod tests {
             );
         }
         assert!(demonstration("juggling", 1, Camera::default_for(32, 24), 30.0).is_none());
+    }
+
+    #[test]
+    fn drawn_bystanders_vary_with_the_seed_and_come_from_the_actions_pool() {
+        let camera = Camera::default_for(320, 240);
+        for action in ACTIONS {
+            let pool = bystander_pool(action);
+            assert!(
+                pool.iter().all(|n| !acting_objects(action).contains(n)),
+                "{action}"
+            );
+            let mut scenes = std::collections::BTreeSet::new();
+            for seed in 0..40 {
+                let draw = |seed| {
+                    demonstration_among(action, seed, camera.clone(), 30.0, Bystanders::Drawn)
+                        .expect("known action")
+                };
+                let demo = draw(seed);
+                assert_eq!(
+                    demo.entities,
+                    draw(seed).entities,
+                    "{action}: same seed, same scene"
+                );
+                let acting = acting_objects(action).len();
+                let drawn: Vec<String> = demo.entities[acting..demo.hand_index()]
+                    .iter()
+                    .map(|e| e.class_name.clone())
+                    .collect();
+                assert!(drawn.len() <= MAX_DRAWN_BYSTANDERS, "{action}: {drawn:?}");
+                assert!(
+                    drawn.iter().all(|n| pool.contains(&n.as_str())),
+                    "{action}: {drawn:?}"
+                );
+                scenes.insert(drawn);
+            }
+            // Every subset of a pool of 2 (4 subsets, in either order) to 6 objects can come up.
+            assert!(
+                scenes.len() >= 4,
+                "{action}: only {} scenes in 40 seeds",
+                scenes.len()
+            );
+        }
+        // The MANIAC-like default is unchanged: the fixed set.
+        let demo = demonstration("take down", 3, camera, 30.0).expect("known action");
+        let names: Vec<&str> = demo
+            .entities
+            .iter()
+            .map(|e| e.class_name.as_str())
+            .collect();
+        assert_eq!(names, ["cup", "big_box", "bowl", "apple", "hand"]);
     }
 
     #[test]

@@ -13,7 +13,10 @@ use std::path::{Path, PathBuf};
 use anyhow::{Context as _, bail};
 use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
+use manigraph_bridge::graph_from_message;
+use manigraph_core::Schema;
 use manigraph_gnn_predictor::{Predictor, PredictorConfig};
+use manigraph_model::data::{SavedSequence, SequencesFile};
 use manigraph_model::manifest::load_models;
 use manigraph_model::metrics::{ClassificationReport, top_k};
 use manigraph_model::plot;
@@ -26,8 +29,8 @@ use manigraph_perception::hand_backends::{
 };
 use manigraph_perception::onnx::{OnnxRuntime, runtime_library};
 use manigraph_synth::{
-    ACTIONS, Camera, DemoTruth, GroundTruthDetector, NoiseConfig, RenderedFrame, demonstration,
-    frame_truth, render_frame,
+    ACTIONS, Bystanders, Camera, DemoTruth, GroundTruthDetector, NoiseConfig, RenderedFrame,
+    demonstration_among, frame_truth, render_frame,
 };
 use rayon::prelude::*;
 use serde::de::DeserializeOwned;
@@ -107,6 +110,16 @@ pub struct DemoAccuracyArgs {
     /// same detections in seconds. The seeds and the detections are the file's.
     #[arg(long, conflicts_with_all = ["hand_config", "dope_config"])]
     pub detections: Option<PathBuf>,
+    /// Draw each demonstration's bystanders from its seed (out of the objects MANIAC's
+    /// training and validation demonstrations of the action have, each with probability one
+    /// half, at most four) instead of the fixed set of each action: new combinations of
+    /// MANIAC's objects around the action.
+    #[arg(long, conflicts_with_all = ["graphs", "detections"])]
+    pub drawn_bystanders: bool,
+    /// Also write the keyframe graphs as labelled sequences of the model's schema, the file
+    /// a training config's `synthetic_training_sequences` reads.
+    #[arg(long)]
+    pub save_sequences: Option<PathBuf>,
 }
 
 /// One demonstration's outcome.
@@ -200,7 +213,12 @@ fn detections_source(args: &DemoAccuracyArgs) -> String {
         None => "ground truth + noise (test source)".to_owned(),
         Some(path) => format!("the network of {}", path.display()),
     };
-    format!("objects: {objects}; hand: {hand}")
+    let bystanders = if args.drawn_bystanders {
+        "drawn from each seed"
+    } else {
+        "MANIAC-like"
+    };
+    format!("objects: {objects}; hand: {hand}; bystanders: {bystanders}")
 }
 
 /// A rendered frame as the camera driver would publish it.
@@ -269,7 +287,12 @@ fn detect_demo(
     runtime: Option<&OnnxRuntime>,
 ) -> anyhow::Result<DemoDetections> {
     let camera = Camera::default_for(args.width, args.height);
-    let demo = demonstration(action, seed, camera, args.fps)
+    let bystanders = if args.drawn_bystanders {
+        Bystanders::Drawn
+    } else {
+        Bystanders::ManiacLike
+    };
+    let demo = demonstration_among(action, seed, camera, args.fps, bystanders)
         .with_context(|| format!("no script for action {action:?}"))?;
     let mut truth = DemoTruth::new(&demo, touching_margin_m);
     // Pixels are needed only for the occlusion counts; without a visibility threshold every
@@ -383,6 +406,44 @@ fn build_demo(
         action: detections.action.clone(),
         seed: detections.seed,
         keyframes,
+    })
+}
+
+/// The keyframe graphs of every demonstration as labelled sequences of `schema` (each graph
+/// labelled with its demonstration's action), for training.
+fn training_sequences(graphs: &GraphsFile, schema: &Schema) -> anyhow::Result<SequencesFile> {
+    let sequences = graphs
+        .demonstrations
+        .iter()
+        .map(|demo| {
+            let converted = demo
+                .keyframes
+                .iter()
+                .enumerate()
+                .map(|(k, msg)| {
+                    graph_from_message(msg, schema)
+                        .with_context(|| format!("{}: keyframe {k}", demo.recording_id))
+                })
+                .collect::<anyhow::Result<Vec<_>>>()?;
+            Ok(SavedSequence {
+                id: demo.recording_id.clone(),
+                action: demo.action.clone(),
+                graphs: converted,
+            })
+        })
+        .collect::<anyhow::Result<Vec<_>>>()?;
+    Ok(SequencesFile {
+        format: SequencesFile::FORMAT,
+        source: format!(
+            "evaluate-demos, seeds {}-{}, {}, builder {}",
+            graphs.seeds[0],
+            graphs.seeds[1],
+            graphs.detections_source,
+            graphs.builder_config.display()
+        ),
+        object_classes: schema.objects.names().to_vec(),
+        relations: schema.relations.names().to_vec(),
+        sequences,
     })
 }
 
@@ -534,6 +595,9 @@ pub fn run_demo_accuracy(args: &DemoAccuracyArgs) -> anyhow::Result<()> {
     let graphs = demo_graphs(args, &model.manifest.schema)?;
     if let Some(path) = &args.save_graphs {
         graphs.save(path)?;
+    }
+    if let Some(path) = &args.save_sequences {
+        training_sequences(&graphs, &model.manifest.schema)?.save(path)?;
     }
     let scored: Vec<Scored> = graphs
         .demonstrations

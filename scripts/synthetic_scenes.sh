@@ -1,0 +1,38 @@
+#!/usr/bin/env bash
+# Synthetic scenes as extra training data on the scene-grouped folds
+# (configs/cross_validation/maniac_w4_object_set_synthetic_scenes.txt has the rule): writes
+# the scripted demonstrations' sequences if missing, trains the candidate's 12 fold models
+# (3 seeds x 4 folds, what is missing), and compares their pooled held-out windows with the
+# scene-grouped choice's. Nothing here reads the test split.
+#   usage: scripts/synthetic_scenes.sh [OUT_DIR (default runs/cv_w4_scene)] [JOBS (default 2)]
+set -euo pipefail
+source "$(dirname "${BASH_SOURCE[0]}")/common.sh"
+cd "$REPO_ROOT"
+out="${1:-runs/cv_w4_scene}"; jobs="${2:-2}"
+use_manigraph_binary
+sequences=runs/synth_scenes/drawn_bystanders_10.json
+if [ ! -f "$sequences" ]; then
+  mkdir -p "$(dirname "$sequences")"
+  "$M" evaluate-demos --seed 10000000 --count 10 --drawn-bystanders \
+    --save-sequences "$sequences" --json "${sequences%.json}_scores.json"
+fi
+SEEDS="0 1 2" bash scripts/cross_validate.sh \
+  configs/cross_validation/maniac_w4_object_set_synthetic_scenes.txt "$out" "$jobs"
+# The choice's fold models (trained if missing) and their held-out reports with window
+# predictions (written if missing: the first of its reports were scored without them).
+SEEDS="0 1 2" bash scripts/cross_validate.sh configs/cross_validation/maniac_w4_object_set_time_reversed_put_on_top.txt "$out" "$jobs" > /dev/null
+leader=runs/cv_w4_scene_predictions/reversed_put_on_top_leader_predictions
+if [ ! -f "$leader/seed2/fold3/held_out.json" ]; then
+  bash scripts/cross_validate_rescored.sh "$out" reversed_put_on_top_leader_predictions reversed_put_on_top_leader --with-predictions > /dev/null
+  mkdir -p "$(dirname "$leader")"
+  mv "$out/reversed_put_on_top_leader_predictions" "$leader"
+fi
+first=(); second=()
+for s in 0 1 2; do
+  for k in 0 1 2 3; do
+    first+=(--first "$leader/seed$s/fold$k/held_out.json")
+    second+=(--second "$out/synthetic_scenes_reversed_leader/seed$s/fold$k/held_out.json")
+  done
+done
+"$M" compare "${first[@]}" "${second[@]}" --resamples 10000 --seed 0 \
+  --json runs/cv_w4_scene_predictions/compare_synthetic_scenes_minus_leader.json
