@@ -1297,3 +1297,72 @@ fn the_demonstration_bootstrap_gives_intervals_and_compares_two_reports() {
         "{err}"
     );
 }
+
+#[test]
+fn evaluate_and_pool_score_the_same_smoothed_predictions_and_refuse_bad_decays() {
+    let tmp = tempfile::tempdir().expect("tempdir");
+    let root = maniac_dir();
+    let model = repo_file("models/maniac-ours-action-steps-w4");
+    let evaluate = |json: &Path, extra: &[&str]| {
+        let mut args = evaluate_on_maniac_test_args(&model, &root, json);
+        args.extend(["--with-predictions"]);
+        args.extend(extra);
+        manigraph(&args)
+    };
+    let plain_json = tmp.path().join("plain.json");
+    assert_success(&evaluate(&plain_json, &[]));
+    let smoothed_json = tmp.path().join("smoothed.json");
+    assert_success(&evaluate(&smoothed_json, &["--smoothing-decay", "0.75"]));
+    let (plain, smoothed) = (json_file(&plain_json), json_file(&smoothed_json));
+    assert_eq!(plain["n_samples"], smoothed["n_samples"]);
+    assert_ne!(
+        plain["confusion"], smoothed["confusion"],
+        "smoothing changed nothing"
+    );
+    assert!(
+        smoothed["data"]
+            .as_str()
+            .is_some_and(|d| d.contains("decay 0.75")),
+        "{}",
+        smoothed["data"]
+    );
+    // `pool` smooths a plain report to the same scores and, with predictions, to a report
+    // that `compare` reads.
+    let pooled_json = tmp.path().join("pooled.json");
+    assert_success(&manigraph(&[
+        "pool",
+        "--report",
+        path(&plain_json),
+        "--smoothing-decay",
+        "0.75",
+        "--with-predictions",
+        "--bootstrap",
+        "0",
+        "--json",
+        path(&pooled_json),
+    ]));
+    let pooled = json_file(&pooled_json);
+    for key in ["accuracy", "confusion"] {
+        assert_eq!(pooled[key], smoothed[key], "{key}");
+    }
+    assert_eq!(
+        pooled["predictions"].as_array().map(Vec::len),
+        smoothed["predictions"].as_array().map(Vec::len)
+    );
+    assert_success(&manigraph(&[
+        "compare",
+        "--first",
+        path(&plain_json),
+        "--second",
+        path(&pooled_json),
+        "--resamples",
+        "50",
+    ]));
+    for bad in ["--smoothing-decay=1", "--smoothing-decay=-0.5"] {
+        let err = failure_stderr(&evaluate(&smoothed_json, &[bad]));
+        assert!(
+            err.contains("--smoothing-decay") && err.contains("below 1"),
+            "{err}"
+        );
+    }
+}
