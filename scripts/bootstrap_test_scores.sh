@@ -20,6 +20,7 @@ models=(
   "e2e_node_codes_w4 models/maniac-ours-e2e-node-codes-w4"
   "e2e_batch_64 runs/e2e_batch_64/seed[0-9]"
   "e2e_alpha_0.3 runs/sweep_e2e_alpha/alpha_0.3/seed[0-9]"
+  "e2e_synthetic_scenes_20_folds runs/cv_w4_scene/e2e_leader_recipe_synthetic_scenes_20_batch_64/seed[0-9]/fold[0-9]"
 )
 for entry in "${models[@]}"; do
   read -r name pattern <<< "$entry"
@@ -42,6 +43,8 @@ pairs=(
   "refit_w4 reversed_put_on_top_leader_folds"
   "e2e_alpha_0.3 reversed_put_on_top_leader_folds"
   "reversed_put_on_top_leader_folds synthetic_scenes_20_folds"
+  "e2e_alpha_0.3 e2e_synthetic_scenes_20_folds"
+  "reversed_put_on_top_leader_folds e2e_synthetic_scenes_20_folds"
 )
 for pair in "${pairs[@]}"; do
   read -r first second <<< "$pair"
@@ -59,7 +62,8 @@ for entry in \
   "+ synthetic scenes, 12 fold models=synthetic_scenes_20_folds" \
   "end to end, node codes, seed 0=e2e_node_codes_w4" \
   "end to end, batch 64, 3 seeds=e2e_batch_64" \
-  "end to end, alpha 0.3, 3 seeds=e2e_alpha_0.3"; do
+  "end to end, alpha 0.3, 3 seeds=e2e_alpha_0.3" \
+  "end to end + synthetic scenes, 12 fold models=e2e_synthetic_scenes_20_folds"; do
   [ -f "$out/${entry#*=}.json" ] && rows+=(--report "${entry%=*}=$out/${entry#*=}.json")
 done
 [ "${#rows[@]}" -gt 0 ] || { log "no report to draw"; exit 0; }
