@@ -46,7 +46,7 @@ fn bystanders(action: &str) -> &'static [&'static str] {
 /// Which objects stand by in a demonstration's back row.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum Bystanders {
-    /// The fixed set of [`bystanders`]: the scene looks like the action's MANIAC scenes.
+    /// The fixed set of each action (`bystanders`): the scene looks like its MANIAC scenes.
     #[default]
     ManiacLike,
     /// Drawn from the seed out of [`bystander_pool`]: each object of the action's pool joins
