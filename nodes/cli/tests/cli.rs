@@ -1366,3 +1366,63 @@ fn evaluate_and_pool_score_the_same_smoothed_predictions_and_refuse_bad_decays()
         );
     }
 }
+
+#[test]
+fn drawn_scenes_saved_as_sequences_train_with_the_maniac_windows() {
+    let tmp = tempfile::tempdir().expect("tempdir");
+    let sequences = tmp.path().join("sequences.json");
+    let model = repo_file("models/maniac-ours-action-w4");
+    let out = manigraph(&[
+        "evaluate-demos",
+        "--model",
+        &model,
+        "--builder-config",
+        &repo_file("launch_scripts/config/builder_synthetic.yaml"),
+        "--detections-config",
+        &repo_file("launch_scripts/config/ground_truth_detections.yaml"),
+        "--count",
+        "1",
+        "--drawn-bystanders",
+        "--save-sequences",
+        path(&sequences),
+    ]);
+    assert_success(&out);
+    let file = json_file(&sequences);
+    let saved = file["sequences"].as_array().expect("sequences");
+    assert_eq!(saved.len(), 8, "one demonstration of each action");
+    assert!(
+        saved
+            .iter()
+            .all(|s| s["graphs"].as_array().is_some_and(|g| g.len() >= 4)),
+        "every demonstration has a window of keyframes"
+    );
+    assert!(
+        file["source"]
+            .as_str()
+            .is_some_and(|s| s.contains("bystanders: drawn")),
+        "{}",
+        file["source"]
+    );
+    // A training run reads them beside MANIAC's demonstrations.
+    let config = maniac_config(
+        tmp.path(),
+        "synth.yaml",
+        "window: 4\nepochs: 1\nbatch_size: 64\n",
+    );
+    let set = format!("synthetic_training_sequences={}", path(&sequences));
+    let out = manigraph(&[
+        "train",
+        "--config",
+        path(&config),
+        "--out",
+        path(&tmp.path().join("model")),
+        "--set",
+        &set,
+    ]);
+    assert_success(&out);
+    let manifest = json_file(&tmp.path().join("model/manifest.json"));
+    assert_eq!(
+        manifest["training"]["synthetic_training_sequences"].as_str(),
+        Some(path(&sequences))
+    );
+}

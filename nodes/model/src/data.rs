@@ -98,10 +98,7 @@ impl SequencesFile {
 
     /// Reads `path` and turns its sequences into labelled sequences of `schema`.
     pub fn load_labelled(path: &Path, schema: &Schema) -> Result<Vec<LabelledSequence>> {
-        let bad = |message: String| ModelError::Config {
-            path: path.to_owned(),
-            message,
-        };
+        let bad = |message: String| ModelError::Invalid(format!("{}: {message}", path.display()));
         let bytes = std::fs::read(path).map_err(|e| ModelError::io(path, e))?;
         let file: SequencesFile = serde_json::from_slice(&bytes).map_err(|e| {
             bad(format!(
