@@ -18,3 +18,18 @@ use_manigraph_binary() {
   M="${MANIGRAPH_BIN:-$REPO_ROOT/target/release/manigraph}"
   [ -x "$M" ] || bash "$REPO_ROOT/scripts/setup.sh"
 }
+# Prints the folder of the scene-grouped choice's 12 held-out reports with window predictions
+# (`manigraph compare` and `pool` need them): CV_DIR's own when they have them, else its fold
+# models re-scored once into CV_DIR_predictions (its first reports were written without them).
+scene_choice_reports_with_predictions() {
+  local cv="$1"
+  local own="$cv/reversed_put_on_top_leader"
+  local rescored="${cv}_predictions/reversed_put_on_top_leader_predictions"
+  if grep -q '"predictions"' "$own/seed0/fold0/held_out.json"; then echo "$own"; return; fi
+  if [ ! -f "$rescored/seed2/fold3/held_out.json" ]; then
+    bash "$REPO_ROOT/scripts/cross_validate_rescored.sh" "$cv" reversed_put_on_top_leader_predictions reversed_put_on_top_leader --with-predictions > /dev/null
+    mkdir -p "$(dirname "$rescored")"
+    mv "$cv/reversed_put_on_top_leader_predictions" "$rescored"
+  fi
+  echo "$rescored"
+}

@@ -16,16 +16,7 @@ use_manigraph_binary
 export SEEDS="0 1 2"
 bash scripts/cross_validate.sh configs/cross_validation/maniac_w4_object_set_time_reversed_put_on_top.txt "$cv" "$jobs" > /dev/null
 bash scripts/cross_validate.sh configs/cross_validation/maniac_w4_object_set_scene_curve.txt "$cv" "$jobs" > /dev/null
-all="$cv/reversed_put_on_top_leader"
-if ! grep -q '"predictions"' "$all/seed0/fold0/held_out.json"; then
-  rescored="${cv}_predictions/reversed_put_on_top_leader_predictions"
-  if [ ! -f "$rescored/seed2/fold3/held_out.json" ]; then
-    bash scripts/cross_validate_rescored.sh "$cv" reversed_put_on_top_leader_predictions reversed_put_on_top_leader --with-predictions > /dev/null
-    mkdir -p "$(dirname "$rescored")"
-    mv "$cv/reversed_put_on_top_leader_predictions" "$rescored"
-  fi
-  all="$rescored"
-fi
+all=$(scene_choice_reports_with_predictions "$cv")
 mkdir -p "$out"
 # The 12 held-out reports of a candidate, seed by seed and fold by fold (the same order for
 # every candidate, as `compare` pairs them window by window).

@@ -24,14 +24,9 @@ if [ ! -f "$sequences" ]; then
 fi
 SEEDS="0 1 2" bash scripts/cross_validate.sh "$candidates" "$out" "$jobs"
 # The choice's fold models (trained if missing) and their held-out reports with window
-# predictions (written if missing: the first of its reports were scored without them).
+# predictions.
 SEEDS="0 1 2" bash scripts/cross_validate.sh configs/cross_validation/maniac_w4_object_set_time_reversed_put_on_top.txt "$out" "$jobs" > /dev/null
-leader=runs/cv_w4_scene_predictions/reversed_put_on_top_leader_predictions
-if [ ! -f "$leader/seed2/fold3/held_out.json" ]; then
-  bash scripts/cross_validate_rescored.sh "$out" reversed_put_on_top_leader_predictions reversed_put_on_top_leader --with-predictions > /dev/null
-  mkdir -p "$(dirname "$leader")"
-  mv "$out/reversed_put_on_top_leader_predictions" "$leader"
-fi
+leader=$(scene_choice_reports_with_predictions "$out")
 first=(); second=()
 for s in 0 1 2; do
   for k in 0 1 2 3; do

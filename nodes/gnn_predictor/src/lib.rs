@@ -190,17 +190,13 @@ impl Predictor {
         if self.keyframes_only && !msg.keyframe {
             return Ok(None);
         }
-        // Field by field: `history` changes while the schema is borrowed.
-        let schema = &self.members[0].model.manifest.schema;
-        let graph = graph_from_message(msg, schema)?;
+        let graph = graph_from_message(msg, &self.members[0].model.manifest.schema)?;
         if self
             .history
             .back()
             .is_some_and(|last| last.sequence != graph.sequence)
         {
-            self.history.clear();
-            self.last_stamp_ns = None;
-            self.smoother.reset();
+            self.reset();
         }
         let stamp_ns = time_to_nanos(&msg.header.stamp);
         if let Some(last_ns) = self.last_stamp_ns
@@ -217,7 +213,8 @@ impl Predictor {
             return Ok(None);
         }
         let graphs: Vec<&SceneGraph> = self.history.iter().collect();
-        let window = concat_window(&graphs, schema.temporal_relation);
+        let temporal = self.members[0].model.manifest.schema.temporal_relation;
+        let window = concat_window(&graphs, temporal);
         let probabilities = Self::mean_probabilities(&self.members, &window)?;
         let probabilities = match self.smoother.decay() {
             0.0 => probabilities,
