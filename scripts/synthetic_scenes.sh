@@ -1,40 +1,48 @@
 #!/usr/bin/env bash
 # Synthetic scenes as extra training data on the scene-grouped folds
-# (configs/cross_validation/maniac_w4_object_set_synthetic_scenes.txt has the rule): writes
+# (configs/cross_validation/maniac_w4_object_set_synthetic_scenes*.txt have the rules): writes
 # the scripted demonstrations' sequences if missing, trains the candidate's 12 fold models
 # (3 seeds x 4 folds, what is missing), and compares their pooled held-out windows with the
-# scene-grouped choice's. Nothing here reads the test split.
-# 40 per action is compared with 20 per action (the choice since the twelfth session).
-#   usage: scripts/synthetic_scenes.sh [COUNT (demonstrations per action: 10, 20 or 40, default 10)]
-#          [OUT_DIR (default runs/cv_w4_scene)] [JOBS (default 2)]
+# choice each rule names. Nothing here reads the test split.
+#   usage: scripts/synthetic_scenes.sh [CANDIDATE] [OUT_DIR (default runs/cv_w4_scene)] [JOBS (default 2)]
+#   CANDIDATE (demonstrations per action among drawn bystanders): 10 (default) or 20, against
+#   the scene-grouped choice before them; 40, or 20-stacked (20 whose put on top / take down
+#   also draw the stacked pair), against 20 (the choice since the twelfth session).
 set -euo pipefail
 source "$(dirname "${BASH_SOURCE[0]}")/common.sh"
 cd "$REPO_ROOT"
-count="${1:-10}"; out="${2:-runs/cv_w4_scene}"; jobs="${3:-2}"
-case "$count" in
-  10) candidates=configs/cross_validation/maniac_w4_object_set_synthetic_scenes.txt; name=synthetic_scenes_reversed_leader ;;
-  20) candidates=configs/cross_validation/maniac_w4_object_set_synthetic_scenes_20.txt; name=synthetic_scenes_20_reversed_leader ;;
-  40) candidates=configs/cross_validation/maniac_w4_object_set_synthetic_scenes_40.txt; name=synthetic_scenes_40_reversed_leader ;;
-  *) log "COUNT must be 10, 20 or 40 (the candidates of configs/cross_validation/), got $count"; exit 2 ;;
+candidate="${1:-10}"; out="${2:-runs/cv_w4_scene}"; jobs="${3:-2}"
+rules=configs/cross_validation
+stacked_flag=()
+case "$candidate" in
+  10) rule=$rules/maniac_w4_object_set_synthetic_scenes.txt; name=synthetic_scenes_reversed_leader ;;
+  20) rule=$rules/maniac_w4_object_set_synthetic_scenes_20.txt; name=synthetic_scenes_20_reversed_leader ;;
+  40) rule=$rules/maniac_w4_object_set_synthetic_scenes_40.txt; name=synthetic_scenes_40_reversed_leader ;;
+  20-stacked) rule=$rules/maniac_w4_object_set_synthetic_scenes_20_stacked.txt
+    name=synthetic_scenes_20_stacked_reversed_leader; stacked_flag=(--drawn-stacked-pairs) ;;
+  *) log "CANDIDATE must be 10, 20, 40 or 20-stacked (the rules of $rules/), got $candidate"; exit 2 ;;
 esac
+count="${candidate%-stacked}"
 use_manigraph_binary
 sequences=runs/synth_scenes/drawn_bystanders_$count.json
+[ ${#stacked_flag[@]} -eq 0 ] || sequences=runs/synth_scenes/drawn_bystanders_stacked_pairs_$count.json
 if [ ! -f "$sequences" ]; then
   mkdir -p "$(dirname "$sequences")"
-  "$M" evaluate-demos --seed 10000000 --count "$count" --drawn-bystanders \
+  "$M" evaluate-demos --seed 10000000 --count "$count" --drawn-bystanders "${stacked_flag[@]}" \
     --save-sequences "$sequences" --json "${sequences%.json}_scores.json"
 fi
-SEEDS="0 1 2" bash scripts/cross_validate.sh "$candidates" "$out" "$jobs"
-# The choice's fold models (trained if missing) and their held-out reports with window
-# predictions.
-SEEDS="0 1 2" bash scripts/cross_validate.sh configs/cross_validation/maniac_w4_object_set_time_reversed_put_on_top.txt "$out" "$jobs" > /dev/null
-if [ "$count" = 40 ]; then
-  # Against the choice it would replace: 20 per action (trained here if missing).
-  bash "$0" 20 "$out" "$jobs" > /dev/null
-  leader="$out/synthetic_scenes_20_reversed_leader"; leader_name=synthetic_scenes_20
-else
-  leader=$(scene_choice_reports_with_predictions "$out"); leader_name=leader
-fi
+SEEDS="0 1 2" bash scripts/cross_validate.sh "$rule" "$out" "$jobs"
+case "$candidate" in
+  10|20)
+    # The choice's fold models (trained if missing) and their held-out reports with window
+    # predictions.
+    SEEDS="0 1 2" bash scripts/cross_validate.sh $rules/maniac_w4_object_set_time_reversed_put_on_top.txt "$out" "$jobs" > /dev/null
+    leader=$(scene_choice_reports_with_predictions "$out"); leader_name=leader ;;
+  *)
+    # Against the choice it would replace: 20 per action (trained here if missing).
+    bash "$0" 20 "$out" "$jobs" > /dev/null
+    leader="$out/synthetic_scenes_20_reversed_leader"; leader_name=synthetic_scenes_20 ;;
+esac
 first=(); second=()
 for s in 0 1 2; do
   for k in 0 1 2 3; do

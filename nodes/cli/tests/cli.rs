@@ -1383,6 +1383,7 @@ fn drawn_scenes_saved_as_sequences_train_with_the_maniac_windows() {
         "--count",
         "1",
         "--drawn-bystanders",
+        "--drawn-stacked-pairs",
         "--save-sequences",
         path(&sequences),
     ]);
@@ -1399,7 +1400,7 @@ fn drawn_scenes_saved_as_sequences_train_with_the_maniac_windows() {
     assert!(
         file["source"]
             .as_str()
-            .is_some_and(|s| s.contains("bystanders: drawn")),
+            .is_some_and(|s| s.contains("bystanders: drawn") && s.contains("stacked pairs: drawn")),
         "{}",
         file["source"]
     );

@@ -22,7 +22,10 @@ pub use detections::{DetectionError, Detections, GroundTruthDetector, NoiseConfi
 pub use probe::{PipelineProbe, ProbeReport};
 pub use render::{RenderStyle, RenderedFrame, render_frame, render_styled};
 pub use scene::{Camera, Entity, OBJECT_MODELS, ObjectModel, SceneState, object_model};
-pub use script::{ACTIONS, Bystanders, Demonstration, demonstration, demonstration_among};
+pub use script::{
+    ACTIONS, Bystanders, Demonstration, STACKED_PAIRS, SceneChoice, StackedPair, demonstration,
+    demonstration_among,
+};
 pub use training::{
     HandSample, SceneOptions, TrainingSample, hand_training_sample, symmetric_equivalents,
     training_sample, training_sample_with,

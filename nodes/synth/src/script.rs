@@ -24,6 +24,9 @@ const OFFSTAGE_X: f64 = 0.62;
 const EMPTY_SCENE_S: f64 = 0.6;
 /// The back row of bystander objects (table y), clear of where the action happens.
 const BACK_ROW_Y: f64 = 0.30;
+/// Least gap between the footprints of a drawn stacked pair's two places (well outside the
+/// touching margin).
+const STACKED_PAIR_GAP: f64 = 0.04;
 /// Gap between bystanders in the back row (well outside the touching margin).
 const BACK_ROW_GAP: f64 = 0.05;
 
@@ -75,6 +78,62 @@ pub fn bystander_pool(action: &str) -> &'static [&'static str] {
         "uncover" => &["plate", "cup", "small_box", "cucumber"],
         _ => &[],
     }
+}
+
+/// Which objects a put on top or take down demonstration stacks.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum StackedPair {
+    /// A cup put on (or taken down from) the big box, as in many MANIAC demonstrations.
+    #[default]
+    CupOnBigBox,
+    /// Drawn from the seed out of [`STACKED_PAIRS`], the moved object left of its base
+    /// far enough that they never touch there.
+    Drawn,
+}
+
+/// The (moved, base) pairs of MANIAC's training and validation put on top and take down
+/// demonstrations, as catalogue objects (the hand holds the first, which ends on or leaves
+/// the second; both boxes are MANIAC's `Box`): a cup on a box (Take_Down_01-02), a bowl on a
+/// box (Put_on_Top_01, 07, 10-12), a box on a box (Take_Down_03, 09), a cup on a cup
+/// (Put_on_Top_02, 04), a bowl on a cup (Put_on_Top_03), an apple on a cup (Take_Down_10), a
+/// cup in a bowl (Take_Down_04-06, 11-12, Put_on_Top_13), a bowl in a bowl (Take_Down_07-08)
+/// and an apple in a bowl (Take_Down_13). Both actions draw from all of them: one is the
+/// other played backwards.
+pub const STACKED_PAIRS: [(&str, &str); 9] = [
+    ("cup", "big_box"),
+    ("bowl", "big_box"),
+    ("small_box", "big_box"),
+    ("cup", "cup"),
+    ("bowl", "cup"),
+    ("apple", "cup"),
+    ("cup", "bowl"),
+    ("bowl", "bowl"),
+    ("apple", "bowl"),
+];
+
+/// What a demonstration's scene holds beyond the seed's jitters.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct SceneChoice {
+    pub bystanders: Bystanders,
+    pub stacked_pair: StackedPair,
+}
+
+/// The (moved, base) objects of a put on top or take down demonstration, as `choice` says.
+fn stacked_pair(choice: StackedPair, seed: u64) -> (&'static str, &'static str) {
+    match choice {
+        StackedPair::CupOnBigBox => ("cup", "big_box"),
+        StackedPair::Drawn => {
+            // A stream of its own, so the draw does not shift the script's other jitters.
+            let mut rng = SeededRandom::new(seed ^ 0x57AC_4ED0);
+            STACKED_PAIRS[(rng.next_u64() % STACKED_PAIRS.len() as u64) as usize]
+        }
+    }
+}
+
+/// Half the diagonal of an object's footprint: no yaw takes it further from its centre.
+fn footprint_radius(model: &str) -> f64 {
+    let [x, y, _] = model_size(model);
+    x.hypot(y) / 2.0
 }
 
 /// The bystanders of one demonstration of `action`, as `choice` says.
@@ -447,16 +506,16 @@ fn on_table(x: f64, y: f64, size: [f64; 3], yaw: f64) -> Placement {
 /// The demonstration of `action` (one of [`ACTIONS`]) for `seed`, among MANIAC-like
 /// bystanders; `None` for another label.
 pub fn demonstration(action: &str, seed: u64, camera: Camera, fps: f64) -> Option<Demonstration> {
-    demonstration_among(action, seed, camera, fps, Bystanders::ManiacLike)
+    demonstration_among(action, seed, camera, fps, SceneChoice::default())
 }
 
-/// As [`demonstration`], with the bystanders `choice` says.
+/// As [`demonstration`], with the scene `choice` says.
 pub fn demonstration_among(
     action: &str,
     seed: u64,
     camera: Camera,
     fps: f64,
-    choice: Bystanders,
+    choice: SceneChoice,
 ) -> Option<Demonstration> {
     let mut rng = SeededRandom::new(seed.wrapping_mul(31).wrapping_add(action.len() as u64));
     // Objects have fixed dimensions (as DOPE's objects do); see `OBJECT_MODELS`.
@@ -467,7 +526,7 @@ pub fn demonstration_among(
     let rest = [0.20 + rng.jitter(0.02), -0.02 + rng.jitter(0.02), 0.20];
     let left = (-0.10 + dx, 0.06 + dy);
     let right = (0.08 + dx, 0.08 - dy);
-    let bystanders = back_row(&bystander_names(action, choice, seed), &mut rng);
+    let bystanders = back_row(&bystander_names(action, choice.bystanders, seed), &mut rng);
 
     let mut choreo = match action {
         "chopping" | "cutting" => {
@@ -564,8 +623,31 @@ pub fn demonstration_among(
         "put on top" | "take down" => {
             // As in many MANIAC demonstrations: a cup put on top of a box, or taken down.
             let stacked = action == "take down";
-            let (moved_class, base_class) = ("cup", "big_box");
+            let (moved_class, base_class) = stacked_pair(choice.stacked_pair, seed);
             let (moved_size, base_size) = (model_size(moved_class), model_size(base_class));
+            let (left, right) = match choice.stacked_pair {
+                // The first scene's places, unchanged (its demonstrations stay the same).
+                StackedPair::CupOnBigBox => (left, right),
+                StackedPair::Drawn => {
+                    // Larger objects than the cup and box: the two places move apart, and
+                    // forward of the back row, as far as their footprints need.
+                    let row_front = bystanders
+                        .iter()
+                        .map(|(e, p)| p.position[1] - footprint_radius(&e.class_name))
+                        .fold(f64::INFINITY, f64::min);
+                    let clear_of_row = |y: f64, model| {
+                        y.min(row_front - footprint_radius(model) - STACKED_PAIR_GAP)
+                    };
+                    let apart = footprint_radius(moved_class) + footprint_radius(base_class);
+                    (
+                        (
+                            left.0.min(right.0 - apart - STACKED_PAIR_GAP),
+                            clear_of_row(left.1, moved_class),
+                        ),
+                        (right.0, clear_of_row(right.1, base_class)),
+                    )
+                }
+            };
             let base_at = on_table(right.0, right.1, base_size, yaw);
             let top = if stacked {
                 Placement {
@@ -698,7 +780,11 @@ mod tests {
             let mut scenes = std::collections::BTreeSet::new();
             for seed in 0..40 {
                 let draw = |seed| {
-                    demonstration_among(action, seed, camera.clone(), 30.0, Bystanders::Drawn)
+                    let choice = SceneChoice {
+                        bystanders: Bystanders::Drawn,
+                        ..SceneChoice::default()
+                    };
+                    demonstration_among(action, seed, camera.clone(), 30.0, choice)
                         .expect("known action")
                 };
                 let demo = draw(seed);
@@ -737,13 +823,84 @@ mod tests {
     }
 
     #[test]
+    fn drawn_stacked_pairs_come_from_maniac_and_touch_only_where_the_action_says() {
+        use crate::render::RenderedFrame;
+        use crate::truth::frame_truth;
+        let camera = Camera::default_for(320, 240);
+        let choice = SceneChoice {
+            bystanders: Bystanders::Drawn,
+            stacked_pair: StackedPair::Drawn,
+        };
+        let touching_at = |demo: &Demonstration, index: usize| {
+            let unrendered = RenderedFrame {
+                width: 320,
+                height: 240,
+                color: Vec::new(),
+                depth_mm: Vec::new(),
+                visible_pixels: vec![1; demo.entities.len()],
+            };
+            frame_truth(demo, index, &unrendered, 0.02).touching
+        };
+        for action in ["put on top", "take down"] {
+            let mut pairs = std::collections::BTreeSet::new();
+            for seed in 0..60 {
+                let demo = demonstration_among(action, seed, camera.clone(), 30.0, choice)
+                    .expect("known action");
+                let (moved, base) = (&demo.entities[0], &demo.entities[1]);
+                let pair = (moved.class_name.as_str(), base.class_name.as_str());
+                let known = STACKED_PAIRS.iter().position(|p| *p == pair);
+                assert!(known.is_some(), "{action} {seed}: {pair:?}");
+                pairs.insert(known);
+                let mut stacked = [moved.instance_id.clone(), base.instance_id.clone()];
+                stacked.sort();
+                let on = vec![stacked];
+                let (first, last) = (
+                    touching_at(&demo, 0),
+                    touching_at(&demo, demo.frame_count() - 1),
+                );
+                // Nothing else touches at either end (the hand is out of view then).
+                let (before, after) = if action == "take down" {
+                    (on, Vec::new())
+                } else {
+                    (Vec::new(), on)
+                };
+                assert_eq!(first, before, "{action} {seed}: first frame");
+                assert_eq!(last, after, "{action} {seed}: last frame");
+                // Between them only the hand and the pair touch (no bystander is brushed).
+                let acting = [&moved.instance_id, &base.instance_id, &"hand_0".to_owned()];
+                for index in (0..demo.frame_count()).step_by(5) {
+                    for touching in touching_at(&demo, index) {
+                        assert!(
+                            touching.iter().all(|id| acting.contains(&id)),
+                            "{action} {seed}: frame {index}: {touching:?}"
+                        );
+                    }
+                }
+            }
+            assert!(pairs.len() >= 7, "{action}: only {pairs:?} in 60 seeds");
+        }
+        // The default scene is the first one: a cup and the big box, where they always were.
+        let drawn_bystanders = SceneChoice {
+            bystanders: Bystanders::Drawn,
+            ..SceneChoice::default()
+        };
+        let demo =
+            demonstration_among("put on top", 5, camera, 30.0, drawn_bystanders).expect("known");
+        let names: Vec<&str> = demo.entities[..2]
+            .iter()
+            .map(|e| e.class_name.as_str())
+            .collect();
+        assert_eq!(names, ["cup", "big_box"]);
+    }
+
+    #[test]
     fn a_grasped_object_follows_the_hand() {
         let demo =
             demonstration("put on top", 1, Camera::default_for(320, 240), 30.0).expect("known");
         let start = demo.state(0).placements[0].position;
         let end = demo.state(demo.frame_count() - 1).placements[0].position;
         let base = demo.state(0).placements[1].position;
-        // The small box ends above the big one, the big one never moves.
+        // The cup ends above the big box, the box never moves.
         assert!((end[0] - base[0]).abs() < 1e-9 && (end[1] - base[1]).abs() < 1e-9);
         assert!(end[2] > start[2]);
         assert_eq!(

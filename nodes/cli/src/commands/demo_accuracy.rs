@@ -30,7 +30,7 @@ use manigraph_perception::hand_backends::{
 use manigraph_perception::onnx::{OnnxRuntime, runtime_library};
 use manigraph_synth::{
     ACTIONS, Bystanders, Camera, DemoTruth, GroundTruthDetector, NoiseConfig, RenderedFrame,
-    demonstration_among, frame_truth, render_frame,
+    SceneChoice, StackedPair, demonstration_among, frame_truth, render_frame,
 };
 use rayon::prelude::*;
 use serde::de::DeserializeOwned;
@@ -116,6 +116,11 @@ pub struct DemoAccuracyArgs {
     /// MANIAC's objects around the action.
     #[arg(long, conflicts_with_all = ["graphs", "detections"])]
     pub drawn_bystanders: bool,
+    /// Draw each put on top and take down demonstration's moved object and base from its
+    /// seed (out of the pairs MANIAC's training and validation demonstrations of the two
+    /// actions stack) instead of a cup on the big box.
+    #[arg(long, conflicts_with_all = ["graphs", "detections"])]
+    pub drawn_stacked_pairs: bool,
     /// Also write the keyframe graphs as labelled sequences of the model's schema, the file
     /// a training config's `synthetic_training_sequences` reads.
     #[arg(long)]
@@ -218,7 +223,12 @@ fn detections_source(args: &DemoAccuracyArgs) -> String {
     } else {
         "MANIAC-like"
     };
-    format!("objects: {objects}; hand: {hand}; bystanders: {bystanders}")
+    let stacked = if args.drawn_stacked_pairs {
+        "drawn from each seed"
+    } else {
+        "a cup on the big box"
+    };
+    format!("objects: {objects}; hand: {hand}; bystanders: {bystanders}; stacked pairs: {stacked}")
 }
 
 /// A rendered frame as the camera driver would publish it.
@@ -287,12 +297,19 @@ fn detect_demo(
     runtime: Option<&OnnxRuntime>,
 ) -> anyhow::Result<DemoDetections> {
     let camera = Camera::default_for(args.width, args.height);
-    let bystanders = if args.drawn_bystanders {
-        Bystanders::Drawn
-    } else {
-        Bystanders::ManiacLike
+    let choice = SceneChoice {
+        bystanders: if args.drawn_bystanders {
+            Bystanders::Drawn
+        } else {
+            Bystanders::ManiacLike
+        },
+        stacked_pair: if args.drawn_stacked_pairs {
+            StackedPair::Drawn
+        } else {
+            StackedPair::CupOnBigBox
+        },
     };
-    let demo = demonstration_among(action, seed, camera, args.fps, bystanders)
+    let demo = demonstration_among(action, seed, camera, args.fps, choice)
         .with_context(|| format!("no script for action {action:?}"))?;
     let mut truth = DemoTruth::new(&demo, touching_margin_m);
     // Pixels are needed only for the occlusion counts; without a visibility threshold every
