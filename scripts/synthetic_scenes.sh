@@ -6,29 +6,33 @@
 # choice each rule names. Nothing here reads the test split.
 #   usage: scripts/synthetic_scenes.sh [CANDIDATE] [OUT_DIR (default runs/cv_w4_scene)] [JOBS (default 2)]
 #   CANDIDATE (demonstrations per action among drawn bystanders): 10 (default) or 20, against
-#   the scene-grouped choice before them; 40, or 20-stacked (20 whose put on top / take down
-#   also draw the stacked pair), against 20 (the choice since the twelfth session).
+#   the scene-grouped choice before them; 40, 20-stacked (20 whose put on top / take down
+#   also draw the stacked pair) or 20-pushed (20 whose pushing also draws the pushed object),
+#   against 20 (the choice since the twelfth session).
 set -euo pipefail
 source "$(dirname "${BASH_SOURCE[0]}")/common.sh"
 cd "$REPO_ROOT"
 candidate="${1:-10}"; out="${2:-runs/cv_w4_scene}"; jobs="${3:-2}"
 rules=configs/cross_validation
-stacked_flag=()
+draw_flags=(); sequences_suffix=""
 case "$candidate" in
   10) rule=$rules/maniac_w4_object_set_synthetic_scenes.txt; name=synthetic_scenes_reversed_leader ;;
   20) rule=$rules/maniac_w4_object_set_synthetic_scenes_20.txt; name=synthetic_scenes_20_reversed_leader ;;
   40) rule=$rules/maniac_w4_object_set_synthetic_scenes_40.txt; name=synthetic_scenes_40_reversed_leader ;;
   20-stacked) rule=$rules/maniac_w4_object_set_synthetic_scenes_20_stacked.txt
-    name=synthetic_scenes_20_stacked_reversed_leader; stacked_flag=(--drawn-stacked-pairs) ;;
-  *) log "CANDIDATE must be 10, 20, 40 or 20-stacked (the rules of $rules/), got $candidate"; exit 2 ;;
+    name=synthetic_scenes_20_stacked_reversed_leader
+    draw_flags=(--drawn-stacked-pairs); sequences_suffix=_stacked_pairs ;;
+  20-pushed) rule=$rules/maniac_w4_object_set_synthetic_scenes_20_pushed.txt
+    name=synthetic_scenes_20_pushed_reversed_leader
+    draw_flags=(--drawn-pushed-objects); sequences_suffix=_pushed_objects ;;
+  *) log "CANDIDATE must be 10, 20, 40, 20-stacked or 20-pushed (the rules of $rules/), got $candidate"; exit 2 ;;
 esac
-count="${candidate%-stacked}"
+count="${candidate%-*}"
 use_manigraph_binary
-sequences=runs/synth_scenes/drawn_bystanders_$count.json
-[ ${#stacked_flag[@]} -eq 0 ] || sequences=runs/synth_scenes/drawn_bystanders_stacked_pairs_$count.json
+sequences=runs/synth_scenes/drawn_bystanders${sequences_suffix}_$count.json
 if [ ! -f "$sequences" ]; then
   mkdir -p "$(dirname "$sequences")"
-  "$M" evaluate-demos --seed 10000000 --count "$count" --drawn-bystanders "${stacked_flag[@]}" \
+  "$M" evaluate-demos --seed 10000000 --count "$count" --drawn-bystanders "${draw_flags[@]}" \
     --save-sequences "$sequences" --json "${sequences%.json}_scores.json"
 fi
 SEEDS="0 1 2" bash scripts/cross_validate.sh "$rule" "$out" "$jobs"

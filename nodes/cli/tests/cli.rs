@@ -1384,6 +1384,7 @@ fn drawn_scenes_saved_as_sequences_train_with_the_maniac_windows() {
         "1",
         "--drawn-bystanders",
         "--drawn-stacked-pairs",
+        "--drawn-pushed-objects",
         "--save-sequences",
         path(&sequences),
     ]);
@@ -1400,7 +1401,9 @@ fn drawn_scenes_saved_as_sequences_train_with_the_maniac_windows() {
     assert!(
         file["source"]
             .as_str()
-            .is_some_and(|s| s.contains("bystanders: drawn") && s.contains("stacked pairs: drawn")),
+            .is_some_and(|s| ["bystanders", "stacked pairs", "pushed object"]
+                .iter()
+                .all(|choice| s.contains(&format!("{choice}: drawn")))),
         "{}",
         file["source"]
     );

@@ -24,9 +24,9 @@ const OFFSTAGE_X: f64 = 0.62;
 const EMPTY_SCENE_S: f64 = 0.6;
 /// The back row of bystander objects (table y), clear of where the action happens.
 const BACK_ROW_Y: f64 = 0.30;
-/// Least gap between the footprints of a drawn stacked pair's two places (well outside the
-/// touching margin).
-const STACKED_PAIR_GAP: f64 = 0.04;
+/// Least gap between the footprints of drawn acting objects and whatever they must not touch
+/// (well outside the touching margin).
+const ACTING_OBJECT_GAP: f64 = 0.04;
 /// Gap between bystanders in the back row (well outside the touching margin).
 const BACK_ROW_GAP: f64 = 0.05;
 
@@ -111,11 +111,49 @@ pub const STACKED_PAIRS: [(&str, &str); 9] = [
     ("apple", "bowl"),
 ];
 
+/// Which object a pushing demonstration's hand slides along the table.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum PushedObject {
+    /// The small box (the script's first scene).
+    #[default]
+    SmallBox,
+    /// Drawn from the seed out of [`PUSHED_OBJECTS`].
+    Drawn,
+}
+
+/// The objects the hand pushes in MANIAC's training and validation pushing demonstrations,
+/// as catalogue objects: a box (Pushing_01, 02, 08, 13; either box is MANIAC's `Box`), a
+/// ball (Pushing_04), a cup (Pushing_06, 10, 12) and a bowl (Pushing_11).
+pub const PUSHED_OBJECTS: [&str; 5] = ["small_box", "big_box", "ball", "cup", "bowl"];
+
 /// What a demonstration's scene holds beyond the seed's jitters.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub struct SceneChoice {
     pub bystanders: Bystanders,
     pub stacked_pair: StackedPair,
+    pub pushed_object: PushedObject,
+}
+
+/// The object a pushing demonstration slides, as `choice` says.
+fn pushed_object(choice: PushedObject, seed: u64) -> &'static str {
+    match choice {
+        PushedObject::SmallBox => "small_box",
+        PushedObject::Drawn => {
+            // A stream of its own, so the draw does not shift the script's other jitters.
+            let mut rng = SeededRandom::new(seed ^ 0x9D5E_D0B1);
+            PUSHED_OBJECTS[(rng.next_u64() % PUSHED_OBJECTS.len() as u64) as usize]
+        }
+    }
+}
+
+/// `y` for an object `model` on the table, moved forward (if it must be) so that its
+/// footprint stays clear of the back row of `bystanders` whatever its yaw.
+fn clear_of_back_row(bystanders: &[(Entity, Placement)], y: f64, model: &str) -> f64 {
+    let row_front = bystanders
+        .iter()
+        .map(|(e, p)| p.position[1] - footprint_radius(&e.class_name))
+        .fold(f64::INFINITY, f64::min);
+    y.min(row_front - footprint_radius(model) - ACTING_OBJECT_GAP)
 }
 
 /// The (moved, base) objects of a put on top or take down demonstration, as `choice` says.
@@ -519,7 +557,6 @@ pub fn demonstration_among(
 ) -> Option<Demonstration> {
     let mut rng = SeededRandom::new(seed.wrapping_mul(31).wrapping_add(action.len() as u64));
     // Objects have fixed dimensions (as DOPE's objects do); see `OBJECT_MODELS`.
-    let small_box = model_size("small_box");
     let tempo = scaled(&mut rng, 1.0);
     let (dx, dy) = (rng.jitter(0.02), rng.jitter(0.02));
     let yaw = rng.jitter(0.25);
@@ -602,11 +639,21 @@ pub fn demonstration_among(
             c
         }
         "pushing" => {
-            // The hand rests on the box and slides it along the table.
+            // The hand rests on the box (or a drawn object) and slides it along the table.
+            let pushed = pushed_object(choice.pushed_object, seed);
+            let at = match choice.pushed_object {
+                // The first scene's place, unchanged (its demonstrations stay the same).
+                PushedObject::SmallBox => left,
+                // The push ends 2 cm further back than it starts.
+                PushedObject::Drawn => (
+                    left.0,
+                    clear_of_back_row(&bystanders, left.1 + 0.02, pushed) - 0.02,
+                ),
+            };
             let mut c = Choreographer::new(
                 vec![(
-                    entity("small_box"),
-                    on_table(left.0, left.1, small_box, 0.0),
+                    entity(pushed),
+                    on_table(at.0, at.1, model_size(pushed), 0.0),
                 )],
                 &bystanders,
                 rest,
@@ -631,20 +678,13 @@ pub fn demonstration_among(
                 StackedPair::Drawn => {
                     // Larger objects than the cup and box: the two places move apart, and
                     // forward of the back row, as far as their footprints need.
-                    let row_front = bystanders
-                        .iter()
-                        .map(|(e, p)| p.position[1] - footprint_radius(&e.class_name))
-                        .fold(f64::INFINITY, f64::min);
-                    let clear_of_row = |y: f64, model| {
-                        y.min(row_front - footprint_radius(model) - STACKED_PAIR_GAP)
-                    };
                     let apart = footprint_radius(moved_class) + footprint_radius(base_class);
                     (
                         (
-                            left.0.min(right.0 - apart - STACKED_PAIR_GAP),
-                            clear_of_row(left.1, moved_class),
+                            left.0.min(right.0 - apart - ACTING_OBJECT_GAP),
+                            clear_of_back_row(&bystanders, left.1, moved_class),
                         ),
-                        (right.0, clear_of_row(right.1, base_class)),
+                        (right.0, clear_of_back_row(&bystanders, right.1, base_class)),
                     )
                 }
             };
@@ -749,6 +789,18 @@ mod tests {
         }
     }
 
+    /// The touching pairs of frame `index` by exact geometry, at the builder's 2 cm margin.
+    fn touching_at(demo: &Demonstration, index: usize) -> Vec<[String; 2]> {
+        let unrendered = crate::render::RenderedFrame {
+            width: 320,
+            height: 240,
+            color: Vec::new(),
+            depth_mm: Vec::new(),
+            visible_pixels: vec![1; demo.entities.len()],
+        };
+        crate::truth::frame_truth(demo, index, &unrendered, 0.02).touching
+    }
+
     #[test]
     fn every_action_has_a_deterministic_script() {
         for action in ACTIONS {
@@ -824,22 +876,11 @@ mod tests {
 
     #[test]
     fn drawn_stacked_pairs_come_from_maniac_and_touch_only_where_the_action_says() {
-        use crate::render::RenderedFrame;
-        use crate::truth::frame_truth;
         let camera = Camera::default_for(320, 240);
         let choice = SceneChoice {
             bystanders: Bystanders::Drawn,
             stacked_pair: StackedPair::Drawn,
-        };
-        let touching_at = |demo: &Demonstration, index: usize| {
-            let unrendered = RenderedFrame {
-                width: 320,
-                height: 240,
-                color: Vec::new(),
-                depth_mm: Vec::new(),
-                visible_pixels: vec![1; demo.entities.len()],
-            };
-            frame_truth(demo, index, &unrendered, 0.02).touching
+            ..SceneChoice::default()
         };
         for action in ["put on top", "take down"] {
             let mut pairs = std::collections::BTreeSet::new();
@@ -891,6 +932,45 @@ mod tests {
             .map(|e| e.class_name.as_str())
             .collect();
         assert_eq!(names, ["cup", "big_box"]);
+    }
+
+    #[test]
+    fn drawn_pushed_objects_come_from_maniac_and_only_the_hand_touches_them() {
+        let camera = Camera::default_for(320, 240);
+        let choice = SceneChoice {
+            bystanders: Bystanders::Drawn,
+            pushed_object: PushedObject::Drawn,
+            ..SceneChoice::default()
+        };
+        let mut drawn = std::collections::BTreeSet::new();
+        for seed in 0..60 {
+            let demo = demonstration_among("pushing", seed, camera.clone(), 30.0, choice)
+                .expect("known action");
+            let pushed = &demo.entities[0];
+            assert!(
+                PUSHED_OBJECTS.contains(&pushed.class_name.as_str()),
+                "{seed}: {}",
+                pushed.class_name
+            );
+            drawn.insert(pushed.class_name.clone());
+            let mut expected = [pushed.instance_id.clone(), "hand_0".to_owned()];
+            expected.sort();
+            let mut pushed_by_hand = false;
+            for index in 0..demo.frame_count() {
+                for touching in touching_at(&demo, index) {
+                    assert_eq!(touching, expected, "{seed}: frame {index}");
+                    pushed_by_hand = true;
+                }
+            }
+            assert!(pushed_by_hand, "{seed}: the hand never touches it");
+            let last = demo.frame_count() - 1;
+            let (start, end) = (demo.state(0).placements[0], demo.state(last).placements[0]);
+            assert!(
+                end.position[0] - start.position[0] > 0.15,
+                "{seed}: pushed along"
+            );
+        }
+        assert!(drawn.len() >= 4, "only {drawn:?} in 60 seeds");
     }
 
     #[test]

@@ -29,8 +29,8 @@ use manigraph_perception::hand_backends::{
 };
 use manigraph_perception::onnx::{OnnxRuntime, runtime_library};
 use manigraph_synth::{
-    ACTIONS, Bystanders, Camera, DemoTruth, GroundTruthDetector, NoiseConfig, RenderedFrame,
-    SceneChoice, StackedPair, demonstration_among, frame_truth, render_frame,
+    ACTIONS, Bystanders, Camera, DemoTruth, GroundTruthDetector, NoiseConfig, PushedObject,
+    RenderedFrame, SceneChoice, StackedPair, demonstration_among, frame_truth, render_frame,
 };
 use rayon::prelude::*;
 use serde::de::DeserializeOwned;
@@ -121,6 +121,10 @@ pub struct DemoAccuracyArgs {
     /// actions stack) instead of a cup on the big box.
     #[arg(long, conflicts_with_all = ["graphs", "detections"])]
     pub drawn_stacked_pairs: bool,
+    /// Draw each pushing demonstration's pushed object from its seed (out of the objects
+    /// MANIAC's training and validation pushing demonstrations push) instead of the small box.
+    #[arg(long, conflicts_with_all = ["graphs", "detections"])]
+    pub drawn_pushed_objects: bool,
     /// Also write the keyframe graphs as labelled sequences of the model's schema, the file
     /// a training config's `synthetic_training_sequences` reads.
     #[arg(long)]
@@ -228,7 +232,15 @@ fn detections_source(args: &DemoAccuracyArgs) -> String {
     } else {
         "a cup on the big box"
     };
-    format!("objects: {objects}; hand: {hand}; bystanders: {bystanders}; stacked pairs: {stacked}")
+    let pushed = if args.drawn_pushed_objects {
+        "drawn from each seed"
+    } else {
+        "the small box"
+    };
+    format!(
+        "objects: {objects}; hand: {hand}; bystanders: {bystanders}; stacked pairs: {stacked}; \
+         pushed object: {pushed}"
+    )
 }
 
 /// A rendered frame as the camera driver would publish it.
@@ -307,6 +319,11 @@ fn detect_demo(
             StackedPair::Drawn
         } else {
             StackedPair::CupOnBigBox
+        },
+        pushed_object: if args.drawn_pushed_objects {
+            PushedObject::Drawn
+        } else {
+            PushedObject::SmallBox
         },
     };
     let demo = demonstration_among(action, seed, camera, args.fps, choice)
