@@ -44,7 +44,7 @@ case "$candidate" in
     leader=$(scene_choice_reports_with_predictions "$out"); leader_name=leader ;;
   *)
     # Against the choice it would replace: 20 per action (trained here if missing).
-    bash "$0" 20 "$out" "$jobs" > /dev/null
+    bash "$REPO_ROOT/scripts/synthetic_scenes.sh" 20 "$out" "$jobs" > /dev/null
     leader="$out/synthetic_scenes_20_reversed_leader"; leader_name=synthetic_scenes_20 ;;
 esac
 first=(); second=()
