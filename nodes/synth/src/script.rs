@@ -909,7 +909,7 @@ mod tests {
                 assert_eq!(last, after, "{action} {seed}: last frame");
                 // Between them only the hand and the pair touch (no bystander is brushed).
                 let acting = [&moved.instance_id, &base.instance_id, &"hand_0".to_owned()];
-                for index in (0..demo.frame_count()).step_by(5) {
+                for index in 0..demo.frame_count() {
                     for touching in touching_at(&demo, index) {
                         assert!(
                             touching.iter().all(|id| acting.contains(&id)),
