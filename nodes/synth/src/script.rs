@@ -138,11 +138,7 @@ pub struct SceneChoice {
 fn pushed_object(choice: PushedObject, seed: u64) -> &'static str {
     match choice {
         PushedObject::SmallBox => "small_box",
-        PushedObject::Drawn => {
-            // A stream of its own, so the draw does not shift the script's other jitters.
-            let mut rng = SeededRandom::new(seed ^ 0x9D5E_D0B1);
-            PUSHED_OBJECTS[(rng.next_u64() % PUSHED_OBJECTS.len() as u64) as usize]
-        }
+        PushedObject::Drawn => drawn_one(&PUSHED_OBJECTS, seed, 0x9D5E_D0B1),
     }
 }
 
@@ -160,12 +156,15 @@ fn clear_of_back_row(bystanders: &[(Entity, Placement)], y: f64, model: &str) ->
 fn stacked_pair(choice: StackedPair, seed: u64) -> (&'static str, &'static str) {
     match choice {
         StackedPair::CupOnBigBox => ("cup", "big_box"),
-        StackedPair::Drawn => {
-            // A stream of its own, so the draw does not shift the script's other jitters.
-            let mut rng = SeededRandom::new(seed ^ 0x57AC_4ED0);
-            STACKED_PAIRS[(rng.next_u64() % STACKED_PAIRS.len() as u64) as usize]
-        }
+        StackedPair::Drawn => drawn_one(&STACKED_PAIRS, seed, 0x57AC_4ED0),
     }
+}
+
+/// One of `items`, drawn from `seed` on a stream of its own (`stream`), so the draw does not
+/// shift the script's other jitters.
+fn drawn_one<T: Copy>(items: &[T], seed: u64, stream: u64) -> T {
+    let mut rng = SeededRandom::new(seed ^ stream);
+    items[(rng.next_u64() % items.len() as u64) as usize]
 }
 
 /// Half the diagonal of an object's footprint: no yaw takes it further from its centre.
