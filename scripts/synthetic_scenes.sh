@@ -7,8 +7,9 @@
 #   usage: scripts/synthetic_scenes.sh [CANDIDATE] [OUT_DIR (default runs/cv_w4_scene)] [JOBS (default 2)]
 #   CANDIDATE (demonstrations per action among drawn bystanders): 10 (default) or 20, against
 #   the scene-grouped choice before them; 40, 20-stacked (20 whose put on top / take down
-#   also draw the stacked pair) or 20-pushed (20 whose pushing also draws the pushed object),
-#   against 20 (the choice since the twelfth session).
+#   also draw the stacked pair), 20-pushed (20 whose pushing also draws the pushed object) or
+#   20-class-dropout-0.4 (the choice with class dropout 0.4 instead of 0.6), against 20 (the
+#   choice since the twelfth session).
 set -euo pipefail
 source "$(dirname "${BASH_SOURCE[0]}")/common.sh"
 cd "$REPO_ROOT"
@@ -25,9 +26,12 @@ case "$candidate" in
   20-pushed) rule=$rules/maniac_w4_object_set_synthetic_scenes_20_pushed.txt
     name=synthetic_scenes_20_pushed_reversed_leader
     draw_flags=(--drawn-pushed-objects); sequences_suffix=_pushed_objects ;;
-  *) log "CANDIDATE must be 10, 20, 40, 20-stacked or 20-pushed (the rules of $rules/), got $candidate"; exit 2 ;;
+  20-class-dropout-0.4) rule=$rules/maniac_w4_object_set_synthetic_scenes_20_class_dropout_0.4.txt
+    name=synthetic_scenes_20_class_dropout_0.4_reversed_leader ;;
+  *) log "CANDIDATE must be 10, 20, 40, 20-stacked, 20-pushed or 20-class-dropout-0.4 (the rules of $rules/), got $candidate"; exit 2 ;;
 esac
-count="${candidate%-*}"
+# The demonstrations per action: the number before the first dash.
+count="${candidate%%-*}"
 use_manigraph_binary
 sequences=runs/synth_scenes/drawn_bystanders${sequences_suffix}_$count.json
 if [ ! -f "$sequences" ]; then
