@@ -33,12 +33,17 @@ esac
 # The demonstrations per action: the number before the first dash.
 count="${candidate%%-*}"
 use_manigraph_binary
-sequences=runs/synth_scenes/drawn_bystanders${sequences_suffix}_$count.json
-if [ ! -f "$sequences" ]; then
+# Writes runs/synth_scenes/drawn_bystanders<SUFFIX>_<COUNT>.json if missing.
+#   usage: write_sequences COUNT SUFFIX [EVALUATE_DEMOS_FLAGS...]
+write_sequences() {
+  local count="$1" suffix="$2"; shift 2
+  local sequences=runs/synth_scenes/drawn_bystanders${suffix}_$count.json
+  [ -f "$sequences" ] && return 0
   mkdir -p "$(dirname "$sequences")"
-  "$M" evaluate-demos --seed 10000000 --count "$count" --drawn-bystanders "${draw_flags[@]}" \
+  "$M" evaluate-demos --seed 10000000 --count "$count" --drawn-bystanders "$@" \
     --save-sequences "$sequences" --json "${sequences%.json}_scores.json"
-fi
+}
+write_sequences "$count" "$sequences_suffix" "${draw_flags[@]}"
 SEEDS="0 1 2" bash scripts/cross_validate.sh "$rule" "$out" "$jobs"
 case "$candidate" in
   10|20)
@@ -48,7 +53,8 @@ case "$candidate" in
     leader=$(scene_choice_reports_with_predictions "$out"); leader_name=leader ;;
   *)
     # Against the choice it would replace: 20 per action (trained here if missing).
-    bash "$REPO_ROOT/scripts/synthetic_scenes.sh" 20 "$out" "$jobs" > /dev/null
+    write_sequences 20 ""
+    SEEDS="0 1 2" bash scripts/cross_validate.sh $rules/maniac_w4_object_set_synthetic_scenes_20.txt "$out" "$jobs" > /dev/null
     leader="$out/synthetic_scenes_20_reversed_leader"; leader_name=synthetic_scenes_20 ;;
 esac
 first=(); second=()
