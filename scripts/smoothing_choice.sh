@@ -6,12 +6,13 @@
 # that is best over all the family's reports is printed (the one a test score would use).
 # Nothing is trained and nothing of the test split is read.
 #   usage: scripts/smoothing_choice.sh [RULE_FILE] [OUT_DIR (default runs/smoothing)]
+#   SEEDS (default "0 1 2") as an environment variable: the seeds whose held-out folds are read.
 set -euo pipefail
 source "$(dirname "${BASH_SOURCE[0]}")/common.sh"
 cd "$REPO_ROOT"
 rule="${1:-configs/smoothing/maniac_w4_object_set_smoothing.txt}"; out="${2:-runs/smoothing}"
 decays=(0 0.25 0.5 0.75 0.9)
-seeds=(0 1 2); folds=(0 1 2 3)
+read -r -a seeds <<< "${SEEDS:-0 1 2}"; folds=(0 1 2 3)
 use_manigraph_binary
 accuracy() { "$MANIGRAPH_PYTHON" -c 'import json, sys; print(json.load(open(sys.argv[1]))["accuracy"])' "$1"; }
 # The decay with the highest accuracy of `pool` over the given reports (ties: the first, smaller).
@@ -53,5 +54,5 @@ grep -v '^#' "$rule" | while read -r family reports; do
   pooled=(); for r in "${plain[@]}"; do pooled+=(--report "$r"); done
   "$M" pool "${pooled[@]}" --json "$out/$family/plain_pooled.json"
   "$M" pool "${nested[@]/#/--report=}" --json "$out/$family/nested_pooled.json"
-  echo "$family: decay over all 12 reports: $(best_decay "$out/$family/all" "${pooled[@]}")"
+  echo "$family: decay over all ${#pooled[@]} reports: $(best_decay "$out/$family/all" "${pooled[@]}")"
 done
