@@ -54,5 +54,5 @@ grep -v '^#' "$rule" | while read -r family reports; do
   pooled=(); for r in "${plain[@]}"; do pooled+=(--report "$r"); done
   "$M" pool "${pooled[@]}" --json "$out/$family/plain_pooled.json"
   "$M" pool "${nested[@]/#/--report=}" --json "$out/$family/nested_pooled.json"
-  echo "$family: decay over all ${#pooled[@]} reports: $(best_decay "$out/$family/all" "${pooled[@]}")"
+  echo "$family: decay over all ${#plain[@]} reports: $(best_decay "$out/$family/all" "${pooled[@]}")"
 done
