@@ -8,8 +8,9 @@
 #   CANDIDATE (demonstrations per action among drawn bystanders): 10 (default) or 20, against
 #   the scene-grouped choice before them; 40, 20-stacked (20 whose put on top / take down
 #   also draw the stacked pair), 20-pushed (20 whose pushing also draws the pushed object) or
-#   20-class-dropout-0.4 (the choice with class dropout 0.4 instead of 0.6), against 20 (the
-#   choice since the twelfth session).
+#   20-class-dropout-0.4 (the choice with class dropout 0.4 instead of 0.6), 20-occluded (the
+#   20 seen through occlusion: covered objects left out) or 20-occluded-seen-for (those, and
+#   each node's time in view), against 20 (the choice since the twelfth session).
 set -euo pipefail
 source "$(dirname "${BASH_SOURCE[0]}")/common.sh"
 cd "$REPO_ROOT"
@@ -28,7 +29,13 @@ case "$candidate" in
     draw_flags=(--drawn-pushed-objects); sequences_suffix=_pushed_objects ;;
   20-class-dropout-0.4) rule=$rules/maniac_w4_object_set_synthetic_scenes_20_class_dropout_0.4.txt
     name=synthetic_scenes_20_class_dropout_0.4_reversed_leader ;;
-  *) log "CANDIDATE must be 10, 20, 40, 20-stacked, 20-pushed or 20-class-dropout-0.4 (the rules of $rules/), got $candidate"; exit 2 ;;
+  20-occluded) rule=$rules/maniac_w4_object_set_synthetic_scenes_20_occluded.txt
+    name=synthetic_scenes_20_occluded_reversed_leader
+    draw_flags=(--detections-config configs/synthetic/occluded_detections.yaml); sequences_suffix=_occluded ;;
+  20-occluded-seen-for) rule=$rules/maniac_w4_object_set_synthetic_scenes_20_occluded_seen_for.txt
+    name=synthetic_scenes_20_occluded_seen_for_reversed_leader
+    draw_flags=(--detections-config configs/synthetic/occluded_detections.yaml); sequences_suffix=_occluded ;;
+  *) log "CANDIDATE must be 10, 20, 40, 20-stacked, 20-pushed, 20-class-dropout-0.4, 20-occluded or 20-occluded-seen-for (the rules of $rules/), got $candidate"; exit 2 ;;
 esac
 # The demonstrations per action: the number before the first dash.
 count="${candidate%%-*}"

@@ -1,6 +1,6 @@
 //! Dense arrays for a graph network (the PyTorch Geometric layout), deterministic order.
 
-use crate::graph::SceneGraph;
+use crate::graph::{SEEN_SINCE_START, SceneGraph};
 use crate::schema::{ActionId, RelationId, Schema};
 
 /// Version of the feature layout; stored in model manifests and checked on load.
@@ -35,6 +35,9 @@ pub struct GraphTensors {
     /// (it appears) and 1 where it is missing from the step after (it vanishes), inside
     /// the window; 0 at the window's first / last step (see [`lifetime_flags`]).
     pub lifetime: Vec<f32>,
+    /// `[num_nodes, SEEN_FOR_BUCKETS]`: one-hot of how long the node's instance has been in
+    /// view (see [`seen_for_bucket`]).
+    pub seen_for: Vec<f32>,
     /// `[num_graphs]`: the action label, `-1` where unlabelled.
     pub y: Vec<i64>,
 }
@@ -83,6 +86,7 @@ pub fn collate(graphs: &[(&SceneGraph, Option<ActionId>)], schema: &Schema) -> G
         node_class: Vec::with_capacity(num_nodes),
         hand_contact: Vec::with_capacity(num_nodes),
         lifetime: Vec::with_capacity(2 * num_nodes),
+        seen_for: vec![0.0; num_nodes * SEEN_FOR_BUCKETS],
         y: Vec::with_capacity(graphs.len()),
     };
     let (mut node_offset, mut edge_offset) = (0usize, 0usize);
@@ -95,6 +99,7 @@ pub fn collate(graphs: &[(&SceneGraph, Option<ActionId>)], schema: &Schema) -> G
             t.batch.push(graph_index as i64);
             t.node_step.push(i64::from(o.step));
             t.node_class.push(class as i64);
+            t.seen_for[(node_offset + i) * SEEN_FOR_BUCKETS + seen_for_bucket(o.seen_for)] = 1.0;
         }
         t.hand_contact.extend(
             hand_contacts(g, schema)
@@ -121,6 +126,21 @@ pub fn collate(graphs: &[(&SceneGraph, Option<ActionId>)], schema: &Schema) -> G
         edge_offset += g.relations.len();
     }
     t
+}
+
+/// Buckets of [`seen_for_bucket`]: 0, 1, 2, 3, 4-7 or 8+ graphs since the instance came into
+/// view, or in view since its sequence began.
+pub const SEEN_FOR_BUCKETS: usize = 7;
+
+/// The bucket of a node's `seen_for` (see [`SEEN_FOR_BUCKETS`]). The last bucket also holds
+/// the instances nobody counted: nothing says they are new.
+pub fn seen_for_bucket(seen_for: Option<u32>) -> usize {
+    match seen_for {
+        None | Some(SEEN_SINCE_START) => 6,
+        Some(graphs @ 0..=3) => graphs as usize,
+        Some(4..=7) => 4,
+        Some(_) => 5,
+    }
 }
 
 /// Per node of the window `graph`: `[appears, vanishes]`, whether its instance is absent
@@ -712,6 +732,38 @@ mod tests {
             ..SceneGraph::new("t", 3)
         };
         assert_eq!(lifetime_flags(&single), vec![[false, false]]);
+    }
+
+    #[test]
+    fn seen_for_is_one_hot_in_seven_buckets_with_unknown_and_start_in_the_last() {
+        let schema = Schema::maniac().expect("schema");
+        let mut g = SceneGraph::new("t", 0);
+        let since_start = Some(SEEN_SINCE_START);
+        for seen_for in [
+            Some(0),
+            Some(3),
+            Some(4),
+            Some(7),
+            Some(8),
+            since_start,
+            None,
+        ] {
+            g.objects.push(SceneObject {
+                seen_for,
+                ..SceneObject::new("o", 0)
+            });
+        }
+        let t = featurize(&g, None, &schema);
+        assert_eq!(t.seen_for.len(), SEEN_FOR_BUCKETS * 7);
+        let hot: Vec<usize> = t
+            .seen_for
+            .chunks(SEEN_FOR_BUCKETS)
+            .map(|row| {
+                assert_eq!(row.iter().sum::<f32>(), 1.0);
+                row.iter().position(|&v| v == 1.0).unwrap_or(usize::MAX)
+            })
+            .collect();
+        assert_eq!(hot, vec![0, 3, 4, 4, 5, 6, 6]);
     }
 }
 

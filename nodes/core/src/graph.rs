@@ -107,7 +107,17 @@ pub struct SceneObject {
     pub past_bbox: Option<OrientedBox>,
     /// Detection confidence in [0, 1], where the source has one.
     pub confidence: Option<f64>,
+    /// Graphs of its sequence since this instance was first in one, counted up to this
+    /// graph ([`SEEN_SINCE_START`] where it was in the sequence's first graph); `None` where
+    /// nobody counted. Set by `window::SeenForTracker` (windows of a dataset, the predictor);
+    /// a property of the sequence, not of the graph, so not serialised.
+    #[serde(skip)]
+    pub seen_for: Option<u32>,
 }
+
+/// [`SceneObject::seen_for`] of an instance already in view when its sequence began: nothing
+/// says when it came, so it counts as seen for longer than any measured age.
+pub const SEEN_SINCE_START: u32 = u32::MAX;
 
 impl SceneObject {
     pub fn new(instance: impl Into<String>, class: ClassId) -> Self {
@@ -119,6 +129,7 @@ impl SceneObject {
             bbox: None,
             past_bbox: None,
             confidence: None,
+            seen_for: None,
         }
     }
 }

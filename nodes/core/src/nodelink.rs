@@ -259,6 +259,7 @@ fn from_document(doc: Document, schema: &Schema) -> Result<LabelledGraph, NodeLi
             bbox: node.bbox,
             past_bbox: node.past_bbox,
             confidence: node.confidence,
+            seen_for: None,
         });
     }
     for (i, edge) in doc.edges.into_iter().enumerate() {

@@ -2,7 +2,9 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::graph::{RelationSet, SceneGraph, SceneObject};
+use std::collections::HashMap;
+
+use crate::graph::{RelationSet, SEEN_SINCE_START, SceneGraph, SceneObject};
 use crate::schema::{ActionId, RelationId};
 
 /// How windows are cut from sequences.
@@ -155,17 +157,71 @@ pub fn concat_window(graphs: &[&SceneGraph], temporal: RelationId) -> SceneGraph
     window
 }
 
-/// Builds the graph of one planned window.
+/// Counts, over the graphs of one sequence fed in order, how long each instance has been in
+/// view ([`SceneObject::seen_for`]): an instance's first graph is its graph 0, and an instance
+/// that leaves and comes back keeps its first graph.
+///
+/// Why: an uncovered object comes into view only as its cover is lifted, while the object a
+/// cup is taken down from stood on the table all along; in one window's contacts the two
+/// actions are the same. Counting from the first sighting (not the last) keeps segments that
+/// flicker for a keyframe old.
+#[derive(Debug, Clone, Default)]
+pub struct SeenForTracker {
+    first_graph: HashMap<String, u32>,
+    graphs_seen: u32,
+}
+
+impl SeenForTracker {
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// Records `graph` as the sequence's next graph without changing it.
+    pub fn observe(&mut self, graph: &SceneGraph) {
+        let index = self.graphs_seen;
+        for o in &graph.objects {
+            self.first_graph.entry(o.instance.clone()).or_insert(index);
+        }
+        self.graphs_seen = self.graphs_seen.saturating_add(1);
+    }
+
+    /// Records `graph` as the sequence's next graph and sets its objects' `seen_for`.
+    pub fn annotate(&mut self, graph: &mut SceneGraph) {
+        let index = self.graphs_seen;
+        self.observe(graph);
+        for o in &mut graph.objects {
+            let first = self.first_graph.get(&o.instance).copied().unwrap_or(index);
+            o.seen_for = Some(if first == 0 {
+                SEEN_SINCE_START
+            } else {
+                index - first
+            });
+        }
+    }
+}
+
+/// Builds the graph of one planned window; its objects' `seen_for` count from the start of
+/// their sequence.
 pub fn materialise(
     sequences: &[LabelledSequence],
     window: &WindowRef,
     temporal: RelationId,
 ) -> SceneGraph {
     let s = &sequences[window.sequence];
-    let graphs: Vec<&SceneGraph> = s.graphs[window.start..window.start + window.len]
+    let mut tracker = SeenForTracker::new();
+    for g in &s.graphs[..window.start] {
+        tracker.observe(g);
+    }
+    let graphs: Vec<SceneGraph> = s.graphs[window.start..window.start + window.len]
         .iter()
+        .map(|g| {
+            let mut g = g.clone();
+            tracker.annotate(&mut g);
+            g
+        })
         .collect();
-    concat_window(&graphs, temporal)
+    let refs: Vec<&SceneGraph> = graphs.iter().collect();
+    concat_window(&refs, temporal)
 }
 
 #[cfg(test)]
@@ -189,6 +245,47 @@ mod tests {
             graphs: (0..n).map(|f| graph(id, f as i64, &["a", "b"])).collect(),
             labels: vec![Some(label); n],
         }
+    }
+
+    #[test]
+    fn seen_for_counts_from_an_instance_first_graph_and_marks_the_sequence_start() {
+        let graphs = [
+            graph("d", 0, &["table", "cup"]),
+            graph("d", 1, &["table"]),
+            graph("d", 2, &["table", "apple"]),
+            graph("d", 3, &["table", "apple", "cup"]),
+        ];
+        let s = LabelledSequence {
+            id: "d".into(),
+            graphs: graphs.to_vec(),
+            labels: vec![Some(0); 4],
+        };
+        let w = WindowRef {
+            sequence: 0,
+            start: 2,
+            len: 2,
+            label: 0,
+        };
+        let window = materialise(&[s], &w, 1);
+        let ages: Vec<(&str, u32, Option<u32>)> = window
+            .objects
+            .iter()
+            .map(|o| (o.instance.as_str(), o.step, o.seen_for))
+            .collect();
+        // The cup left and came back: still seen since the start; the apple came at graph 2.
+        assert_eq!(
+            ages,
+            vec![
+                ("table", 0, Some(SEEN_SINCE_START)),
+                ("apple", 0, Some(0)),
+                ("table", 1, Some(SEEN_SINCE_START)),
+                ("apple", 1, Some(1)),
+                ("cup", 1, Some(SEEN_SINCE_START)),
+            ]
+        );
+        // Windows cut by hand know nothing of the sequence.
+        let plain = concat_window(&[&graphs[2], &graphs[3]], 1);
+        assert!(plain.objects.iter().all(|o| o.seen_for.is_none()));
     }
 
     #[test]

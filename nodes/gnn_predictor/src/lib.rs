@@ -7,7 +7,7 @@ use std::collections::VecDeque;
 
 use manigraph_bridge::{MessageError, graph_from_message, nanos_to_time, time_to_nanos};
 use manigraph_core::SceneGraph;
-use manigraph_core::window::concat_window;
+use manigraph_core::window::{SeenForTracker, concat_window};
 use manigraph_model::cpu::CpuActionModel;
 use manigraph_model::manifest::TrainedModel;
 use manigraph_model::smoothing::ActionSmoother;
@@ -92,6 +92,9 @@ pub struct Predictor {
     window: usize,
     keyframes_only: bool,
     history: VecDeque<SceneGraph>,
+    /// How long each instance of the recording has been in view (`seen_for`), as dataset
+    /// windows count it.
+    seen_for: SeenForTracker,
     last_stamp_ns: Option<i64>,
     smoother: ActionSmoother,
 }
@@ -143,6 +146,7 @@ impl Predictor {
             window: model_window.max(1),
             keyframes_only: config.keyframes_only,
             history: VecDeque::new(),
+            seen_for: SeenForTracker::new(),
             last_stamp_ns: None,
             smoother,
         };
@@ -177,6 +181,7 @@ impl Predictor {
     /// Forgets the history (a new recording starts).
     pub fn reset(&mut self) {
         self.history.clear();
+        self.seen_for = SeenForTracker::new();
         self.last_stamp_ns = None;
         self.smoother.reset();
     }
@@ -190,7 +195,7 @@ impl Predictor {
         if self.keyframes_only && !msg.keyframe {
             return Ok(None);
         }
-        let graph = graph_from_message(msg, &self.members[0].model.manifest.schema)?;
+        let mut graph = graph_from_message(msg, &self.members[0].model.manifest.schema)?;
         if self
             .history
             .back()
@@ -205,6 +210,7 @@ impl Predictor {
             return Err(PredictorError::OutOfOrder { stamp_ns, last_ns });
         }
         self.last_stamp_ns = Some(stamp_ns);
+        self.seen_for.annotate(&mut graph);
         self.history.push_back(graph);
         while self.history.len() > self.window {
             self.history.pop_front();

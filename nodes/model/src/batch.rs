@@ -45,6 +45,8 @@ pub struct Batch {
     pub node_step: Tensor,
     /// `[N, 2]` appears / vanishes flags (`GraphTensors::lifetime`).
     pub node_lifetime: Tensor,
+    /// `[N, SEEN_FOR_BUCKETS]` time-in-view one-hot (`GraphTensors::seen_for`).
+    pub node_seen_for: Tensor,
     /// `[N]` which physical object (window and instance) each node is, numbered across the
     /// batch, so a per-object draw reaches every step of that object; `num_objects` of them.
     pub node_object: Tensor,
@@ -158,6 +160,8 @@ impl Batch {
         let y = Tensor::from_slice(&host.y);
         let node_step = Tensor::from_slice(&host.node_step);
         let node_lifetime = Tensor::from_slice(&host.lifetime).view([n, 2]);
+        let node_seen_for = Tensor::from_slice(&host.seen_for)
+            .view([n, manigraph_core::features::SEEN_FOR_BUCKETS as i64]);
         let hands = manigraph_core::features::hand_classes(schema);
         let (mut node_object, mut is_hand) = (Vec::with_capacity(host.num_nodes), Vec::new());
         let mut num_objects = 0i64;
@@ -197,6 +201,7 @@ impl Batch {
             y,
             node_step,
             node_lifetime,
+            node_seen_for,
             node_object,
             num_objects,
             node_is_hand,

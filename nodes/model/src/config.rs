@@ -124,6 +124,12 @@ pub struct ModelConfig {
     /// (`manigraph_core::features::lifetime_flags`; ours: a covered object leaves the graph
     /// in hiding and an uncovered one enters it in uncover, which no contact shows).
     pub lifetime_features: bool,
+    /// Append a one-hot of how long each node's instance has been in view in its sequence:
+    /// 0, 1, 2, 3, 4-7 or 8+ graphs, or since the sequence began
+    /// (`manigraph_core::features::seen_for_bucket`; ours: the
+    /// uncovered object of uncover has just come into view, the box a cup is taken down from
+    /// stood there all along, which no window's contacts show).
+    pub seen_for_features: bool,
     /// Order the reconstruction targets' slots canonically by (step, class, position)
     /// instead of file order, so a permutation-invariant encoder can know the target
     /// (ours; the thesis used file order).
@@ -229,6 +235,7 @@ impl Default for ModelConfig {
             max_nodes: 0,
             step_features: false,
             lifetime_features: false,
+            seen_for_features: false,
             canonical_slots: false,
             vae_skip: false,
             initial_logvar: None,

@@ -527,6 +527,8 @@ pub struct CpuActionModel {
     step_features: usize,
     /// Appears / vanishes flags on the node input (`lifetime_features`).
     lifetime_features: bool,
+    /// Time-in-view one-hot on the node input (`seen_for_features`).
+    seen_for_features: bool,
     conv1: Conv,
     norm: BatchNormEval,
     conv2: Conv,
@@ -598,6 +600,7 @@ impl CpuActionModel {
                 0
             },
             lifetime_features: net.config.lifetime_features,
+            seen_for_features: net.config.seen_for_features,
             conv1: Conv::new(&net.conv1, &net.edge_net),
             norm: BatchNormEval { scale, shift },
             conv2: Conv::new(&net.conv2, second),
@@ -763,6 +766,15 @@ impl CpuActionModel {
                 if self.lifetime_features {
                     let at = c + num_categories + self.step_features;
                     input[at..at + 2].copy_from_slice(&host.lifetime[2 * i..2 * i + 2]);
+                }
+                if self.seen_for_features {
+                    let at = c
+                        + num_categories
+                        + self.step_features
+                        + if self.lifetime_features { 2 } else { 0 };
+                    let buckets = manigraph_core::features::SEEN_FOR_BUCKETS;
+                    input[at..at + buckets]
+                        .copy_from_slice(&host.seen_for[buckets * i..buckets * (i + 1)]);
                 }
                 input
             })

@@ -10,6 +10,7 @@ use crate::config::{
 use crate::error::{ModelError, Result};
 use crate::layers::{Aggregation, EdgeNetwork, NnConv, attention_pool, max_pool, mean_pool};
 use crate::recurrent::{Cell, Recurrent};
+use manigraph_core::features::SEEN_FOR_BUCKETS;
 
 /// Sizes the network is built for (from the dataset schema and the training windows).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
@@ -296,8 +297,8 @@ fn readout_width(config: &ModelConfig) -> i64 {
 }
 
 /// Width of a node's input: its class one-hot, its category one-hot (`class_categories`)
-/// its step one-hot (`step_features`) and its appears / vanishes flags
-/// (`lifetime_features`).
+/// its step one-hot (`step_features`), its appears / vanishes flags (`lifetime_features`)
+/// and its time-in-view one-hot (`seen_for_features`).
 fn node_input_width(config: &ModelConfig, shape: &NetworkShape) -> i64 {
     shape.num_classes
         + config.category_names().len() as i64
@@ -307,6 +308,11 @@ fn node_input_width(config: &ModelConfig, shape: &NetworkShape) -> i64 {
             0
         }
         + if config.lifetime_features { 2 } else { 0 }
+        + if config.seen_for_features {
+            SEEN_FOR_BUCKETS as i64
+        } else {
+            0
+        }
 }
 
 /// The network; its variables live in the caller's `VarStore`.
@@ -740,6 +746,9 @@ impl SceneGraphNet {
         }
         if self.config.lifetime_features {
             parts.push(batch.node_lifetime.shallow_clone());
+        }
+        if self.config.seen_for_features {
+            parts.push(batch.node_seen_for.shallow_clone());
         }
         let node_input = Tensor::cat(&parts, 1);
         let h0 = self.node_encoder.forward(&node_input).relu();

@@ -861,6 +861,12 @@ fn plain_rust_inference_equals_the_tch_forward() {
             ..ours_extras.clone()
         },
         ModelConfig {
+            lifetime_features: true,
+            seen_for_features: true,
+            previous_relations: true,
+            ..ours_extras.clone()
+        },
+        ModelConfig {
             readout: manigraph_model::config::Readout::MeanAttention,
             previous_relations: true,
             ..ours_extras.clone()
@@ -897,6 +903,14 @@ fn plain_rust_inference_equals_the_tch_forward() {
         assert!(
             size == 1 || flagged > 0,
             "no window with an object entering or leaving"
+        );
+        // And some objects came into view after their demonstration began.
+        assert!(
+            graphs.iter().any(|g| g
+                .objects
+                .iter()
+                .any(|o| manigraph_core::features::seen_for_bucket(o.seen_for) < 6)),
+            "no object newer than its demonstration's start"
         );
         for model in &configs {
             let vs = nn::VarStore::new(Device::Cpu);
