@@ -38,9 +38,18 @@ fn offline_test_evaluation(ds: &ManiacDataset, model: &TrainedModel) -> Evaluati
 }
 
 /// Every test keyframe as a message, one demonstration after the other (a new recording id
-/// starts a new window by itself), through a predictor with `config`.
+/// starts a new window by itself), through a predictor with `config` and the committed model.
 fn online_test_predictions(ds: &ManiacDataset, config: &PredictorConfig) -> Vec<ActionPrediction> {
-    let mut predictor = Predictor::new(config, committed_model()).expect("predictor");
+    online_test_predictions_of(ds, config, committed_model())
+}
+
+/// [`online_test_predictions`] with `model`.
+fn online_test_predictions_of(
+    ds: &ManiacDataset,
+    config: &PredictorConfig,
+    model: TrainedModel,
+) -> Vec<ActionPrediction> {
+    let mut predictor = Predictor::new(config, model).expect("predictor");
     let mut online = Vec::new();
     for s in &ds.sequences(Split::Test) {
         for (k, g) in s.graphs.iter().enumerate() {
@@ -88,6 +97,48 @@ fn online_predictions_equal_offline_evaluation() {
                 .iter()
                 .all(|p| p.window_size as usize == model.manifest.window)
         );
+        assert_same_predictions(&online, &offline.predictions, &format!("{engine:?}"));
+    }
+}
+
+#[test]
+fn online_time_in_view_equals_the_offline_count() {
+    // A model that reads each node's time in view (one short epoch: what matters is that the
+    // online and offline inputs are the same, not how good the model is).
+    let config = manigraph_model::config::TrainConfig::from_yaml_str(&format!(
+        "dataset: maniac\nroot: {}\nwindow: 4\nepochs: 1\nbatch_size: 64\nmodel:\n  seen_for_features: true\n",
+        maniac_dir().display()
+    ))
+    .expect("config");
+    let data = manigraph_model::data::prepare(&config).expect("MANIAC windows");
+    let mut model = manigraph_model::train::train(&config, &data, "seen-for-test", false)
+        .expect("training")
+        .model;
+    // Saved and loaded once per engine, as the node loads its model.
+    let dir = std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join("seen-for-model");
+    model.save(&dir).expect("saving the model");
+    let ds = ManiacDataset::load(&maniac_dir()).expect("MANIAC");
+    let offline = offline_test_evaluation(&ds, &model);
+    // Some test windows hold objects that came into view after their demonstration began.
+    let sequences = ds.sequences(Split::Test);
+    let planned = manigraph_core::window::plan_windows(
+        &sequences,
+        4,
+        manigraph_core::window::WindowMode::DemoBounded,
+    );
+    assert!(planned.iter().any(|w| {
+        manigraph_core::window::materialise(&sequences, w, ds.schema.temporal_relation)
+            .objects
+            .iter()
+            .any(|o| manigraph_core::features::seen_for_bucket(o.seen_for) < 6)
+    }));
+    for engine in [Engine::PlainRust, Engine::Tch] {
+        let config = PredictorConfig {
+            engine,
+            ..PredictorConfig::default()
+        };
+        let loaded = TrainedModel::load(&dir).expect("loading the model");
+        let online = online_test_predictions_of(&ds, &config, loaded);
         assert_same_predictions(&online, &offline.predictions, &format!("{engine:?}"));
     }
 }
