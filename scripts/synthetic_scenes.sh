@@ -31,10 +31,10 @@ case "$candidate" in
     name=synthetic_scenes_20_class_dropout_0.4_reversed_leader ;;
   20-occluded) rule=$rules/maniac_w4_object_set_synthetic_scenes_20_occluded.txt
     name=synthetic_scenes_20_occluded_reversed_leader
-    draw_flags=(--detections-config configs/synthetic/occluded_detections.yaml); sequences_suffix=_occluded ;;
+    draw_flags=(--detections-config launch_scripts/config/ground_truth_detections_occluded.yaml); sequences_suffix=_occluded ;;
   20-occluded-seen-for) rule=$rules/maniac_w4_object_set_synthetic_scenes_20_occluded_seen_for.txt
     name=synthetic_scenes_20_occluded_seen_for_reversed_leader
-    draw_flags=(--detections-config configs/synthetic/occluded_detections.yaml); sequences_suffix=_occluded ;;
+    draw_flags=(--detections-config launch_scripts/config/ground_truth_detections_occluded.yaml); sequences_suffix=_occluded ;;
   *) log "CANDIDATE must be 10, 20, 40, 20-stacked, 20-pushed, 20-class-dropout-0.4, 20-occluded or 20-occluded-seen-for (the rules of $rules/), got $candidate"; exit 2 ;;
 esac
 # The demonstrations per action: the number before the first dash.

@@ -110,7 +110,8 @@ pub struct SceneObject {
     /// Graphs of its sequence since this instance was first in one, counted up to this
     /// graph ([`SEEN_SINCE_START`] where it was in the sequence's first graph); `None` where
     /// nobody counted. Set by `window::SeenForTracker` (windows of a dataset, the predictor);
-    /// a property of the sequence, not of the graph, so not serialised.
+    /// a property of the sequence, not of one graph, so left out of a graph's serde form (the
+    /// node-link JSON of a window carries it).
     #[serde(skip)]
     pub seen_for: Option<u32>,
 }

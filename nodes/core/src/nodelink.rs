@@ -78,6 +78,9 @@ struct Node {
     past_bbox: Option<OrientedBox>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     confidence: Option<f64>,
+    /// `SceneObject::seen_for` of a window cut from a sequence (4294967295: since its start).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    seen_for: Option<u32>,
 }
 
 #[derive(Serialize, Deserialize)]
@@ -134,6 +137,7 @@ pub fn to_node_link(
                 bbox: o.bbox,
                 past_bbox: o.past_bbox,
                 confidence: o.confidence,
+                seen_for: o.seen_for,
             })
             .collect(),
         edges: graph
@@ -259,7 +263,7 @@ fn from_document(doc: Document, schema: &Schema) -> Result<LabelledGraph, NodeLi
             bbox: node.bbox,
             past_bbox: node.past_bbox,
             confidence: node.confidence,
-            seen_for: None,
+            seen_for: node.seen_for,
         });
     }
     for (i, edge) in doc.edges.into_iter().enumerate() {
