@@ -8,9 +8,15 @@ Why: take down (lift X off Y) and uncover (lift the cover X off Y) share every c
 can tell them apart is whether Y stood there all along or came into view as X was lifted. No
 model is involved; by default only the training and validation splits are read.
 
+With --near-held: for the actions that take down and uncover are confused with, the
+keyframes of each demonstration where an object (not a hand, arm or body) that came into view in
+the last 3 keyframes is held by a hand or touches a held object (what
+`manigraph_core::features::near_held_instances` keeps of the time in view), beside those where
+such an object is anywhere in the graph.
+
 Usage:
     manigraph dataset export --dataset maniac --root ../shared/datasets/maniac --window 1 --out DIR
-    python3 scripts/maniac_separation_ages.py DIR [SPLIT ...]   (default: training validation)
+    python3 scripts/maniac_separation_ages.py [--near-held] DIR [SPLIT ...]   (default: training validation)
 """
 import collections
 import json
@@ -18,17 +24,20 @@ import os
 import sys
 
 ACTIONS = ("take down", "uncover")
+CONFUSED = ("hiding", "pushing", "put on top", "take down", "uncover")
+BODY = ("Hand", "Arm", "Body")
+RECENT = 3  # keyframes: "came into view" means seen_for of at most this
 SINCE_START = 2**32 - 1  # manigraph_core::graph::SEEN_SINCE_START
 
 
-def demonstrations(root, splits):
+def demonstrations(root, splits, actions=ACTIONS):
     """{(split, demonstration): (label, [(nodes by id, touching id pairs)] in keyframe order)}."""
     with open(os.path.join(root, "index.json")) as file:
         index = json.load(file)
     demos = collections.OrderedDict()
     for entry in index["graphs"]:
         split = entry["file"].split("/")[0]
-        if split not in splits or entry["label"] not in ACTIONS:
+        if split not in splits or entry["label"] not in actions:
             continue
         with open(os.path.join(root, entry["file"])) as file:
             graph = json.load(file)
@@ -57,10 +66,42 @@ def separations(keyframes):
     return found
 
 
+def recent_objects(keyframes):
+    """Per keyframe: (new objects held or touching a held one, new objects anywhere)."""
+    marks = []
+    for nodes, touching in keyframes:
+        body = {i for i, node in nodes.items() if node["class"] in BODY}
+        hands = {i for i, node in nodes.items() if node["class"] == "Hand"}
+        held = {i for pair in touching if pair & hands for i in pair if i not in body}
+        near = held | {i for pair in touching if pair & held for i in pair if i not in body}
+        recent = {i for i, node in nodes.items() if i not in body and node["seen_for"] <= RECENT}
+        marks.append((len(recent & near), len(recent)))
+    return marks
+
+
+def near_held(root, splits):
+    with_mark = collections.Counter()
+    demos = demonstrations(root, splits, CONFUSED)
+    for (split, name), (label, keyframes) in demos.items():
+        marks = recent_objects(keyframes)
+        row = lambda k: "".join(str(m[k]) if m[k] else "." for m in marks)
+        print(f"{split}/{name}: near held {row(0)}  anywhere {row(1)}")
+        with_mark[label] += any(m[0] for m in marks)
+    for label in CONFUSED:
+        total = sum(demo_label == label for demo_label, _ in demos.values())
+        print(f"{label}: a new object near a held one in {with_mark[label]} of {total} demonstrations")
+
+
 def main():
-    if len(sys.argv) < 2:
+    args = sys.argv[1:]
+    near = "--near-held" in args
+    args = [a for a in args if a != "--near-held"]
+    if not args:
         sys.exit(__doc__)
-    root, splits = sys.argv[1], sys.argv[2:] or ["training", "validation"]
+    root, splits = args[0], args[1:] or ["training", "validation"]
+    if near:
+        near_held(root, splits)
+        return
     counts = collections.defaultdict(lambda: [0, 0])
     for (split, name), (label, keyframes) in demonstrations(root, splits).items():
         events = separations(keyframes)

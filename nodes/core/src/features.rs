@@ -38,6 +38,9 @@ pub struct GraphTensors {
     /// `[num_nodes, SEEN_FOR_BUCKETS]`: one-hot of how long the node's instance has been in
     /// view (see [`seen_for_bucket`]).
     pub seen_for: Vec<f32>,
+    /// `[num_nodes]`: 1 where the node's instance is held or touches a held object at some
+    /// step of its window, else 0 (see [`near_held_instances`]).
+    pub near_held: Vec<f32>,
     /// `[num_graphs]`: the action label, `-1` where unlabelled.
     pub y: Vec<i64>,
 }
@@ -87,6 +90,7 @@ pub fn collate(graphs: &[(&SceneGraph, Option<ActionId>)], schema: &Schema) -> G
         hand_contact: Vec::with_capacity(num_nodes),
         lifetime: Vec::with_capacity(2 * num_nodes),
         seen_for: vec![0.0; num_nodes * SEEN_FOR_BUCKETS],
+        near_held: Vec::with_capacity(num_nodes),
         y: Vec::with_capacity(graphs.len()),
     };
     let (mut node_offset, mut edge_offset) = (0usize, 0usize);
@@ -105,6 +109,11 @@ pub fn collate(graphs: &[(&SceneGraph, Option<ActionId>)], schema: &Schema) -> G
             hand_contacts(g, schema)
                 .into_iter()
                 .map(|touched| if touched { 1.0f32 } else { 0.0 }),
+        );
+        t.near_held.extend(
+            near_held_instances(g, schema)
+                .into_iter()
+                .map(|near| if near { 1.0f32 } else { 0.0 }),
         );
         for [appears, vanishes] in lifetime_flags(g) {
             t.lifetime.push(if appears { 1.0 } else { 0.0 });
@@ -199,6 +208,66 @@ pub fn hand_contacts(graph: &SceneGraph, schema: &Schema) -> Vec<bool> {
         }
     }
     touched
+}
+
+/// Per node of the window `graph`: whether its instance, at some step of the window, is an
+/// object a hand touches or an object in contact with one. Body parts (hands, and MANIAC's
+/// "Arm" and "Body") never are: an arm touches the hand whenever it is in view.
+///
+/// Why: what tells take down from uncover is how long the object the held one is lifted
+/// off has been in view. MANIAC's segments also come into view elsewhere when they flicker
+/// (a new apple segment on the far side of a take down), and arms come into view in every
+/// action, so the time in view of every node says "new object" in both actions; restricted
+/// to these nodes it speaks of the lifted pair only.
+pub fn near_held_instances(graph: &SceneGraph, schema: &Schema) -> Vec<bool> {
+    let hands = hand_classes(schema);
+    let mut body = hands.clone();
+    body.extend(
+        ["Arm", "Body"]
+            .iter()
+            .filter_map(|name| schema.class_id(name).ok()),
+    );
+    let is_body: Vec<bool> = graph
+        .objects
+        .iter()
+        .map(|o| body.contains(&o.class))
+        .collect();
+    let contact = contact_relations(schema);
+    let touches =
+        |relation: &crate::graph::Relation| contact.iter().any(|&c| relation.types.contains(c));
+    let mut held = vec![false; graph.objects.len()];
+    for relation in graph.relations.iter().filter(|r| touches(r)) {
+        let (a, b) = (relation.source, relation.target);
+        let is_hand = |k: usize| hands.contains(&graph.objects[k].class);
+        if is_hand(a) && !is_body[b] {
+            held[b] = true;
+        }
+        if is_hand(b) && !is_body[a] {
+            held[a] = true;
+        }
+    }
+    let mut near = held.clone();
+    for relation in graph.relations.iter().filter(|r| touches(r)) {
+        let (a, b) = (relation.source, relation.target);
+        if held[a] && !is_body[b] {
+            near[b] = true;
+        }
+        if held[b] && !is_body[a] {
+            near[a] = true;
+        }
+    }
+    let instances: std::collections::HashSet<&str> = graph
+        .objects
+        .iter()
+        .zip(&near)
+        .filter(|&(_, &near)| near)
+        .map(|(o, _)| o.instance.as_str())
+        .collect();
+    graph
+        .objects
+        .iter()
+        .map(|o| instances.contains(o.instance.as_str()))
+        .collect()
 }
 
 /// `window` without the objects that take no part: an instance that is not a hand and is
@@ -527,6 +596,62 @@ mod tests {
             RelationSet::single(bimacs.relation_id("contact").expect("contact")),
         );
         assert_eq!(hand_contacts(&b, &bimacs), vec![true, false]);
+    }
+
+    #[test]
+    fn near_held_marks_the_held_object_and_what_it_touches_at_every_step() {
+        use crate::window::concat_window;
+        let schema = Schema::maniac().expect("schema");
+        // Step 0: the hand holds the cup, the cup stands on the box, the apple lies on the
+        // plate. Step 1: the cup is lifted off; the box touches nothing.
+        let step = |cup_on_box: bool| {
+            let cup_box = if cup_on_box {
+                "touching"
+            } else {
+                "noconnection"
+            };
+            maniac_scene(
+                &schema,
+                &[
+                    ("hand", "Hand"),
+                    ("cup", "Cup"),
+                    ("box", "Box"),
+                    ("apple", "Apple"),
+                    ("plate", "Plate"),
+                    ("arm", "Arm"),
+                ],
+                &[
+                    (0, 1, "touching"),
+                    (1, 2, cup_box),
+                    (3, 4, "touching"),
+                    (5, 0, "touching"),
+                    (5, 1, "touching"),
+                ],
+            )
+        };
+        let (on, off) = (step(true), step(false));
+        // The arm touches the hand and the cup, and is a body part: never marked.
+        assert_eq!(
+            near_held_instances(&on, &schema),
+            vec![false, true, true, false, false, false]
+        );
+        assert_eq!(
+            near_held_instances(&off, &schema),
+            vec![false, true, false, false, false, false]
+        );
+        // In a window the box counts at both steps: it touched the held cup in one.
+        let window = concat_window(&[&on, &off], schema.temporal_relation);
+        let marked: Vec<(u32, &str)> = window
+            .objects
+            .iter()
+            .zip(near_held_instances(&window, &schema))
+            .filter(|&(_, near)| near)
+            .map(|(o, _)| (o.step, o.instance.as_str()))
+            .collect();
+        assert_eq!(marked, vec![(0, "cup"), (0, "box"), (1, "cup"), (1, "box")]);
+        let t = collate(&[(&window, None)], &schema);
+        assert_eq!(t.near_held.iter().sum::<f32>(), 4.0);
+        assert_eq!(t.near_held.len(), t.num_nodes);
     }
 
     #[test]

@@ -47,6 +47,9 @@ pub struct Batch {
     pub node_lifetime: Tensor,
     /// `[N, SEEN_FOR_BUCKETS]` time-in-view one-hot (`GraphTensors::seen_for`).
     pub node_seen_for: Tensor,
+    /// `[N, 1]` 1 where the node is held or touches a held object in its window
+    /// (`GraphTensors::near_held`).
+    pub node_near_held: Tensor,
     /// `[N]` which physical object (window and instance) each node is, numbered across the
     /// batch, so a per-object draw reaches every step of that object; `num_objects` of them.
     pub node_object: Tensor,
@@ -162,6 +165,7 @@ impl Batch {
         let node_lifetime = Tensor::from_slice(&host.lifetime).view([n, 2]);
         let node_seen_for = Tensor::from_slice(&host.seen_for)
             .view([n, manigraph_core::features::SEEN_FOR_BUCKETS as i64]);
+        let node_near_held = Tensor::from_slice(&host.near_held).unsqueeze(1);
         let hands = manigraph_core::features::hand_classes(schema);
         let (mut node_object, mut is_hand) = (Vec::with_capacity(host.num_nodes), Vec::new());
         let mut num_objects = 0i64;
@@ -202,6 +206,7 @@ impl Batch {
             node_step,
             node_lifetime,
             node_seen_for,
+            node_near_held,
             node_object,
             num_objects,
             node_is_hand,

@@ -130,6 +130,11 @@ pub struct ModelConfig {
     /// uncovered object of uncover has just come into view, the box a cup is taken down from
     /// stood there all along, which no window's contacts show).
     pub seen_for_features: bool,
+    /// With `seen_for_features`: keep the time in view only on the nodes a hand holds and
+    /// those touching a held object at some step of the window, zeros elsewhere
+    /// (`manigraph_core::features::near_held_instances`; ours: MANIAC's flickering segments
+    /// come into view far from the hand in take down too).
+    pub seen_for_near_held: bool,
     /// Order the reconstruction targets' slots canonically by (step, class, position)
     /// instead of file order, so a permutation-invariant encoder can know the target
     /// (ours; the thesis used file order).
@@ -236,6 +241,7 @@ impl Default for ModelConfig {
             step_features: false,
             lifetime_features: false,
             seen_for_features: false,
+            seen_for_near_held: false,
             canonical_slots: false,
             vae_skip: false,
             initial_logvar: None,

@@ -529,6 +529,8 @@ pub struct CpuActionModel {
     lifetime_features: bool,
     /// Time-in-view one-hot on the node input (`seen_for_features`).
     seen_for_features: bool,
+    /// That one-hot only on nodes near a held object (`seen_for_near_held`).
+    seen_for_near_held: bool,
     conv1: Conv,
     norm: BatchNormEval,
     conv2: Conv,
@@ -601,6 +603,7 @@ impl CpuActionModel {
             },
             lifetime_features: net.config.lifetime_features,
             seen_for_features: net.config.seen_for_features,
+            seen_for_near_held: net.config.seen_for_near_held,
             conv1: Conv::new(&net.conv1, &net.edge_net),
             norm: BatchNormEval { scale, shift },
             conv2: Conv::new(&net.conv2, second),
@@ -773,8 +776,10 @@ impl CpuActionModel {
                         + self.step_features
                         + if self.lifetime_features { 2 } else { 0 };
                     let buckets = manigraph_core::features::SEEN_FOR_BUCKETS;
-                    input[at..at + buckets]
-                        .copy_from_slice(&host.seen_for[buckets * i..buckets * (i + 1)]);
+                    if !self.seen_for_near_held || host.near_held[i] > 0.5 {
+                        input[at..at + buckets]
+                            .copy_from_slice(&host.seen_for[buckets * i..buckets * (i + 1)]);
+                    }
                 }
                 input
             })

@@ -748,7 +748,11 @@ impl SceneGraphNet {
             parts.push(batch.node_lifetime.shallow_clone());
         }
         if self.config.seen_for_features {
-            parts.push(batch.node_seen_for.shallow_clone());
+            parts.push(if self.config.seen_for_near_held {
+                &batch.node_seen_for * &batch.node_near_held
+            } else {
+                batch.node_seen_for.shallow_clone()
+            });
         }
         let node_input = Tensor::cat(&parts, 1);
         let h0 = self.node_encoder.forward(&node_input).relu();

@@ -867,6 +867,12 @@ fn plain_rust_inference_equals_the_tch_forward() {
             ..ours_extras.clone()
         },
         ModelConfig {
+            seen_for_features: true,
+            seen_for_near_held: true,
+            previous_relations: true,
+            ..ours_extras.clone()
+        },
+        ModelConfig {
             readout: manigraph_model::config::Readout::MeanAttention,
             previous_relations: true,
             ..ours_extras.clone()
