@@ -918,6 +918,22 @@ fn plain_rust_inference_equals_the_tch_forward() {
                 .any(|o| manigraph_core::features::seen_for_bucket(o.seen_for) < 6)),
             "no object newer than its demonstration's start"
         );
+        // Some of those are near a held object and some are not, so the gate of
+        // `seen_for_near_held` both keeps and zeroes a count.
+        let recent_near_held = |near: bool| {
+            graphs.iter().any(|g| {
+                g.objects
+                    .iter()
+                    .zip(manigraph_core::features::near_held_instances(g, &schema))
+                    .any(|(o, n)| {
+                        n == near && manigraph_core::features::seen_for_bucket(o.seen_for) < 6
+                    })
+            })
+        };
+        assert!(
+            recent_near_held(true) && recent_near_held(false),
+            "the near-held gate is not exercised"
+        );
         for model in &configs {
             let vs = nn::VarStore::new(Device::Cpu);
             let mut net = SceneGraphNet::new(
