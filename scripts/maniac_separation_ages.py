@@ -11,8 +11,8 @@ model is involved; by default only the training and validation splits are read.
 With --near-held: for the actions that take down and uncover are confused with, the
 keyframes of each demonstration where an object (not a hand, arm or body) that came into view in
 the last 3 keyframes is held by a hand or touches a held object (what
-`manigraph_core::features::near_held_instances` keeps of the time in view), beside those where
-such an object is anywhere in the graph.
+`manigraph_core::features::near_held_instances` keeps of the time in view), where it touches a
+held object without being held (`beside_held_instances`), and where it is anywhere in the graph.
 
 Usage:
     manigraph dataset export --dataset maniac --root ../shared/datasets/maniac --window 1 --out DIR
@@ -67,29 +67,31 @@ def separations(keyframes):
 
 
 def recent_objects(keyframes):
-    """Per keyframe: (new objects held or touching a held one, new objects anywhere)."""
+    """Per keyframe: new objects (held or touching a held one, touching a held one and not
+    held, anywhere)."""
     marks = []
     for nodes, touching in keyframes:
         body = {i for i, node in nodes.items() if node["class"] in BODY}
         hands = {i for i, node in nodes.items() if node["class"] == "Hand"}
         held = {i for pair in touching if pair & hands for i in pair if i not in body}
-        near = held | {i for pair in touching if pair & held for i in pair if i not in body}
+        beside = {i for pair in touching if pair & held for i in pair if i not in body | held}
         recent = {i for i, node in nodes.items() if i not in body and node["seen_for"] <= RECENT}
-        marks.append((len(recent & near), len(recent)))
+        marks.append((len(recent & (held | beside)), len(recent & beside), len(recent)))
     return marks
 
 
 def near_held(root, splits):
-    with_mark = collections.Counter()
+    near, beside = collections.Counter(), collections.Counter()
     demos = demonstrations(root, splits, CONFUSED)
     for (split, name), (label, keyframes) in demos.items():
         marks = recent_objects(keyframes)
         row = lambda k: "".join(str(m[k]) if m[k] else "." for m in marks)
-        print(f"{split}/{name}: near held {row(0)}  anywhere {row(1)}")
-        with_mark[label] += any(m[0] for m in marks)
+        print(f"{split}/{name}: near held {row(0)}  beside held {row(1)}  anywhere {row(2)}")
+        near[label] += any(m[0] for m in marks)
+        beside[label] += any(m[1] for m in marks)
     for label in CONFUSED:
         total = sum(demo_label == label for demo_label, _ in demos.values())
-        print(f"{label}: a new object near a held one in {with_mark[label]} of {total} demonstrations")
+        print(f"{label}: a new object near a held one in {near[label]} of {total} demonstrations, beside one in {beside[label]}")
 
 
 def main():

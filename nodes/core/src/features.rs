@@ -41,6 +41,9 @@ pub struct GraphTensors {
     /// `[num_nodes]`: 1 where the node's instance is held or touches a held object at some
     /// step of its window, else 0 (see [`near_held_instances`]).
     pub near_held: Vec<f32>,
+    /// `[num_nodes]`: 1 where the node's instance touches a held object, not held itself, at
+    /// some step of its window (see [`beside_held_instances`]).
+    pub beside_held: Vec<f32>,
     /// `[num_graphs]`: the action label, `-1` where unlabelled.
     pub y: Vec<i64>,
 }
@@ -91,6 +94,7 @@ pub fn collate(graphs: &[(&SceneGraph, Option<ActionId>)], schema: &Schema) -> G
         lifetime: Vec::with_capacity(2 * num_nodes),
         seen_for: vec![0.0; num_nodes * SEEN_FOR_BUCKETS],
         near_held: Vec::with_capacity(num_nodes),
+        beside_held: Vec::with_capacity(num_nodes),
         y: Vec::with_capacity(graphs.len()),
     };
     let (mut node_offset, mut edge_offset) = (0usize, 0usize);
@@ -110,11 +114,11 @@ pub fn collate(graphs: &[(&SceneGraph, Option<ActionId>)], schema: &Schema) -> G
                 .into_iter()
                 .map(|touched| if touched { 1.0f32 } else { 0.0 }),
         );
-        t.near_held.extend(
-            near_held_instances(g, schema)
-                .into_iter()
-                .map(|near| if near { 1.0f32 } else { 0.0 }),
-        );
+        let as_float = |marked: bool| if marked { 1.0f32 } else { 0.0 };
+        t.near_held
+            .extend(near_held_instances(g, schema).into_iter().map(as_float));
+        t.beside_held
+            .extend(beside_held_instances(g, schema).into_iter().map(as_float));
         for [appears, vanishes] in lifetime_flags(g) {
             t.lifetime.push(if appears { 1.0 } else { 0.0 });
             t.lifetime.push(if vanishes { 1.0 } else { 0.0 });
@@ -220,6 +224,25 @@ pub fn hand_contacts(graph: &SceneGraph, schema: &Schema) -> Vec<bool> {
 /// action, so the time in view of every node says "new object" in both actions; restricted
 /// to these nodes it speaks of the lifted pair only.
 pub fn near_held_instances(graph: &SceneGraph, schema: &Schema) -> Vec<bool> {
+    let (held, beside) = held_and_beside(graph, schema);
+    let near: Vec<bool> = held.iter().zip(&beside).map(|(h, b)| *h || *b).collect();
+    spread_over_instances(graph, &near)
+}
+
+/// Per node of the window `graph`: whether its instance, at some step of the window, is in
+/// contact with an object a hand touches while not touched by a hand itself (the objects of
+/// [`near_held_instances`] less the held ones).
+///
+/// Why: in uncover the lifted cover stood in view from the start and the object under it is
+/// new; a held object that is new is mostly a flickering segment of what the hand holds
+/// (the covering bowl of a hiding), so its count speaks of no action.
+pub fn beside_held_instances(graph: &SceneGraph, schema: &Schema) -> Vec<bool> {
+    spread_over_instances(graph, &held_and_beside(graph, schema).1)
+}
+
+/// Per node: (an object a hand touches, an object in contact with one that is not itself
+/// touched by a hand); body parts are neither.
+fn held_and_beside(graph: &SceneGraph, schema: &Schema) -> (Vec<bool>, Vec<bool>) {
     let hands = hand_classes(schema);
     let mut body = hands.clone();
     body.extend(
@@ -233,12 +256,15 @@ pub fn near_held_instances(graph: &SceneGraph, schema: &Schema) -> Vec<bool> {
         .map(|o| body.contains(&o.class))
         .collect();
     let contact = contact_relations(schema);
-    let touches =
-        |relation: &crate::graph::Relation| contact.iter().any(|&c| relation.types.contains(c));
+    let contacts: Vec<(usize, usize)> = graph
+        .relations
+        .iter()
+        .filter(|r| contact.iter().any(|&c| r.types.contains(c)))
+        .map(|r| (r.source, r.target))
+        .collect();
+    let is_hand = |k: usize| hands.contains(&graph.objects[k].class);
     let mut held = vec![false; graph.objects.len()];
-    for relation in graph.relations.iter().filter(|r| touches(r)) {
-        let (a, b) = (relation.source, relation.target);
-        let is_hand = |k: usize| hands.contains(&graph.objects[k].class);
+    for &(a, b) in &contacts {
         if is_hand(a) && !is_body[b] {
             held[b] = true;
         }
@@ -246,21 +272,25 @@ pub fn near_held_instances(graph: &SceneGraph, schema: &Schema) -> Vec<bool> {
             held[a] = true;
         }
     }
-    let mut near = held.clone();
-    for relation in graph.relations.iter().filter(|r| touches(r)) {
-        let (a, b) = (relation.source, relation.target);
-        if held[a] && !is_body[b] {
-            near[b] = true;
+    let mut beside = vec![false; graph.objects.len()];
+    for &(a, b) in &contacts {
+        if held[a] && !is_body[b] && !held[b] {
+            beside[b] = true;
         }
-        if held[b] && !is_body[a] {
-            near[a] = true;
+        if held[b] && !is_body[a] && !held[a] {
+            beside[a] = true;
         }
     }
+    (held, beside)
+}
+
+/// Per node: whether any node of its instance is marked in `marked`.
+fn spread_over_instances(graph: &SceneGraph, marked: &[bool]) -> Vec<bool> {
     let instances: std::collections::HashSet<&str> = graph
         .objects
         .iter()
-        .zip(&near)
-        .filter(|&(_, &near)| near)
+        .zip(marked)
+        .filter(|&(_, &m)| m)
         .map(|(o, _)| o.instance.as_str())
         .collect();
     graph
@@ -599,7 +629,7 @@ mod tests {
     }
 
     #[test]
-    fn near_held_marks_the_held_object_and_what_it_touches_at_every_step() {
+    fn near_held_and_beside_held_mark_the_lifted_pair_at_every_step() {
         use crate::window::concat_window;
         let schema = Schema::maniac().expect("schema");
         // Step 0: the hand holds the cup, the cup stands on the box, the apple lies on the
@@ -649,9 +679,19 @@ mod tests {
             .map(|(o, _)| (o.step, o.instance.as_str()))
             .collect();
         assert_eq!(marked, vec![(0, "cup"), (0, "box"), (1, "cup"), (1, "box")]);
+        // Beside the held cup: the box only.
+        assert_eq!(
+            beside_held_instances(&window, &schema),
+            window
+                .objects
+                .iter()
+                .map(|o| o.instance == "box")
+                .collect::<Vec<_>>()
+        );
         let t = collate(&[(&window, None)], &schema);
         assert_eq!(t.near_held.iter().sum::<f32>(), 4.0);
         assert_eq!(t.near_held.len(), t.num_nodes);
+        assert_eq!(t.beside_held.iter().sum::<f32>(), 2.0);
     }
 
     #[test]

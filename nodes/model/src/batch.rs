@@ -50,6 +50,9 @@ pub struct Batch {
     /// `[N, 1]` 1 where the node is held or touches a held object in its window
     /// (`GraphTensors::near_held`).
     pub node_near_held: Tensor,
+    /// `[N, 1]` 1 where the node touches a held object, not held itself, in its window
+    /// (`GraphTensors::beside_held`).
+    pub node_beside_held: Tensor,
     /// `[N]` which physical object (window and instance) each node is, numbered across the
     /// batch, so a per-object draw reaches every step of that object; `num_objects` of them.
     pub node_object: Tensor,
@@ -166,6 +169,7 @@ impl Batch {
         let node_seen_for = Tensor::from_slice(&host.seen_for)
             .view([n, manigraph_core::features::SEEN_FOR_BUCKETS as i64]);
         let node_near_held = Tensor::from_slice(&host.near_held).unsqueeze(1);
+        let node_beside_held = Tensor::from_slice(&host.beside_held).unsqueeze(1);
         let hands = manigraph_core::features::hand_classes(schema);
         let (mut node_object, mut is_hand) = (Vec::with_capacity(host.num_nodes), Vec::new());
         let mut num_objects = 0i64;
@@ -207,6 +211,7 @@ impl Batch {
             node_lifetime,
             node_seen_for,
             node_near_held,
+            node_beside_held,
             node_object,
             num_objects,
             node_is_hand,

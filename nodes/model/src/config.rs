@@ -135,6 +135,12 @@ pub struct ModelConfig {
     /// (`manigraph_core::features::near_held_instances`; ours: MANIAC's flickering segments
     /// come into view far from the hand in take down too).
     pub seen_for_near_held: bool,
+    /// With `seen_for_features`: keep the time in view only on the objects touching a held
+    /// object and not held themselves, zeros elsewhere
+    /// (`manigraph_core::features::beside_held_instances`; ours: a held object that is new
+    /// is mostly a flickering segment of what the hand holds, as the covering bowl of a
+    /// hiding).
+    pub seen_for_beside_held: bool,
     /// Order the reconstruction targets' slots canonically by (step, class, position)
     /// instead of file order, so a permutation-invariant encoder can know the target
     /// (ours; the thesis used file order).
@@ -242,6 +248,7 @@ impl Default for ModelConfig {
             lifetime_features: false,
             seen_for_features: false,
             seen_for_near_held: false,
+            seen_for_beside_held: false,
             canonical_slots: false,
             vae_skip: false,
             initial_logvar: None,
@@ -525,6 +532,20 @@ impl TrainConfig {
         if self.model.class_dropout_per_object && self.model.class_dropout <= 0.0 {
             return invalid("model.class_dropout_per_object needs model.class_dropout > 0".into());
         }
+        if (self.model.seen_for_near_held || self.model.seen_for_beside_held)
+            && !self.model.seen_for_features
+        {
+            return invalid(
+                "model.seen_for_near_held and model.seen_for_beside_held need model.seen_for_features: true"
+                    .into(),
+            );
+        }
+        if self.model.seen_for_near_held && self.model.seen_for_beside_held {
+            return invalid(
+                "model.seen_for_near_held and model.seen_for_beside_held are two gates of one count; set one"
+                    .into(),
+            );
+        }
         if self.model.involved_through_hand && !self.model.drop_uninvolved_objects {
             return invalid(
                 "model.involved_through_hand needs model.drop_uninvolved_objects: true".into(),
@@ -761,6 +782,25 @@ mod tests {
         let e = TrainConfig::from_yaml_str("cross_validation_grouping: scene\n")
             .expect_err("unknown grouping");
         assert!(e.to_string().contains("scene"), "{e}");
+    }
+
+    #[test]
+    fn time_in_view_gates_need_the_count_and_exclude_each_other() {
+        let yaml =
+            |model: &str| TrainConfig::from_yaml_str(&format!("model:\n{model}")).expect("yaml");
+        yaml("  seen_for_features: true\n  seen_for_beside_held: true\n")
+            .check()
+            .expect("valid");
+        let e = yaml("  seen_for_near_held: true\n")
+            .check()
+            .expect_err("no count to gate");
+        assert!(e.to_string().contains("seen_for_features"), "{e}");
+        let e = yaml(
+            "  seen_for_features: true\n  seen_for_near_held: true\n  seen_for_beside_held: true\n",
+        )
+        .check()
+        .expect_err("two gates");
+        assert!(e.to_string().contains("set one"), "{e}");
     }
 
     #[test]

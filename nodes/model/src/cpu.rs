@@ -531,6 +531,8 @@ pub struct CpuActionModel {
     seen_for_features: bool,
     /// That one-hot only on nodes near a held object (`seen_for_near_held`).
     seen_for_near_held: bool,
+    /// That one-hot only on nodes beside a held object (`seen_for_beside_held`).
+    seen_for_beside_held: bool,
     conv1: Conv,
     norm: BatchNormEval,
     conv2: Conv,
@@ -604,6 +606,7 @@ impl CpuActionModel {
             lifetime_features: net.config.lifetime_features,
             seen_for_features: net.config.seen_for_features,
             seen_for_near_held: net.config.seen_for_near_held,
+            seen_for_beside_held: net.config.seen_for_beside_held,
             conv1: Conv::new(&net.conv1, &net.edge_net),
             norm: BatchNormEval { scale, shift },
             conv2: Conv::new(&net.conv2, second),
@@ -776,7 +779,9 @@ impl CpuActionModel {
                         + self.step_features
                         + if self.lifetime_features { 2 } else { 0 };
                     let buckets = manigraph_core::features::SEEN_FOR_BUCKETS;
-                    if !self.seen_for_near_held || host.near_held[i] > 0.5 {
+                    let gated_out = (self.seen_for_near_held && host.near_held[i] < 0.5)
+                        || (self.seen_for_beside_held && host.beside_held[i] < 0.5);
+                    if !gated_out {
                         input[at..at + buckets]
                             .copy_from_slice(&host.seen_for[buckets * i..buckets * (i + 1)]);
                     }

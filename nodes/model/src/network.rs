@@ -750,6 +750,8 @@ impl SceneGraphNet {
         if self.config.seen_for_features {
             parts.push(if self.config.seen_for_near_held {
                 &batch.node_seen_for * &batch.node_near_held
+            } else if self.config.seen_for_beside_held {
+                &batch.node_seen_for * &batch.node_beside_held
             } else {
                 batch.node_seen_for.shallow_clone()
             });

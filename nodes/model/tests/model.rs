@@ -873,6 +873,12 @@ fn plain_rust_inference_equals_the_tch_forward() {
             ..ours_extras.clone()
         },
         ModelConfig {
+            seen_for_features: true,
+            seen_for_beside_held: true,
+            previous_relations: true,
+            ..ours_extras.clone()
+        },
+        ModelConfig {
             readout: manigraph_model::config::Readout::MeanAttention,
             previous_relations: true,
             ..ours_extras.clone()
@@ -918,22 +924,31 @@ fn plain_rust_inference_equals_the_tch_forward() {
                 .any(|o| manigraph_core::features::seen_for_bucket(o.seen_for) < 6)),
             "no object newer than its demonstration's start"
         );
-        // Some of those are near a held object and some are not, so the gate of
-        // `seen_for_near_held` both keeps and zeroes a count.
-        let recent_near_held = |near: bool| {
-            graphs.iter().any(|g| {
-                g.objects
-                    .iter()
-                    .zip(manigraph_core::features::near_held_instances(g, &schema))
-                    .any(|(o, n)| {
+        // Some of those are near (beside) a held object and some are not, so the gates of
+        // `seen_for_near_held` and `seen_for_beside_held` both keep and zero a count.
+        let recent_where =
+            |gate: fn(&manigraph_core::SceneGraph, &manigraph_core::Schema) -> Vec<bool>,
+             near: bool| {
+                graphs.iter().any(|g| {
+                    g.objects.iter().zip(gate(g, &schema)).any(|(o, n)| {
                         n == near && manigraph_core::features::seen_for_bucket(o.seen_for) < 6
                     })
-            })
-        };
-        assert!(
-            recent_near_held(true) && recent_near_held(false),
-            "the near-held gate is not exercised"
-        );
+                })
+            };
+        use manigraph_core::features::{beside_held_instances, near_held_instances};
+        for (gate, name) in [
+            (
+                near_held_instances
+                    as fn(&manigraph_core::SceneGraph, &manigraph_core::Schema) -> Vec<bool>,
+                "near-held",
+            ),
+            (beside_held_instances, "beside-held"),
+        ] {
+            assert!(
+                recent_where(gate, true) && recent_where(gate, false),
+                "the {name} gate is not exercised"
+            );
+        }
         for model in &configs {
             let vs = nn::VarStore::new(Device::Cpu);
             let mut net = SceneGraphNet::new(
