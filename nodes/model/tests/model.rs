@@ -23,6 +23,28 @@ fn seeded_torch(seed: i64) -> std::sync::MutexGuard<'static, ()> {
     guard
 }
 
+/// The first `count` training windows of `size` keyframes where an object that came into
+/// view after its demonstration began touches a held object (rare: an uncover's lift).
+fn windows_with_a_new_object_beside_held(
+    size: usize,
+    count: usize,
+) -> Vec<(manigraph_core::SceneGraph, u16)> {
+    use manigraph_core::features::{beside_held_instances, seen_for_bucket};
+    let ds = ManiacDataset::load(&maniac_dir()).expect("MANIAC loads");
+    let seqs = ds.sequences(Split::Training);
+    plan_windows(&seqs, size, WindowMode::DemoBounded)
+        .iter()
+        .map(|w| (materialise(&seqs, w, ds.schema.temporal_relation), w.label))
+        .filter(|(g, _)| {
+            g.objects
+                .iter()
+                .zip(beside_held_instances(g, &ds.schema))
+                .any(|(o, beside)| beside && seen_for_bucket(o.seen_for) < 6)
+        })
+        .take(count)
+        .collect()
+}
+
 fn windows(
     size: usize,
     count: usize,
@@ -899,7 +921,8 @@ fn plain_rust_inference_equals_the_tch_forward() {
         ours_extras,
     ];
     for size in [1, 4] {
-        let (schema, data) = windows(size, 24);
+        let (schema, mut data) = windows(size, 24);
+        data.extend(windows_with_a_new_object_beside_held(size, 4));
         let refs: Vec<_> = data.iter().map(|(g, l)| (g, Some(*l))).collect();
         let graphs: Vec<_> = data.iter().map(|(g, _)| g).collect();
         // Objects enter or leave inside some of these windows, so the lifetime flags are
