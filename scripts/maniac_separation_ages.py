@@ -14,9 +14,14 @@ the last 3 keyframes is held by a hand or touches a held object (what
 `manigraph_core::features::near_held_instances` keeps of the time in view), where it touches a
 held object without being held (`beside_held_instances`), and where it is anywhere in the graph.
 
+With --synthetic FILE (instead of DIR): the same for scripted demonstrations saved by
+`manigraph evaluate-demos --save-sequences FILE`, their time in view counted here as the
+project's `SeenForTracker` counts it (keyframes since an instance's first graph).
+
 Usage:
     manigraph dataset export --dataset maniac --root ../shared/datasets/maniac --window 1 --out DIR
     python3 scripts/maniac_separation_ages.py [--near-held] DIR [SPLIT ...]   (default: training validation)
+    python3 scripts/maniac_separation_ages.py --near-held --synthetic FILE
 """
 import collections
 import json
@@ -44,6 +49,35 @@ def demonstrations(root, splits, actions=ACTIONS):
         nodes = {node["id"]: node for node in graph["nodes"]}
         touching = {frozenset((e["source"], e["target"])) for e in graph["edges"] if "touching" in e["relations"]}
         demos.setdefault((split, entry["sequence"]), (entry["label"], []))[1].append((nodes, touching))
+    return demos
+
+
+def synthetic_demonstrations(path, actions=CONFUSED):
+    """demonstrations() of a labelled-sequences file, with seen_for counted from each
+    instance's first graph."""
+    with open(path) as file:
+        saved = json.load(file)
+    classes, relations = saved["object_classes"], saved["relations"]
+    touching_bit = 1 << relations.index("touching")
+    demos = collections.OrderedDict()
+    for sequence in saved["sequences"]:
+        if sequence["action"] not in actions:
+            continue
+        first_graph, keyframes = {}, []
+        for t, graph in enumerate(sequence["graphs"]):
+            nodes = {}
+            for o in graph["objects"]:
+                first = first_graph.setdefault(o["instance"], t)
+                seen_for = SINCE_START if first == 0 else t - first
+                nodes[o["instance"]] = {"class": classes[o["class"]], "seen_for": seen_for}
+            names = [o["instance"] for o in graph["objects"]]
+            touching = {
+                frozenset((names[r["source"]], names[r["target"]]))
+                for r in graph["relations"]
+                if r["types"] & touching_bit
+            }
+            keyframes.append((nodes, touching))
+        demos[("synthetic", sequence["id"])] = (sequence["action"], keyframes)
     return demos
 
 
@@ -80,29 +114,32 @@ def recent_objects(keyframes):
     return marks
 
 
-def near_held(root, splits):
-    near, beside = collections.Counter(), collections.Counter()
-    demos = demonstrations(root, splits, CONFUSED)
+def near_held(demos):
+    near, beside, anywhere = collections.Counter(), collections.Counter(), collections.Counter()
     for (split, name), (label, keyframes) in demos.items():
         marks = recent_objects(keyframes)
         row = lambda k: "".join(str(m[k]) if m[k] else "." for m in marks)
         print(f"{split}/{name}: near held {row(0)}  beside held {row(1)}  anywhere {row(2)}")
         near[label] += any(m[0] for m in marks)
         beside[label] += any(m[1] for m in marks)
+        anywhere[label] += any(m[2] for m in marks)
     for label in CONFUSED:
         total = sum(demo_label == label for demo_label, _ in demos.values())
-        print(f"{label}: a new object near a held one in {near[label]} of {total} demonstrations, beside one in {beside[label]}")
+        print(
+            f"{label}: a new object near a held one in {near[label]} of {total} demonstrations,"
+            f" beside one in {beside[label]}, anywhere in {anywhere[label]}"
+        )
 
 
 def main():
     args = sys.argv[1:]
-    near = "--near-held" in args
-    args = [a for a in args if a != "--near-held"]
-    if not args:
+    near, synthetic = "--near-held" in args, "--synthetic" in args
+    args = [a for a in args if a not in ("--near-held", "--synthetic")]
+    if not args or (synthetic and not near):
         sys.exit(__doc__)
     root, splits = args[0], args[1:] or ["training", "validation"]
     if near:
-        near_held(root, splits)
+        near_held(synthetic_demonstrations(root) if synthetic else demonstrations(root, splits, CONFUSED))
         return
     counts = collections.defaultdict(lambda: [0, 0])
     for (split, name), (label, keyframes) in demonstrations(root, splits).items():
