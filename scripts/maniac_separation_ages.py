@@ -12,7 +12,10 @@ With --near-held: for the actions that take down and uncover are confused with, 
 keyframes of each demonstration where an object (not a hand, arm or body) that came into view in
 the last 3 keyframes is held by a hand or touches a held object (what
 `manigraph_core::features::near_held_instances` keeps of the time in view), where it touches a
-held object without being held (`beside_held_instances`), and where it is anywhere in the graph.
+held object without being held (`beside_held_instances`), and where it is anywhere in the graph;
+then the keyframes where an object missing from the keyframe before appears touching a held
+object, not held itself (`appears_beside_held`, which reads one window only), and where one
+appears anywhere.
 
 With --synthetic FILE (instead of DIR): the same for scripted demonstrations saved by
 `manigraph evaluate-demos --save-sequences FILE`, their time in view counted here as the
@@ -102,32 +105,39 @@ def separations(keyframes):
 
 def recent_objects(keyframes):
     """Per keyframe: new objects (held or touching a held one, touching a held one and not
-    held, anywhere)."""
-    marks = []
+    held, anywhere), then objects missing from the keyframe before (touching a held one and
+    not held, anywhere)."""
+    marks, before = [], None
     for nodes, touching in keyframes:
         body = {i for i, node in nodes.items() if node["class"] in BODY}
         hands = {i for i, node in nodes.items() if node["class"] == "Hand"}
         held = {i for pair in touching if pair & hands for i in pair if i not in body}
         beside = {i for pair in touching if pair & held for i in pair if i not in body | held}
         recent = {i for i, node in nodes.items() if i not in body and node["seen_for"] <= RECENT}
-        marks.append((len(recent & (held | beside)), len(recent & beside), len(recent)))
+        appeared = set() if before is None else {i for i in nodes if i not in before | body}
+        before = set(nodes)
+        marks.append((len(recent & (held | beside)), len(recent & beside), len(recent), len(appeared & beside), len(appeared)))
     return marks
 
 
 def near_held(demos):
-    near, beside, anywhere = collections.Counter(), collections.Counter(), collections.Counter()
+    counts = [collections.Counter() for _ in range(5)]
     for (split, name), (label, keyframes) in demos.items():
         marks = recent_objects(keyframes)
         row = lambda k: "".join(str(m[k]) if m[k] else "." for m in marks)
-        print(f"{split}/{name}: near held {row(0)}  beside held {row(1)}  anywhere {row(2)}")
-        near[label] += any(m[0] for m in marks)
-        beside[label] += any(m[1] for m in marks)
-        anywhere[label] += any(m[2] for m in marks)
+        print(
+            f"{split}/{name}: new near held {row(0)}  beside held {row(1)}  anywhere {row(2)};"
+            f" appears beside held {row(3)}  anywhere {row(4)}"
+        )
+        for k, count in enumerate(counts):
+            count[label] += any(m[k] for m in marks)
     for label in CONFUSED:
         total = sum(demo_label == label for demo_label, _ in demos.values())
+        near, beside, anywhere, appears_beside, appears = (count[label] for count in counts)
         print(
-            f"{label}: a new object near a held one in {near[label]} of {total} demonstrations,"
-            f" beside one in {beside[label]}, anywhere in {anywhere[label]}"
+            f"{label} ({total} demonstrations): a new object near a held one in {near},"
+            f" beside one in {beside}, anywhere in {anywhere}; an object appears beside a held"
+            f" one in {appears_beside}, anywhere in {appears}"
         )
 
 

@@ -44,6 +44,9 @@ pub struct GraphTensors {
     /// `[num_nodes]`: 1 where the node's instance touches a held object, not held itself, at
     /// some step of its window (see [`beside_held_instances`]).
     pub beside_held: Vec<f32>,
+    /// `[num_nodes]`: 1 where the node's instance is missing from the window's step before
+    /// and the node touches a held object, not held itself (see [`appears_beside_held`]).
+    pub appears_beside_held: Vec<f32>,
     /// `[num_graphs]`: the action label, `-1` where unlabelled.
     pub y: Vec<i64>,
 }
@@ -95,6 +98,7 @@ pub fn collate(graphs: &[(&SceneGraph, Option<ActionId>)], schema: &Schema) -> G
         seen_for: vec![0.0; num_nodes * SEEN_FOR_BUCKETS],
         near_held: Vec::with_capacity(num_nodes),
         beside_held: Vec::with_capacity(num_nodes),
+        appears_beside_held: Vec::with_capacity(num_nodes),
         y: Vec::with_capacity(graphs.len()),
     };
     let (mut node_offset, mut edge_offset) = (0usize, 0usize);
@@ -119,6 +123,8 @@ pub fn collate(graphs: &[(&SceneGraph, Option<ActionId>)], schema: &Schema) -> G
             .extend(near_held_instances(g, schema).into_iter().map(as_float));
         t.beside_held
             .extend(beside_held_instances(g, schema).into_iter().map(as_float));
+        t.appears_beside_held
+            .extend(appears_beside_held(g, schema).into_iter().map(as_float));
         for [appears, vanishes] in lifetime_flags(g) {
             t.lifetime.push(if appears { 1.0 } else { 0.0 });
             t.lifetime.push(if vanishes { 1.0 } else { 0.0 });
@@ -238,6 +244,23 @@ pub fn near_held_instances(graph: &SceneGraph, schema: &Schema) -> Vec<bool> {
 /// (the covering bowl of a hiding), so its count speaks of no action.
 pub fn beside_held_instances(graph: &SceneGraph, schema: &Schema) -> Vec<bool> {
     spread_over_instances(graph, &held_and_beside(graph, schema).1)
+}
+
+/// Per node of the window `graph`: whether it came into view at its step (its instance is
+/// missing from the window's step before, see [`lifetime_flags`]) touching an object a hand
+/// touches, while not touched by a hand itself. Reads the window only.
+///
+/// Why: an uncover's lift shows the object under the cover as a new segment still touching
+/// the lifted cover; a take down lifts an object off one that stood in view all along.
+/// Over MANIAC's training and validation keyframes this happens in 12 of the 13 uncover
+/// demonstrations, 1 of 13 take down and no hiding, pushing or put on top.
+pub fn appears_beside_held(graph: &SceneGraph, schema: &Schema) -> Vec<bool> {
+    let beside = held_and_beside(graph, schema).1;
+    lifetime_flags(graph)
+        .iter()
+        .zip(beside)
+        .map(|([appears, _], beside)| *appears && beside)
+        .collect()
 }
 
 /// Per node: (an object a hand touches, an object in contact with one that is not itself
@@ -692,6 +715,47 @@ mod tests {
         assert_eq!(t.near_held.iter().sum::<f32>(), 4.0);
         assert_eq!(t.near_held.len(), t.num_nodes);
         assert_eq!(t.beside_held.iter().sum::<f32>(), 2.0);
+        // Nothing came into view: no node appears beside the held cup.
+        assert_eq!(t.appears_beside_held.iter().sum::<f32>(), 0.0);
+    }
+
+    #[test]
+    fn an_object_appearing_under_a_lifted_cover_appears_beside_held() {
+        use crate::window::concat_window;
+        let schema = Schema::maniac().expect("schema");
+        // Step 0: the hand holds the bowl, nothing under it in view. Step 1: the apple comes
+        // into view touching the bowl, and so does a plate far from the hand.
+        let covered = maniac_scene(
+            &schema,
+            &[("hand", "Hand"), ("bowl", "Bowl")],
+            &[(0, 1, "touching")],
+        );
+        let lifted = maniac_scene(
+            &schema,
+            &[
+                ("hand", "Hand"),
+                ("bowl", "Bowl"),
+                ("apple", "Apple"),
+                ("plate", "Plate"),
+            ],
+            &[
+                (0, 1, "touching"),
+                (1, 2, "touching"),
+                (0, 3, "noconnection"),
+            ],
+        );
+        let window = concat_window(&[&covered, &lifted], schema.temporal_relation);
+        let flagged: Vec<(u32, &str)> = window
+            .objects
+            .iter()
+            .zip(appears_beside_held(&window, &schema))
+            .filter(|&(_, flag)| flag)
+            .map(|(o, _)| (o.step, o.instance.as_str()))
+            .collect();
+        assert_eq!(flagged, vec![(1, "apple")]);
+        // A window that starts at the lift cannot tell the apple is new.
+        let alone = concat_window(&[&lifted], schema.temporal_relation);
+        assert!(appears_beside_held(&alone, &schema).iter().all(|f| !f));
     }
 
     #[test]

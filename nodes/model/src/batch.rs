@@ -53,6 +53,9 @@ pub struct Batch {
     /// `[N, 1]` 1 where the node touches a held object, not held itself, in its window
     /// (`GraphTensors::beside_held`).
     pub node_beside_held: Tensor,
+    /// `[N, 1]` 1 where the node came into view at its step touching a held object
+    /// (`GraphTensors::appears_beside_held`).
+    pub node_appears_beside_held: Tensor,
     /// `[N]` which physical object (window and instance) each node is, numbered across the
     /// batch, so a per-object draw reaches every step of that object; `num_objects` of them.
     pub node_object: Tensor,
@@ -170,6 +173,7 @@ impl Batch {
             .view([n, manigraph_core::features::SEEN_FOR_BUCKETS as i64]);
         let node_near_held = Tensor::from_slice(&host.near_held).unsqueeze(1);
         let node_beside_held = Tensor::from_slice(&host.beside_held).unsqueeze(1);
+        let node_appears_beside_held = Tensor::from_slice(&host.appears_beside_held).unsqueeze(1);
         let hands = manigraph_core::features::hand_classes(schema);
         let (mut node_object, mut is_hand) = (Vec::with_capacity(host.num_nodes), Vec::new());
         let mut num_objects = 0i64;
@@ -212,6 +216,7 @@ impl Batch {
             node_seen_for,
             node_near_held,
             node_beside_held,
+            node_appears_beside_held,
             node_object,
             num_objects,
             node_is_hand,

@@ -141,6 +141,11 @@ pub struct ModelConfig {
     /// is mostly a flickering segment of what the hand holds, as the covering bowl of a
     /// hiding).
     pub seen_for_beside_held: bool,
+    /// Append a flag to every node: it came into view at its step (missing from the
+    /// window's step before) touching a held object, not held itself
+    /// (`manigraph_core::features::appears_beside_held`; ours: the object an uncover lifts
+    /// the cover off enters the graph touching the cover; reads the window only).
+    pub appears_beside_held: bool,
     /// Order the reconstruction targets' slots canonically by (step, class, position)
     /// instead of file order, so a permutation-invariant encoder can know the target
     /// (ours; the thesis used file order).
@@ -249,6 +254,7 @@ impl Default for ModelConfig {
             seen_for_features: false,
             seen_for_near_held: false,
             seen_for_beside_held: false,
+            appears_beside_held: false,
             canonical_slots: false,
             vae_skip: false,
             initial_logvar: None,

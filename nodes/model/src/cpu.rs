@@ -533,6 +533,8 @@ pub struct CpuActionModel {
     seen_for_near_held: bool,
     /// That one-hot only on nodes beside a held object (`seen_for_beside_held`).
     seen_for_beside_held: bool,
+    /// The appears-beside-held flag on the node input (`appears_beside_held`).
+    appears_beside_held: bool,
     conv1: Conv,
     norm: BatchNormEval,
     conv2: Conv,
@@ -607,6 +609,7 @@ impl CpuActionModel {
             seen_for_features: net.config.seen_for_features,
             seen_for_near_held: net.config.seen_for_near_held,
             seen_for_beside_held: net.config.seen_for_beside_held,
+            appears_beside_held: net.config.appears_beside_held,
             conv1: Conv::new(&net.conv1, &net.edge_net),
             norm: BatchNormEval { scale, shift },
             conv2: Conv::new(&net.conv2, second),
@@ -785,6 +788,10 @@ impl CpuActionModel {
                         input[at..at + buckets]
                             .copy_from_slice(&host.seen_for[buckets * i..buckets * (i + 1)]);
                     }
+                }
+                if self.appears_beside_held {
+                    // The last column, after every optional block above.
+                    input[width - 1] = host.appears_beside_held[i];
                 }
                 input
             })

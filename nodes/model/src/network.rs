@@ -298,7 +298,8 @@ fn readout_width(config: &ModelConfig) -> i64 {
 
 /// Width of a node's input: its class one-hot, its category one-hot (`class_categories`)
 /// its step one-hot (`step_features`), its appears / vanishes flags (`lifetime_features`)
-/// and its time-in-view one-hot (`seen_for_features`).
+/// its time-in-view one-hot (`seen_for_features`) and its appears-beside-held flag
+/// (`appears_beside_held`).
 fn node_input_width(config: &ModelConfig, shape: &NetworkShape) -> i64 {
     shape.num_classes
         + config.category_names().len() as i64
@@ -313,6 +314,7 @@ fn node_input_width(config: &ModelConfig, shape: &NetworkShape) -> i64 {
         } else {
             0
         }
+        + i64::from(config.appears_beside_held)
 }
 
 /// The network; its variables live in the caller's `VarStore`.
@@ -755,6 +757,9 @@ impl SceneGraphNet {
             } else {
                 batch.node_seen_for.shallow_clone()
             });
+        }
+        if self.config.appears_beside_held {
+            parts.push(batch.node_appears_beside_held.shallow_clone());
         }
         let node_input = Tensor::cat(&parts, 1);
         let h0 = self.node_encoder.forward(&node_input).relu();

@@ -901,6 +901,17 @@ fn plain_rust_inference_equals_the_tch_forward() {
             ..ours_extras.clone()
         },
         ModelConfig {
+            appears_beside_held: true,
+            previous_relations: true,
+            ..ours_extras.clone()
+        },
+        ModelConfig {
+            lifetime_features: true,
+            seen_for_features: true,
+            appears_beside_held: true,
+            ..ours_extras.clone()
+        },
+        ModelConfig {
             readout: manigraph_model::config::Readout::MeanAttention,
             previous_relations: true,
             ..ours_extras.clone()
@@ -972,6 +983,13 @@ fn plain_rust_inference_equals_the_tch_forward() {
                 "the {name} gate is not exercised"
             );
         }
+        assert!(
+            size == 1
+                || graphs.iter().any(|g| {
+                    manigraph_core::features::appears_beside_held(g, &schema).contains(&true)
+                }),
+            "no node appears beside a held object"
+        );
         for model in &configs {
             let vs = nn::VarStore::new(Device::Cpu);
             let mut net = SceneGraphNet::new(
