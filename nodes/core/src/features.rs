@@ -596,6 +596,11 @@ mod tests {
     use crate::graph::{RelationSet, SceneObject};
     use crate::test_support::maniac_scene;
 
+    /// MANIAC's relation name for a pair that touches or not.
+    fn touching_if(touches: bool) -> &'static str {
+        if touches { "touching" } else { "noconnection" }
+    }
+
     #[test]
     fn featurises_one_hot_nodes_and_multi_hot_edges() {
         let schema = Schema::bimacs().expect("schema");
@@ -658,11 +663,7 @@ mod tests {
         // Step 0: the hand holds the cup, the cup stands on the box, the apple lies on the
         // plate. Step 1: the cup is lifted off; the box touches nothing.
         let step = |cup_on_box: bool| {
-            let cup_box = if cup_on_box {
-                "touching"
-            } else {
-                "noconnection"
-            };
+            let cup_box = touching_if(cup_on_box);
             maniac_scene(
                 &schema,
                 &[
@@ -766,11 +767,7 @@ mod tests {
         let none = schema.relation_id("noconnection").expect("noconnection");
         // Step 0: hand, cup, box, ball, nothing touches; step 1: the cup on the box.
         let step = |cup_on_box: bool| {
-            let cup_box = if cup_on_box {
-                "touching"
-            } else {
-                "noconnection"
-            };
+            let cup_box = touching_if(cup_on_box);
             maniac_scene(
                 &schema,
                 &[
