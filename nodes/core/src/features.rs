@@ -101,6 +101,7 @@ pub fn collate(graphs: &[(&SceneGraph, Option<ActionId>)], schema: &Schema) -> G
         appears_beside_held: Vec::with_capacity(num_nodes),
         y: Vec::with_capacity(graphs.len()),
     };
+    let held_objects = HeldObjects::new(schema);
     let (mut node_offset, mut edge_offset) = (0usize, 0usize);
     for (graph_index, (g, label)) in graphs.iter().enumerate() {
         for (i, o) in g.objects.iter().enumerate() {
@@ -118,16 +119,18 @@ pub fn collate(graphs: &[(&SceneGraph, Option<ActionId>)], schema: &Schema) -> G
                 .into_iter()
                 .map(|touched| if touched { 1.0f32 } else { 0.0 }),
         );
+        // One pass over the contacts and the steps serves all three held-object columns.
         let as_float = |marked: bool| if marked { 1.0f32 } else { 0.0 };
+        let (held, beside) = held_objects.held_and_beside(g);
+        let near: Vec<bool> = held.iter().zip(&beside).map(|(h, b)| *h || *b).collect();
         t.near_held
-            .extend(near_held_instances(g, schema).into_iter().map(as_float));
+            .extend(spread_over_instances(g, &near).into_iter().map(as_float));
         t.beside_held
-            .extend(beside_held_instances(g, schema).into_iter().map(as_float));
-        t.appears_beside_held
-            .extend(appears_beside_held(g, schema).into_iter().map(as_float));
-        for [appears, vanishes] in lifetime_flags(g) {
-            t.lifetime.push(if appears { 1.0 } else { 0.0 });
-            t.lifetime.push(if vanishes { 1.0 } else { 0.0 });
+            .extend(spread_over_instances(g, &beside).into_iter().map(as_float));
+        for ([appears, vanishes], beside) in lifetime_flags(g).into_iter().zip(beside) {
+            t.lifetime.push(as_float(appears));
+            t.lifetime.push(as_float(vanishes));
+            t.appears_beside_held.push(as_float(appears && beside));
         }
         for (k, &e) in edge_order(g).iter().enumerate() {
             let rel = &g.relations[e];
@@ -230,7 +233,7 @@ pub fn hand_contacts(graph: &SceneGraph, schema: &Schema) -> Vec<bool> {
 /// action, so the time in view of every node says "new object" in both actions; restricted
 /// to these nodes it speaks of the lifted pair only.
 pub fn near_held_instances(graph: &SceneGraph, schema: &Schema) -> Vec<bool> {
-    let (held, beside) = held_and_beside(graph, schema);
+    let (held, beside) = HeldObjects::new(schema).held_and_beside(graph);
     let near: Vec<bool> = held.iter().zip(&beside).map(|(h, b)| *h || *b).collect();
     spread_over_instances(graph, &near)
 }
@@ -243,7 +246,7 @@ pub fn near_held_instances(graph: &SceneGraph, schema: &Schema) -> Vec<bool> {
 /// new; a held object that is new is mostly a flickering segment of what the hand holds
 /// (the covering bowl of a hiding), so its count speaks of no action.
 pub fn beside_held_instances(graph: &SceneGraph, schema: &Schema) -> Vec<bool> {
-    spread_over_instances(graph, &held_and_beside(graph, schema).1)
+    spread_over_instances(graph, &HeldObjects::new(schema).held_and_beside(graph).1)
 }
 
 /// Per node of the window `graph`: whether it came into view at its step (its instance is
@@ -255,7 +258,7 @@ pub fn beside_held_instances(graph: &SceneGraph, schema: &Schema) -> Vec<bool> {
 /// Over MANIAC's training and validation keyframes this happens in 12 of the 13 uncover
 /// demonstrations, 1 of 13 take down and no hiding, pushing or put on top.
 pub fn appears_beside_held(graph: &SceneGraph, schema: &Schema) -> Vec<bool> {
-    let beside = held_and_beside(graph, schema).1;
+    let beside = HeldObjects::new(schema).held_and_beside(graph).1;
     lifetime_flags(graph)
         .iter()
         .zip(beside)
@@ -263,63 +266,82 @@ pub fn appears_beside_held(graph: &SceneGraph, schema: &Schema) -> Vec<bool> {
         .collect()
 }
 
-/// Per node: (an object a hand touches, an object in contact with one that is not itself
-/// touched by a hand); body parts are neither.
-fn held_and_beside(graph: &SceneGraph, schema: &Schema) -> (Vec<bool>, Vec<bool>) {
-    let hands = hand_classes(schema);
-    let mut body = hands.clone();
-    body.extend(
-        ["Arm", "Body"]
-            .iter()
-            .filter_map(|name| schema.class_id(name).ok()),
-    );
-    let is_body: Vec<bool> = graph
-        .objects
-        .iter()
-        .map(|o| body.contains(&o.class))
-        .collect();
-    let contact = contact_relations(schema);
-    let contacts: Vec<(usize, usize)> = graph
-        .relations
-        .iter()
-        .filter(|r| contact.iter().any(|&c| r.types.contains(c)))
-        .map(|r| (r.source, r.target))
-        .collect();
-    let is_hand = |k: usize| hands.contains(&graph.objects[k].class);
-    let mut held = vec![false; graph.objects.len()];
-    for &(a, b) in &contacts {
-        if is_hand(a) && !is_body[b] {
-            held[b] = true;
-        }
-        if is_hand(b) && !is_body[a] {
-            held[a] = true;
-        }
-    }
-    let mut beside = vec![false; graph.objects.len()];
-    for &(a, b) in &contacts {
-        if held[a] && !is_body[b] && !held[b] {
-            beside[b] = true;
-        }
-        if held[b] && !is_body[a] && !held[a] {
-            beside[a] = true;
-        }
-    }
-    (held, beside)
+/// The classes and relations that decide which objects are held, resolved once per schema
+/// (name lookups would otherwise run for every graph of a batch).
+struct HeldObjects {
+    hands: Vec<crate::schema::ClassId>,
+    /// Hands and MANIAC's "Arm" and "Body".
+    body_parts: Vec<crate::schema::ClassId>,
+    contact: Vec<RelationId>,
 }
 
-/// Per node: whether any node of its instance is marked in `marked`.
+impl HeldObjects {
+    fn new(schema: &Schema) -> Self {
+        let hands = hand_classes(schema);
+        let mut body_parts = hands.clone();
+        body_parts.extend(
+            ["Arm", "Body"]
+                .iter()
+                .filter_map(|name| schema.class_id(name).ok()),
+        );
+        Self {
+            hands,
+            body_parts,
+            contact: contact_relations(schema),
+        }
+    }
+
+    /// Per node: (an object a hand touches, an object in contact with one that is not
+    /// itself touched by a hand); body parts are neither.
+    fn held_and_beside(&self, graph: &SceneGraph) -> (Vec<bool>, Vec<bool>) {
+        let is_body: Vec<bool> = graph
+            .objects
+            .iter()
+            .map(|o| self.body_parts.contains(&o.class))
+            .collect();
+        let contacts: Vec<(usize, usize)> = graph
+            .relations
+            .iter()
+            .filter(|r| self.contact.iter().any(|&c| r.types.contains(c)))
+            .map(|r| (r.source, r.target))
+            .collect();
+        let is_hand = |k: usize| self.hands.contains(&graph.objects[k].class);
+        let mut held = vec![false; graph.objects.len()];
+        for &(a, b) in &contacts {
+            if is_hand(a) && !is_body[b] {
+                held[b] = true;
+            }
+            if is_hand(b) && !is_body[a] {
+                held[a] = true;
+            }
+        }
+        let mut beside = vec![false; graph.objects.len()];
+        for &(a, b) in &contacts {
+            if held[a] && !is_body[b] && !held[b] {
+                beside[b] = true;
+            }
+            if held[b] && !is_body[a] && !held[a] {
+                beside[a] = true;
+            }
+        }
+        (held, beside)
+    }
+}
+
+/// Per node: whether any node of its instance is marked in `marked`. The marked instances
+/// are few (the held pair), so a list beats hashing every node's name (this runs in every
+/// inference's collate).
 fn spread_over_instances(graph: &SceneGraph, marked: &[bool]) -> Vec<bool> {
-    let instances: std::collections::HashSet<&str> = graph
-        .objects
-        .iter()
-        .zip(marked)
-        .filter(|&(_, &m)| m)
-        .map(|(o, _)| o.instance.as_str())
-        .collect();
+    let mut instances: Vec<&str> = Vec::new();
+    for (o, _) in graph.objects.iter().zip(marked).filter(|&(_, &m)| m) {
+        if !instances.contains(&o.instance.as_str()) {
+            instances.push(o.instance.as_str());
+        }
+    }
     graph
         .objects
         .iter()
-        .map(|o| instances.contains(o.instance.as_str()))
+        .map(|o| instances.contains(&o.instance.as_str()))
         .collect()
 }
 
@@ -754,6 +776,12 @@ mod tests {
             .map(|(o, _)| (o.step, o.instance.as_str()))
             .collect();
         assert_eq!(flagged, vec![(1, "apple")]);
+        let t = collate(&[(&window, None)], &schema);
+        let as_float: Vec<f32> = appears_beside_held(&window, &schema)
+            .into_iter()
+            .map(|flag| if flag { 1.0 } else { 0.0 })
+            .collect();
+        assert_eq!(t.appears_beside_held, as_float);
         // A window that starts at the lift cannot tell the apple is new.
         let alone = concat_window(&[&lifted], schema.temporal_relation);
         assert!(appears_beside_held(&alone, &schema).iter().all(|f| !f));
