@@ -126,12 +126,32 @@ pub enum PushedObject {
 /// ball (Pushing_04), a cup (Pushing_06, 10, 12) and a bowl (Pushing_11).
 pub const PUSHED_OBJECTS: [&str; 5] = ["small_box", "big_box", "ball", "cup", "bowl"];
 
+/// How an uncover demonstration's hand lifts the bowl off the apple.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum CoverLift {
+    /// Straight up: the apple comes into view only once the bowl is clear of it (about 8
+    /// cm up), when they no longer touch.
+    #[default]
+    Straight,
+    /// First up and aside, [`SIDEWAYS_LIFT`], then on up: the apple comes into view beside
+    /// the bowl's rim while the two still touch, as MANIAC's uncovered objects do (in 12 of
+    /// its 13 training and validation uncover demonstrations the object comes into view
+    /// touching the held cover; `scripts/maniac_separation_ages.py --near-held`).
+    Sideways,
+}
+
+/// The first leg of a sideways cover lift: (aside, up) in metres. Aside by more than the
+/// apple's width less the bowl's overhang, up by less than the apple's height, so the apple
+/// shows past the rim while the two boxes still overlap.
+pub const SIDEWAYS_LIFT: (f64, f64) = (0.07, 0.03);
+
 /// What a demonstration's scene holds beyond the seed's jitters.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub struct SceneChoice {
     pub bystanders: Bystanders,
     pub stacked_pair: StackedPair,
     pub pushed_object: PushedObject,
+    pub cover_lift: CoverLift,
 }
 
 /// The object a pushing demonstration slides, as `choice` says.
@@ -629,7 +649,22 @@ pub fn demonstration_among(
                 rest,
                 tempo,
             );
-            c.pick(0, 0.12);
+            if hidden && choice.cover_lift == CoverLift::Sideways {
+                // Towards where the bowl goes, so the leg clears the back row as the
+                // straight lift does.
+                let (aside, up) = SIDEWAYS_LIFT;
+                let toward = (left.0 - right.0).signum();
+                c.pick(0, up);
+                let hand = c.current[c.hand()].position;
+                c.hand_to(0.5, [hand[0] + toward * aside, hand[1], hand[2]], None);
+                c.hand_to(
+                    0.4,
+                    [hand[0] + toward * aside, hand[1], hand[2] + 0.12 - up],
+                    None,
+                );
+            } else {
+                c.pick(0, 0.12);
+            }
             if hidden {
                 c.place_at(left.0, left.1, 0.0);
             } else {
@@ -931,6 +966,64 @@ mod tests {
             .map(|e| e.class_name.as_str())
             .collect();
         assert_eq!(names, ["cup", "big_box"]);
+    }
+
+    /// The frames of an uncover demonstration where the apple shows at least 100 pixels of
+    /// a 640 x 480 frame (the occluded detections' threshold) while it touches the bowl.
+    fn apple_in_view_touching_bowl(cover_lift: CoverLift, seed: u64) -> Vec<usize> {
+        let camera = Camera::default_for(640, 480);
+        let choice = SceneChoice {
+            bystanders: Bystanders::Drawn,
+            cover_lift,
+            ..SceneChoice::default()
+        };
+        let demo = demonstration_among("uncover", seed, camera, 30.0, choice).expect("known");
+        let (bowl, apple) = (&demo.entities[0], &demo.entities[1]);
+        assert_eq!(
+            (bowl.class_name.as_str(), apple.class_name.as_str()),
+            ("bowl", "apple")
+        );
+        let mut pair = [bowl.instance_id.clone(), apple.instance_id.clone()];
+        pair.sort();
+        (0..demo.frame_count())
+            .filter(|&index| touching_at(&demo, index).contains(&pair))
+            .filter(|&index| {
+                let frame =
+                    crate::render::render_frame(&demo.camera, &demo.entities, &demo.state(index));
+                frame.visible_pixels[1] >= 100
+            })
+            .collect()
+    }
+
+    #[test]
+    fn a_sideways_cover_lift_shows_the_apple_while_it_touches_the_bowl() {
+        for seed in [0, 7, 1_000_000] {
+            // Straight up, only the last frames before the 2 cm margin runs out (and no saved
+            // synthetic uncover shows the apple appear beside the held bowl:
+            // `scripts/maniac_separation_ages.py --near-held --synthetic FILE`).
+            let straight = apple_in_view_touching_bowl(CoverLift::Straight, seed);
+            assert!(straight.len() <= 3, "seed {seed}: straight {straight:?}");
+            // Up and aside, the apple shows past the rim through the whole sideways leg.
+            let sideways = apple_in_view_touching_bowl(CoverLift::Sideways, seed);
+            assert!(sideways.len() >= 8, "seed {seed}: sideways {sideways:?}");
+        }
+        // Hiding and every other action keep their scripts.
+        let camera = Camera::default_for(320, 240);
+        let sideways = SceneChoice {
+            cover_lift: CoverLift::Sideways,
+            ..SceneChoice::default()
+        };
+        for action in ACTIONS.iter().filter(|a| **a != "uncover") {
+            let a = demonstration_among(action, 3, camera.clone(), 30.0, sideways).expect("known");
+            let b = demonstration(action, 3, camera.clone(), 30.0).expect("known");
+            assert_eq!(a.frame_count(), b.frame_count(), "{action}");
+            let last = a.frame_count() - 1;
+            assert_eq!(
+                a.state(last / 2).placements,
+                b.state(last / 2).placements,
+                "{action}"
+            );
+        }
     }
 
     #[test]

@@ -29,8 +29,9 @@ use manigraph_perception::hand_backends::{
 };
 use manigraph_perception::onnx::{OnnxRuntime, runtime_library};
 use manigraph_synth::{
-    ACTIONS, Bystanders, Camera, DemoTruth, GroundTruthDetector, NoiseConfig, PushedObject,
-    RenderedFrame, SceneChoice, StackedPair, demonstration_among, frame_truth, render_frame,
+    ACTIONS, Bystanders, Camera, CoverLift, DemoTruth, GroundTruthDetector, NoiseConfig,
+    PushedObject, RenderedFrame, SceneChoice, StackedPair, demonstration_among, frame_truth,
+    render_frame,
 };
 use rayon::prelude::*;
 use serde::de::DeserializeOwned;
@@ -125,6 +126,12 @@ pub struct DemoAccuracyArgs {
     /// MANIAC's training and validation pushing demonstrations push) instead of the small box.
     #[arg(long, conflicts_with_all = ["graphs", "detections"])]
     pub drawn_pushed_objects: bool,
+    /// Lift each uncover demonstration's bowl up and aside before on up, so the apple comes
+    /// into view past the rim while the two still touch (as MANIAC's uncovered objects do),
+    /// instead of straight up. Only seen with a detections config that sets
+    /// `min_visible_pixels` (otherwise the apple is in view all along).
+    #[arg(long, conflicts_with_all = ["graphs", "detections"])]
+    pub sideways_cover_lifts: bool,
     /// Also write the keyframe graphs as labelled sequences of the model's schema, the file
     /// a training config's `synthetic_training_sequences` reads.
     #[arg(long)]
@@ -237,9 +244,14 @@ fn detections_source(args: &DemoAccuracyArgs) -> String {
     } else {
         "the small box"
     };
+    let cover_lift = if args.sideways_cover_lifts {
+        "up and aside"
+    } else {
+        "straight up"
+    };
     format!(
         "objects: {objects}; hand: {hand}; bystanders: {bystanders}; stacked pairs: {stacked}; \
-         pushed object: {pushed}"
+         pushed object: {pushed}; uncover lifts: {cover_lift}"
     )
 }
 
@@ -324,6 +336,11 @@ fn detect_demo(
             PushedObject::Drawn
         } else {
             PushedObject::SmallBox
+        },
+        cover_lift: if args.sideways_cover_lifts {
+            CoverLift::Sideways
+        } else {
+            CoverLift::Straight
         },
     };
     let demo = demonstration_among(action, seed, camera, args.fps, choice)
