@@ -17,6 +17,7 @@ models=(
   "refit_w4 models/maniac-ours-refit-w4"
   "reversed_put_on_top_leader_folds runs/cv_w4_scene/reversed_put_on_top_leader/seed[0-9]/fold[0-9]"
   "synthetic_scenes_20_folds runs/cv_w4_scene/synthetic_scenes_20_reversed_leader/seed[0-9]/fold[0-9]"
+  "synthetic_scenes_20_occluded_sideways_seen_for_beside_held_folds runs/cv_w4_scene/synthetic_scenes_20_occluded_sideways_seen_for_beside_held_reversed_leader/seed[0-9]/fold[0-9]"
   "e2e_node_codes_w4 models/maniac-ours-e2e-node-codes-w4"
   "e2e_batch_64 runs/e2e_batch_64/seed[0-9]"
   "e2e_alpha_0.3 runs/sweep_e2e_alpha/alpha_0.3/seed[0-9]"
@@ -43,6 +44,7 @@ pairs=(
   "refit_w4 reversed_put_on_top_leader_folds"
   "e2e_alpha_0.3 reversed_put_on_top_leader_folds"
   "reversed_put_on_top_leader_folds synthetic_scenes_20_folds"
+  "synthetic_scenes_20_folds synthetic_scenes_20_occluded_sideways_seen_for_beside_held_folds"
   "e2e_alpha_0.3 e2e_synthetic_scenes_20_folds"
   "reversed_put_on_top_leader_folds e2e_synthetic_scenes_20_folds"
 )
@@ -60,6 +62,7 @@ for entry in \
   "refit of the second cross-validation choice, 3 seeds=refit_w4" \
   "scene-grouped choice, 12 fold models=reversed_put_on_top_leader_folds" \
   "+ synthetic scenes, 12 fold models=synthetic_scenes_20_folds" \
+  "+ sideways lifts, time in view beside held (not W = 4), 12 fold models=synthetic_scenes_20_occluded_sideways_seen_for_beside_held_folds" \
   "end to end, node codes, seed 0=e2e_node_codes_w4" \
   "end to end, batch 64, 3 seeds=e2e_batch_64" \
   "end to end, alpha 0.3, 3 seeds=e2e_alpha_0.3" \
