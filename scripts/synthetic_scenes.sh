@@ -13,7 +13,7 @@
 #   each node's time in view), 20-occluded-seen-for-near-held (that time in view only on
 #   held objects and those touching one) or 20-occluded-seen-for-beside-held (only on those
 #   touching a held object), 20-appears-beside-held (the 20 as they were, and a flag for
-#   an object that comes into view touching a held one) or
+#   an object that comes into view touching a held one),
 #   20-occluded-sideways-appears-beside-held (that flag, with the 20 seen through occlusion
 #   and each uncover's bowl lifted up and aside) or 20-occluded-sideways-seen-for-beside-held
 #   (those 20, and the time in view only on objects touching a held one), against 20 (the

@@ -141,9 +141,12 @@ pub enum CoverLift {
 }
 
 /// The first leg of a sideways cover lift: (aside, up) in metres. Aside by more than the
-/// apple's width less the bowl's overhang, up by less than the apple's height, so the apple
-/// shows past the rim while the two boxes still overlap.
+/// bowl overhangs the apple (4.25 cm), up by less than the apple's height (5.5 cm), so the
+/// apple shows past the rim while the two boxes still overlap.
 pub const SIDEWAYS_LIFT: (f64, f64) = (0.07, 0.03);
+
+/// How far hiding and uncover lift the bowl before carrying it (metres).
+const BOWL_LIFT_HEIGHT: f64 = 0.12;
 
 /// What a demonstration's scene holds beyond the seed's jitters.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -659,11 +662,15 @@ pub fn demonstration_among(
                 c.hand_to(0.5, [hand[0] + toward * aside, hand[1], hand[2]], None);
                 c.hand_to(
                     0.4,
-                    [hand[0] + toward * aside, hand[1], hand[2] + 0.12 - up],
+                    [
+                        hand[0] + toward * aside,
+                        hand[1],
+                        hand[2] + BOWL_LIFT_HEIGHT - up,
+                    ],
                     None,
                 );
             } else {
-                c.pick(0, 0.12);
+                c.pick(0, BOWL_LIFT_HEIGHT);
             }
             if hidden {
                 c.place_at(left.0, left.1, 0.0);
