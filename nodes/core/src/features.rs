@@ -510,39 +510,51 @@ pub fn previous_relation_columns(
     num_relations: usize,
 ) -> Vec<f32> {
     let width = num_relations + 1;
-    let spatial =
-        |types: crate::graph::RelationSet| types.iter().filter(|&t| t != temporal).count() > 0;
-    // Sorted look-up tables instead of hash maps: the predictor builds these for every
-    // window, and hashing the instance names was a quarter of its time per window.
-    // Instances are numbered in order of appearance (a window holds a dozen or so).
+    let spatial = |types: crate::graph::RelationSet| !types.without(temporal).is_empty();
+    // Dense look-up tables, not hash maps or sorted tables: the predictor builds these for
+    // every window (a dozen instances, four steps), and the searches were an eighth of its
+    // time per window. Instances and steps are numbered in order of appearance, so each
+    // table has at most nodes x nodes entries whatever the step values are.
     let mut instances: Vec<&str> = Vec::new();
-    let instance_of: Vec<usize> = graph
+    let mut steps: Vec<u32> = Vec::new();
+    let numbered: Vec<(usize, usize)> = graph
         .objects
         .iter()
-        .map(|o| match instances.iter().position(|&i| i == o.instance) {
-            Some(k) => k,
-            None => {
-                instances.push(&o.instance);
-                instances.len() - 1
-            }
+        .map(|o| {
+            let instance = match instances.iter().position(|&i| i == o.instance) {
+                Some(k) => k,
+                None => {
+                    instances.push(&o.instance);
+                    instances.len() - 1
+                }
+            };
+            let step = match steps.iter().position(|&s| s == o.step) {
+                Some(k) => k,
+                None => {
+                    steps.push(o.step);
+                    steps.len() - 1
+                }
+            };
+            (instance, step)
         })
         .collect();
     // (instance, step) -> node; of two nodes with one key the later one counts.
-    let mut node_at: Vec<((usize, u32), usize)> = graph
-        .objects
-        .iter()
-        .enumerate()
-        .map(|(i, o)| ((instance_of[i], o.step), i))
-        .collect();
-    node_at.sort_by_key(|&(key, _)| key);
+    let mut node_at = vec![None; instances.len() * steps.len()];
+    for (i, &(instance, step)) in numbered.iter().enumerate() {
+        node_at[instance * steps.len() + step] = Some(i);
+    }
+    let node_at = |instance: usize, step: u32| {
+        let step = steps.iter().position(|&s| s == step)?;
+        node_at[instance * steps.len() + step]
+    };
     // (source node, target node) -> spatial relation types, the later one as above.
-    let mut relation_of: Vec<((usize, usize), crate::graph::RelationSet)> = graph
-        .relations
-        .iter()
-        .filter(|r| spatial(r.types))
-        .map(|r| ((r.source, r.target), r.types))
-        .collect();
-    relation_of.sort_by_key(|&(key, _)| key);
+    let n = graph.objects.len();
+    let mut relation_of = vec![None; n * n];
+    for r in graph.relations.iter().filter(|r| spatial(r.types)) {
+        if r.source < n && r.target < n {
+            relation_of[r.source * n + r.target] = Some(r.types);
+        }
+    }
     let order = edge_order(graph);
     let mut columns = vec![0.0f32; order.len() * width];
     for (row, &k) in order.iter().enumerate() {
@@ -555,12 +567,9 @@ pub fn previous_relation_columns(
             continue;
         }
         let step_before = source.step - 1;
-        let earlier = last_with_key(&node_at, (instance_of[relation.source], step_before))
-            .zip(last_with_key(
-                &node_at,
-                (instance_of[relation.target], step_before),
-            ))
-            .and_then(|(a, b)| last_with_key(&relation_of, (a, b)));
+        let earlier = node_at(numbered[relation.source].0, step_before)
+            .zip(node_at(numbered[relation.target].0, step_before))
+            .and_then(|(a, b)| relation_of[a * n + b]);
         let out = &mut columns[row * width..(row + 1) * width];
         match earlier {
             Some(types) => {
@@ -574,15 +583,6 @@ pub fn previous_relation_columns(
         }
     }
     columns
-}
-
-/// The value of the last entry with `key` in `table`, sorted (stably) by key: the same
-/// entry a hash map filled in table order would keep.
-fn last_with_key<K: Ord + Copy, V: Copy>(table: &[(K, V)], key: K) -> Option<V> {
-    let end = table.partition_point(|&(k, _)| k <= key);
-    end.checked_sub(1)
-        .map(|last| table[last])
-        .and_then(|(k, v)| (k == key).then_some(v))
 }
 
 /// `t` with [`previous_relation_columns`] appended to every edge's features (`graphs` are
@@ -867,6 +867,121 @@ mod tests {
         let mut no_hand = g.clone();
         no_hand.objects[0] = SceneObject::new("hand", schema.class_id("Cup").expect("class"));
         assert_eq!(hand_connected_objects(&no_hand, &schema), no_hand);
+    }
+
+    /// [`previous_relation_columns`] as its doc says it, with hash maps filled in node and
+    /// relation order (a later entry replaces an earlier one with the same key).
+    fn previous_relation_columns_by_maps(
+        graph: &SceneGraph,
+        temporal: RelationId,
+        num_relations: usize,
+    ) -> Vec<f32> {
+        use std::collections::HashMap;
+        let spatial = |types: RelationSet| types.iter().any(|t| t != temporal);
+        let node_at: HashMap<(&str, u32), usize> = graph
+            .objects
+            .iter()
+            .enumerate()
+            .map(|(i, o)| ((o.instance.as_str(), o.step), i))
+            .collect();
+        let relation_of: HashMap<(usize, usize), RelationSet> = graph
+            .relations
+            .iter()
+            .filter(|r| spatial(r.types))
+            .map(|r| ((r.source, r.target), r.types))
+            .collect();
+        let width = num_relations + 1;
+        let order = edge_order(graph);
+        let mut columns = vec![0.0f32; order.len() * width];
+        for (row, &k) in order.iter().enumerate() {
+            let relation = &graph.relations[k];
+            let (source, target) = (
+                &graph.objects[relation.source],
+                &graph.objects[relation.target],
+            );
+            if !spatial(relation.types) || source.step != target.step || source.step == 0 {
+                continue;
+            }
+            let before = source.step - 1;
+            let earlier = node_at
+                .get(&(source.instance.as_str(), before))
+                .zip(node_at.get(&(target.instance.as_str(), before)))
+                .and_then(|(a, b)| relation_of.get(&(*a, *b)));
+            let out = &mut columns[row * width..(row + 1) * width];
+            match earlier {
+                Some(types) => types
+                    .iter()
+                    .filter(|&t| t != temporal && usize::from(t) < num_relations)
+                    .for_each(|t| out[usize::from(t)] = 1.0),
+                None => out[num_relations] = 1.0,
+            }
+        }
+        columns
+    }
+
+    #[test]
+    fn previous_relation_tables_agree_with_maps_on_awkward_graphs() {
+        // Repeated (instance, step) nodes, repeated pairs, gaps in the steps, step values far
+        // apart, temporal edges: a small linear congruential generator draws them.
+        let schema = Schema::maniac().expect("schema");
+        let temporal = schema.temporal_relation;
+        let num_relations = schema.relations.len();
+        let mut state = 12345u64;
+        let mut draw = |below: u64| {
+            state = state
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (state >> 33) % below
+        };
+        let step_values = [0u32, 1, 2, 1, 2, 3, 5, 1_000_000];
+        let (mut found_earlier, mut found_absent) = (0, 0);
+        for case in 0..300 {
+            let mut g = SceneGraph::new("random", case);
+            let nodes = 1 + draw(14) as usize;
+            for _ in 0..nodes {
+                let mut o =
+                    SceneObject::new(format!("obj_{}", draw(3)), draw(12) as crate::ClassId);
+                o.step = step_values[draw(step_values.len() as u64) as usize];
+                g.objects.push(o);
+            }
+            for _ in 0..draw(80) {
+                let (a, b) = (draw(nodes as u64) as usize, draw(nodes as u64) as usize);
+                let mut types = RelationSet::single(draw(num_relations as u64) as RelationId);
+                if draw(3) == 0 {
+                    types = types.with(draw(num_relations as u64) as RelationId);
+                }
+                if draw(2) == 0 {
+                    g.add_relation(a, b, types);
+                } else {
+                    // Unmerged: the same pair may come twice.
+                    g.relations.push(crate::graph::Relation {
+                        source: a,
+                        target: b,
+                        types,
+                    });
+                }
+            }
+            let columns = previous_relation_columns(&g, temporal, num_relations);
+            assert_eq!(
+                columns,
+                previous_relation_columns_by_maps(&g, temporal, num_relations),
+                "case {case}"
+            );
+            let width = num_relations + 1;
+            found_earlier += columns
+                .chunks(width)
+                .filter(|row| row[..num_relations].contains(&1.0))
+                .count();
+            found_absent += columns
+                .chunks(width)
+                .filter(|row| row[num_relations] == 1.0)
+                .count();
+        }
+        // Both outcomes were drawn often, not only the empty one.
+        assert!(
+            found_earlier > 100 && found_absent > 100,
+            "{found_earlier} {found_absent}"
+        );
     }
 
     #[test]

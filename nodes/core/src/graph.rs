@@ -36,9 +36,27 @@ impl RelationSet {
         self.0.count_ones() as usize
     }
 
-    /// The relation ids in ascending order.
+    /// The set without `relation`.
+    #[must_use]
+    pub fn without(self, relation: RelationId) -> Self {
+        if relation < 32 {
+            Self(self.0 & !(1u32 << relation))
+        } else {
+            self
+        }
+    }
+
+    /// The relation ids in ascending order (one step per member, not per possible id:
+    /// featurisation calls this for every edge of every window).
     pub fn iter(self) -> impl Iterator<Item = RelationId> {
-        (0..32u8).filter(move |&r| self.contains(r))
+        let mut rest = self.0;
+        std::iter::from_fn(move || {
+            (rest != 0).then(|| {
+                let lowest = rest.trailing_zeros() as RelationId;
+                rest &= rest - 1;
+                lowest
+            })
+        })
     }
 
     pub fn bits(self) -> u32 {
@@ -349,6 +367,12 @@ mod tests {
         assert_eq!(s.iter().collect::<Vec<_>>(), vec![0, 3]);
         assert!(s.contains(0) && !s.contains(1) && !s.contains(40));
         assert_eq!(s.map(|r| r + 1).iter().collect::<Vec<_>>(), vec![1, 4]);
+        let edges = RelationSet::single(31).with(0).with(17);
+        assert_eq!(edges.iter().collect::<Vec<_>>(), vec![0, 17, 31]);
+        assert_eq!(edges.without(17).iter().collect::<Vec<_>>(), vec![0, 31]);
+        assert_eq!(edges.without(40), edges);
+        assert!(RelationSet::single(5).without(5).is_empty());
+        assert_eq!(RelationSet::EMPTY.iter().count(), 0);
     }
 
     #[test]

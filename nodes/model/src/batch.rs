@@ -466,20 +466,20 @@ pub(crate) fn message_edges(host: &GraphTensors, ignored: u32) -> Option<GraphTe
         ..host.clone()
     };
     let (mut sources, mut targets) = (Vec::new(), Vec::new());
+    m.edge_attr.reserve(host.edge_attr.len());
     for k in 0..host.num_edges {
-        let row: Vec<f32> = (0..r)
-            .map(|t| {
-                if ignored & (1 << t) != 0 {
-                    0.0
-                } else {
-                    host.edge_attr[k * r + t]
-                }
-            })
-            .collect();
-        if row.iter().any(|v| *v != 0.0) {
+        // The row goes straight onto the kept ones and is taken back if nothing is left of
+        // it (a temporary row per edge was a heap allocation per edge of every window).
+        let kept = m.edge_attr.len();
+        m.edge_attr.extend((0..r).map(|t| match ignored & (1 << t) {
+            0 => host.edge_attr[k * r + t],
+            _ => 0.0,
+        }));
+        if m.edge_attr[kept..].iter().any(|v| *v != 0.0) {
             sources.push(host.sources()[k]);
             targets.push(host.targets()[k]);
-            m.edge_attr.extend(row);
+        } else {
+            m.edge_attr.truncate(kept);
         }
     }
     m.num_edges = sources.len();

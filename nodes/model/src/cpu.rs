@@ -72,6 +72,16 @@ impl Dense {
     }
 }
 
+/// The elements of `a` in row-major order (without a copy when it is in that order).
+fn standard_rows(a: Array2<f32>) -> Vec<f32> {
+    let a = if a.is_standard_layout() {
+        a
+    } else {
+        a.as_standard_layout().into_owned()
+    };
+    a.into_raw_vec_and_offset().0
+}
+
 /// `y += a * x`.
 #[inline]
 fn axpy(a: f32, x: &[f32], y: &mut [f32]) {
@@ -191,10 +201,10 @@ impl Conv {
         let cout = self.cout;
         let products = x.dot(self.stacked(graph).as_ref());
         let stride = products.ncols();
-        let products = products.into_raw_vec_and_offset().0;
+        let products = standard_rows(products);
         let n = x.nrows();
-        let mut out = Array2::<f32>::zeros((n, cout));
-        for (i, mut row) in out.rows_mut().into_iter().enumerate() {
+        let mut out = vec![0.0f32; n * cout];
+        for (i, row) in out.chunks_exact_mut(cout).enumerate() {
             for ((o, p), b) in row
                 .iter_mut()
                 .zip(&products[i * stride..])
@@ -203,10 +213,10 @@ impl Conv {
                 *o = p + b;
             }
         }
+        let mut message = vec![0.0f32; cout];
         for group in &graph.groups {
             let block = (1 + group.edge_type) * cout;
-            let inv = graph.mean_scale(group);
-            let mut message = vec![0.0f32; cout];
+            message.fill(0.0);
             for &s in graph.sources_of(group) {
                 axpy(
                     1.0,
@@ -214,47 +224,53 @@ impl Conv {
                     &mut message,
                 );
             }
-            let mut target = out.row_mut(group.target);
-            for (o, m) in target.iter_mut().zip(&message) {
-                *o += inv * m;
-            }
+            let target = &mut out[group.target * cout..(group.target + 1) * cout];
+            axpy(graph.mean_scale(group), &message, target);
         }
-        out
+        Array2::from_shape_vec((n, cout), out).unwrap_or_default()
     }
 
     /// The grouped order: a message is linear in its source row, so each (target, edge
     /// vector) group first averages its sources' rows (`sum_j x_j / in_degree`) and each edge
     /// vector's matrix then multiplies only the rows of its groups.
     fn forward_grouped(&self, x: &Array2<f32>, graph: &MessageGraph) -> Array2<f32> {
-        let cin = self.cin;
-        let mut out = x.dot(&self.root_t);
-        for mut row in out.rows_mut() {
-            row += &self.root_bias;
-        }
+        let (cin, cout) = (self.cin, self.cout);
+        let x = x.as_standard_layout();
+        let rows = x.as_slice().unwrap_or_default();
+        let mut out_rows = standard_rows(x.dot(&self.root_t));
+        let bias = self.root_bias.as_slice().unwrap_or_default();
         let mut groups_of_type: Vec<Vec<&Group>> = vec![Vec::new(); graph.num_types];
         for group in &graph.groups {
             groups_of_type[group.edge_type].push(group);
+        }
+        for row in out_rows.chunks_exact_mut(cout) {
+            axpy(1.0, bias, row);
         }
         for (edge_type, groups) in groups_of_type.iter().enumerate() {
             if groups.is_empty() {
                 continue;
             }
-            let mut means = Array2::<f32>::zeros((groups.len(), cin));
-            for (mut mean, group) in means.rows_mut().into_iter().zip(groups) {
+            let mut means = vec![0.0f32; groups.len() * cin];
+            for (mean, group) in means.chunks_exact_mut(cin).zip(groups) {
                 for &s in graph.sources_of(group) {
-                    mean += &x.row(s);
+                    axpy(1.0, &rows[s * cin..(s + 1) * cin], mean);
                 }
-                mean *= graph.mean_scale(group);
+                let scale = graph.mean_scale(group);
+                mean.iter_mut().for_each(|v| *v *= scale);
             }
             let attr = &graph.unique_attr
                 [edge_type * graph.edge_features..(edge_type + 1) * graph.edge_features];
-            let messages = means.dot(self.matrix(attr).as_ref());
-            for (message, group) in messages.rows().into_iter().zip(groups) {
-                let mut target = out.row_mut(group.target);
-                target += &message;
+            let means = Array2::from_shape_vec((groups.len(), cin), means).unwrap_or_default();
+            let messages = standard_rows(means.dot(self.matrix(attr).as_ref()));
+            for (message, group) in messages.chunks_exact(cout).zip(groups) {
+                axpy(
+                    1.0,
+                    message,
+                    &mut out_rows[group.target * cout..(group.target + 1) * cout],
+                );
             }
         }
-        out
+        Array2::from_shape_vec((x.nrows(), cout), out_rows).unwrap_or_default()
     }
 }
 
@@ -266,7 +282,14 @@ struct BatchNormEval {
 
 impl BatchNormEval {
     fn apply(&self, v: &mut Array2<f32>) {
-        for mut row in v.rows_mut() {
+        let width = self.scale.len();
+        if !v.is_standard_layout() {
+            *v = v.as_standard_layout().into_owned();
+        }
+        let Some(rows) = v.as_slice_mut() else {
+            return;
+        };
+        for row in rows.chunks_exact_mut(width) {
             for ((x, s), b) in row.iter_mut().zip(&self.scale).zip(&self.shift) {
                 *x = *x * s + b;
             }
@@ -682,15 +705,15 @@ impl CpuActionModel {
             products.push(row);
         }
         drop(guard);
-        let mut out = Array2::<f32>::zeros((inputs.len(), cout));
-        for (i, mut row) in out.rows_mut().into_iter().enumerate() {
-            for (o, p) in row.iter_mut().zip(products[node_input[i]][0].iter()) {
-                *o = *p;
-            }
+        // Plain slices, not ndarray rows: these loops run once per message group and the
+        // strided row iterators did not vectorise.
+        let mut out = vec![0.0f32; inputs.len() * cout];
+        for (row, &input) in out.chunks_exact_mut(cout).zip(&node_input) {
+            row.copy_from_slice(&products[input][0]);
         }
         let mut message = vec![0.0f32; cout];
         for group in &graph.groups {
-            message.iter_mut().for_each(|v| *v = 0.0);
+            message.fill(0.0);
             for &s in graph.sources_of(group) {
                 axpy(
                     1.0,
@@ -698,13 +721,10 @@ impl CpuActionModel {
                     &mut message,
                 );
             }
-            let inv = graph.mean_scale(group);
-            let mut row = out.row_mut(group.target);
-            for (o, m) in row.iter_mut().zip(&message) {
-                *o += inv * m;
-            }
+            let target = &mut out[group.target * cout..(group.target + 1) * cout];
+            axpy(graph.mean_scale(group), &message, target);
         }
-        out
+        Array2::from_shape_vec((inputs.len(), cout), out).unwrap_or_default()
     }
 
     /// Fills the caches that the first windows of a run would otherwise fill (the edge

@@ -134,6 +134,10 @@ pub struct BenchArgs {
     /// Leave out the (slow) per-edge path.
     #[arg(long)]
     pub skip_per_edge: bool,
+    /// Time only the online predictor's plain-Rust path (no libtorch training step or
+    /// forward timings): what a profiler of that path wants to see alone.
+    #[arg(long)]
+    pub plain_rust_only: bool,
     /// libtorch threads, instead of the config's `threads` (this machine has 2 cores).
     #[arg(long)]
     pub threads: Option<i32>,
@@ -551,7 +555,9 @@ pub fn run_bench(args: &BenchArgs) -> Result<()> {
     c.patience = usize::MAX;
     c.model.edge_type_speedup = true;
     let outcome = train(&c, &data, "bench", false)?;
-    let paths: &[bool] = if args.skip_per_edge {
+    let paths: &[bool] = if args.plain_rust_only {
+        &[]
+    } else if args.skip_per_edge {
         &[true]
     } else {
         &[true, false]
