@@ -509,7 +509,6 @@ pub fn previous_relation_columns(
     temporal: RelationId,
     num_relations: usize,
 ) -> Vec<f32> {
-    let width = num_relations + 1;
     let spatial = |types: crate::graph::RelationSet| !types.without(temporal).is_empty();
     // Dense look-up tables, not hash maps or sorted tables: the predictor builds these for
     // every window (a dozen instances, four steps), and the searches were an eighth of its
@@ -555,6 +554,23 @@ pub fn previous_relation_columns(
             relation_of[r.source * n + r.target] = Some(r.types);
         }
     }
+    previous_relation_columns_from(graph, temporal, num_relations, |source, target, before| {
+        node_at(numbered[source].0, before)
+            .zip(node_at(numbered[target].0, before))
+            .and_then(|(a, b)| relation_of[a * n + b])
+    })
+}
+
+/// The columns of [`previous_relation_columns`], given `earlier(source node, target node,
+/// step)`: the spatial relations between the two nodes' instances at that step, `None` when
+/// either is absent then or they were not related.
+fn previous_relation_columns_from(
+    graph: &SceneGraph,
+    temporal: RelationId,
+    num_relations: usize,
+    earlier: impl Fn(usize, usize, u32) -> Option<crate::graph::RelationSet>,
+) -> Vec<f32> {
+    let width = num_relations + 1;
     let order = edge_order(graph);
     let mut columns = vec![0.0f32; order.len() * width];
     for (row, &k) in order.iter().enumerate() {
@@ -563,15 +579,12 @@ pub fn previous_relation_columns(
             &graph.objects[relation.source],
             &graph.objects[relation.target],
         );
-        if !spatial(relation.types) || source.step != target.step || source.step == 0 {
+        let spatial = !relation.types.without(temporal).is_empty();
+        if !spatial || source.step != target.step || source.step == 0 {
             continue;
         }
-        let step_before = source.step - 1;
-        let earlier = node_at(numbered[relation.source].0, step_before)
-            .zip(node_at(numbered[relation.target].0, step_before))
-            .and_then(|(a, b)| relation_of[a * n + b]);
         let out = &mut columns[row * width..(row + 1) * width];
-        match earlier {
+        match earlier(relation.source, relation.target, source.step - 1) {
             Some(types) => {
                 for t in types.iter().filter(|&t| t != temporal) {
                     if usize::from(t) < num_relations {
@@ -869,7 +882,7 @@ mod tests {
         assert_eq!(hand_connected_objects(&no_hand, &schema), no_hand);
     }
 
-    /// [`previous_relation_columns`] as its doc says it, with hash maps filled in node and
+    /// [`previous_relation_columns`] with its look-ups in hash maps filled in node and
     /// relation order (a later entry replaces an earlier one with the same key).
     fn previous_relation_columns_by_maps(
         graph: &SceneGraph,
@@ -877,7 +890,6 @@ mod tests {
         num_relations: usize,
     ) -> Vec<f32> {
         use std::collections::HashMap;
-        let spatial = |types: RelationSet| types.iter().any(|t| t != temporal);
         let node_at: HashMap<(&str, u32), usize> = graph
             .objects
             .iter()
@@ -887,36 +899,15 @@ mod tests {
         let relation_of: HashMap<(usize, usize), RelationSet> = graph
             .relations
             .iter()
-            .filter(|r| spatial(r.types))
+            .filter(|r| r.types.iter().any(|t| t != temporal))
             .map(|r| ((r.source, r.target), r.types))
             .collect();
-        let width = num_relations + 1;
-        let order = edge_order(graph);
-        let mut columns = vec![0.0f32; order.len() * width];
-        for (row, &k) in order.iter().enumerate() {
-            let relation = &graph.relations[k];
-            let (source, target) = (
-                &graph.objects[relation.source],
-                &graph.objects[relation.target],
-            );
-            if !spatial(relation.types) || source.step != target.step || source.step == 0 {
-                continue;
-            }
-            let before = source.step - 1;
-            let earlier = node_at
-                .get(&(source.instance.as_str(), before))
-                .zip(node_at.get(&(target.instance.as_str(), before)))
-                .and_then(|(a, b)| relation_of.get(&(*a, *b)));
-            let out = &mut columns[row * width..(row + 1) * width];
-            match earlier {
-                Some(types) => types
-                    .iter()
-                    .filter(|&t| t != temporal && usize::from(t) < num_relations)
-                    .for_each(|t| out[usize::from(t)] = 1.0),
-                None => out[num_relations] = 1.0,
-            }
-        }
-        columns
+        let instance = |node: usize| graph.objects[node].instance.as_str();
+        previous_relation_columns_from(graph, temporal, num_relations, |source, target, step| {
+            let a = node_at.get(&(instance(source), step))?;
+            let b = node_at.get(&(instance(target), step))?;
+            relation_of.get(&(*a, *b)).copied()
+        })
     }
 
     #[test]
