@@ -16,8 +16,9 @@
 #   an object that comes into view touching a held one),
 #   20-occluded-sideways-appears-beside-held (that flag, with the 20 seen through occlusion
 #   and each uncover's bowl lifted up and aside) or 20-occluded-sideways-seen-for-beside-held
-#   (those 20, and the time in view only on objects touching a held one), against 20 (the
-#   choice since the twelfth session).
+#   (those 20, and the time in view only on objects touching a held one),
+#   20-occluded-sideways (those 20 scenes and no new input), against 20 (the choice since
+#   the twelfth session).
 set -euo pipefail
 source "$(dirname "${BASH_SOURCE[0]}")/common.sh"
 cd "$REPO_ROOT"
@@ -56,7 +57,10 @@ case "$candidate" in
   20-occluded-sideways-seen-for-beside-held) rule=$rules/maniac_w4_object_set_synthetic_scenes_20_occluded_sideways_seen_for_beside_held.txt
     name=synthetic_scenes_20_occluded_sideways_seen_for_beside_held_reversed_leader
     draw_flags=(--sideways-cover-lifts --detections-config launch_scripts/config/ground_truth_detections_occluded.yaml); sequences_suffix=_occluded_sideways ;;
-  *) log "CANDIDATE must be 10, 20, 40, 20-stacked, 20-pushed, 20-class-dropout-0.4, 20-occluded, 20-occluded-seen-for, 20-occluded-seen-for-near-held, 20-occluded-seen-for-beside-held, 20-appears-beside-held, 20-occluded-sideways-appears-beside-held or 20-occluded-sideways-seen-for-beside-held (the rules of $rules/), got $candidate"; exit 2 ;;
+  20-occluded-sideways) rule=$rules/maniac_w4_object_set_synthetic_scenes_20_occluded_sideways.txt
+    name=synthetic_scenes_20_occluded_sideways_reversed_leader
+    draw_flags=(--sideways-cover-lifts --detections-config launch_scripts/config/ground_truth_detections_occluded.yaml); sequences_suffix=_occluded_sideways ;;
+  *) log "CANDIDATE must be 10, 20, 40, 20-stacked, 20-pushed, 20-class-dropout-0.4, 20-occluded, 20-occluded-seen-for, 20-occluded-seen-for-near-held, 20-occluded-seen-for-beside-held, 20-appears-beside-held, 20-occluded-sideways-appears-beside-held, 20-occluded-sideways-seen-for-beside-held or 20-occluded-sideways (the rules of $rules/), got $candidate"; exit 2 ;;
 esac
 # The demonstrations per action: the number before the first dash.
 count="${candidate%%-*}"
