@@ -72,7 +72,8 @@ impl Dense {
     }
 }
 
-/// The elements of `a` in row-major order (without a copy when it is in that order).
+/// The elements of a freshly built `a` (a product, `from_shape_vec`: it owns exactly its
+/// elements) in row-major order, without a copy when it is in that order.
 fn standard_rows(a: Array2<f32>) -> Vec<f32> {
     let a = if a.is_standard_layout() {
         a
