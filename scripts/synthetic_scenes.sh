@@ -25,6 +25,10 @@ cd "$REPO_ROOT"
 candidate="${1:-10}"; out="${2:-runs/cv_w4_scene}"; jobs="${3:-2}"
 rules=configs/cross_validation
 draw_flags=(); sequences_suffix=""
+# The scenes seen through occlusion (covered objects left out), and those with each
+# uncover's bowl lifted up and aside as well.
+occluded=(--detections-config launch_scripts/config/ground_truth_detections_occluded.yaml)
+occluded_sideways=(--sideways-cover-lifts "${occluded[@]}")
 case "$candidate" in
   10) rule=$rules/maniac_w4_object_set_synthetic_scenes.txt; name=synthetic_scenes_reversed_leader ;;
   20) rule=$rules/maniac_w4_object_set_synthetic_scenes_20.txt; name=synthetic_scenes_20_reversed_leader ;;
@@ -39,27 +43,27 @@ case "$candidate" in
     name=synthetic_scenes_20_class_dropout_0.4_reversed_leader ;;
   20-occluded) rule=$rules/maniac_w4_object_set_synthetic_scenes_20_occluded.txt
     name=synthetic_scenes_20_occluded_reversed_leader
-    draw_flags=(--detections-config launch_scripts/config/ground_truth_detections_occluded.yaml); sequences_suffix=_occluded ;;
+    draw_flags=("${occluded[@]}"); sequences_suffix=_occluded ;;
   20-occluded-seen-for) rule=$rules/maniac_w4_object_set_synthetic_scenes_20_occluded_seen_for.txt
     name=synthetic_scenes_20_occluded_seen_for_reversed_leader
-    draw_flags=(--detections-config launch_scripts/config/ground_truth_detections_occluded.yaml); sequences_suffix=_occluded ;;
+    draw_flags=("${occluded[@]}"); sequences_suffix=_occluded ;;
   20-occluded-seen-for-near-held) rule=$rules/maniac_w4_object_set_synthetic_scenes_20_occluded_seen_for_near_held.txt
     name=synthetic_scenes_20_occluded_seen_for_near_held_reversed_leader
-    draw_flags=(--detections-config launch_scripts/config/ground_truth_detections_occluded.yaml); sequences_suffix=_occluded ;;
+    draw_flags=("${occluded[@]}"); sequences_suffix=_occluded ;;
   20-occluded-seen-for-beside-held) rule=$rules/maniac_w4_object_set_synthetic_scenes_20_occluded_seen_for_beside_held.txt
     name=synthetic_scenes_20_occluded_seen_for_beside_held_reversed_leader
-    draw_flags=(--detections-config launch_scripts/config/ground_truth_detections_occluded.yaml); sequences_suffix=_occluded ;;
+    draw_flags=("${occluded[@]}"); sequences_suffix=_occluded ;;
   20-appears-beside-held) rule=$rules/maniac_w4_object_set_synthetic_scenes_20_appears_beside_held.txt
     name=synthetic_scenes_20_appears_beside_held_reversed_leader ;;
   20-occluded-sideways-appears-beside-held) rule=$rules/maniac_w4_object_set_synthetic_scenes_20_occluded_sideways_appears_beside_held.txt
     name=synthetic_scenes_20_occluded_sideways_appears_beside_held_reversed_leader
-    draw_flags=(--sideways-cover-lifts --detections-config launch_scripts/config/ground_truth_detections_occluded.yaml); sequences_suffix=_occluded_sideways ;;
+    draw_flags=("${occluded_sideways[@]}"); sequences_suffix=_occluded_sideways ;;
   20-occluded-sideways-seen-for-beside-held) rule=$rules/maniac_w4_object_set_synthetic_scenes_20_occluded_sideways_seen_for_beside_held.txt
     name=synthetic_scenes_20_occluded_sideways_seen_for_beside_held_reversed_leader
-    draw_flags=(--sideways-cover-lifts --detections-config launch_scripts/config/ground_truth_detections_occluded.yaml); sequences_suffix=_occluded_sideways ;;
+    draw_flags=("${occluded_sideways[@]}"); sequences_suffix=_occluded_sideways ;;
   20-occluded-sideways) rule=$rules/maniac_w4_object_set_synthetic_scenes_20_occluded_sideways.txt
     name=synthetic_scenes_20_occluded_sideways_reversed_leader
-    draw_flags=(--sideways-cover-lifts --detections-config launch_scripts/config/ground_truth_detections_occluded.yaml); sequences_suffix=_occluded_sideways ;;
+    draw_flags=("${occluded_sideways[@]}"); sequences_suffix=_occluded_sideways ;;
   *) log "CANDIDATE must be 10, 20, 40, 20-stacked, 20-pushed, 20-class-dropout-0.4, 20-occluded, 20-occluded-seen-for, 20-occluded-seen-for-near-held, 20-occluded-seen-for-beside-held, 20-appears-beside-held, 20-occluded-sideways-appears-beside-held, 20-occluded-sideways-seen-for-beside-held or 20-occluded-sideways (the rules of $rules/), got $candidate"; exit 2 ;;
 esac
 # The demonstrations per action: the number before the first dash.

@@ -509,7 +509,6 @@ pub fn previous_relation_columns(
     temporal: RelationId,
     num_relations: usize,
 ) -> Vec<f32> {
-    let spatial = |types: crate::graph::RelationSet| !types.without(temporal).is_empty();
     // Dense look-up tables, not hash maps or sorted tables: the predictor builds these for
     // every window (a dozen instances, four steps), and the searches were an eighth of its
     // time per window. Instances and steps are numbered in order of appearance, so each
@@ -549,7 +548,11 @@ pub fn previous_relation_columns(
     // (source node, target node) -> spatial relation types, the later one as above.
     let n = graph.objects.len();
     let mut relation_of = vec![None; n * n];
-    for r in graph.relations.iter().filter(|r| spatial(r.types)) {
+    for r in graph
+        .relations
+        .iter()
+        .filter(|r| is_spatial(r.types, temporal))
+    {
         if r.source < n && r.target < n {
             relation_of[r.source * n + r.target] = Some(r.types);
         }
@@ -559,6 +562,11 @@ pub fn previous_relation_columns(
             .zip(node_at(numbered[target].0, before))
             .and_then(|(a, b)| relation_of[a * n + b])
     })
+}
+
+/// Whether `types` holds a relation other than the temporal one.
+fn is_spatial(types: crate::graph::RelationSet, temporal: RelationId) -> bool {
+    !types.without(temporal).is_empty()
 }
 
 /// The columns of [`previous_relation_columns`], given `earlier(source node, target node,
@@ -579,8 +587,7 @@ fn previous_relation_columns_from(
             &graph.objects[relation.source],
             &graph.objects[relation.target],
         );
-        let spatial = !relation.types.without(temporal).is_empty();
-        if !spatial || source.step != target.step || source.step == 0 {
+        if !is_spatial(relation.types, temporal) || source.step != target.step || source.step == 0 {
             continue;
         }
         let out = &mut columns[row * width..(row + 1) * width];
