@@ -15,7 +15,9 @@ the last 3 keyframes is held by a hand or touches a held object (what
 held object without being held (`beside_held_instances`), and where it is anywhere in the graph;
 then the keyframes where an object missing from the keyframe before appears touching a held
 object, not held itself (`appears_beside_held`, which reads one window only), and where one
-appears anywhere.
+appears anywhere; last, the mirror of that: the keyframes where an object touching a held one,
+not held itself, is missing from the next keyframe (it vanishes beside the held object, as a
+hidden object does under its cover), and where one vanishes anywhere.
 
 With --synthetic FILE (instead of DIR): the same for scripted demonstrations saved by
 `manigraph evaluate-demos --save-sequences FILE`, their time in view counted here as the
@@ -106,38 +108,54 @@ def separations(keyframes):
 def recent_objects(keyframes):
     """Per keyframe: new objects (held or touching a held one, touching a held one and not
     held, anywhere), then objects missing from the keyframe before (touching a held one and
-    not held, anywhere)."""
+    not held, anywhere), then objects missing from the keyframe after (the same two)."""
     marks, before = [], None
-    for nodes, touching in keyframes:
+    for t, (nodes, touching) in enumerate(keyframes):
         body = {i for i, node in nodes.items() if node["class"] in BODY}
         hands = {i for i, node in nodes.items() if node["class"] == "Hand"}
         held = {i for pair in touching if pair & hands for i in pair if i not in body}
         beside = {i for pair in touching if pair & held for i in pair if i not in body | held}
         recent = {i for i, node in nodes.items() if i not in body and node["seen_for"] <= RECENT}
         appeared = set() if before is None else {i for i in nodes if i not in before | body}
+        after = keyframes[t + 1][0] if t + 1 < len(keyframes) else nodes
+        vanishing = {i for i in nodes if i not in after and i not in body}
         before = set(nodes)
-        marks.append((len(recent & (held | beside)), len(recent & beside), len(recent), len(appeared & beside), len(appeared)))
+        marks.append(
+            (
+                len(recent & (held | beside)),
+                len(recent & beside),
+                len(recent),
+                len(appeared & beside),
+                len(appeared),
+                len(vanishing & beside),
+                len(vanishing),
+            )
+        )
     return marks
 
 
 def near_held(demos):
-    counts = [collections.Counter() for _ in range(5)]
+    counts = [collections.Counter() for _ in range(7)]
     for (split, name), (label, keyframes) in demos.items():
         marks = recent_objects(keyframes)
         row = lambda k: "".join(str(m[k]) if m[k] else "." for m in marks)
         print(
             f"{split}/{name}: new near held {row(0)}  beside held {row(1)}  anywhere {row(2)};"
-            f" appears beside held {row(3)}  anywhere {row(4)}"
+            f" appears beside held {row(3)}  anywhere {row(4)};"
+            f" vanishes beside held {row(5)}  anywhere {row(6)}"
         )
         for k, count in enumerate(counts):
             count[label] += any(m[k] for m in marks)
     for label in CONFUSED:
         total = sum(demo_label == label for demo_label, _ in demos.values())
-        near, beside, anywhere, appears_beside, appears = (count[label] for count in counts)
+        near, beside, anywhere, appears_beside, appears, vanishes_beside, vanishes = (
+            count[label] for count in counts
+        )
         print(
             f"{label} ({total} demonstrations): a new object near a held one in {near},"
             f" beside one in {beside}, anywhere in {anywhere}; an object appears beside a held"
-            f" one in {appears_beside}, anywhere in {appears}"
+            f" one in {appears_beside}, anywhere in {appears}; an object vanishes beside a held"
+            f" one in {vanishes_beside}, anywhere in {vanishes}"
         )
 
 
