@@ -47,6 +47,9 @@ pub struct GraphTensors {
     /// `[num_nodes]`: 1 where the node's instance is missing from the window's step before
     /// and the node touches a held object, not held itself (see [`appears_beside_held`]).
     pub appears_beside_held: Vec<f32>,
+    /// `[num_nodes]`: 1 where the node's instance is missing from the window's step after
+    /// and the node touches a held object, not held itself (see [`vanishes_beside_held`]).
+    pub vanishes_beside_held: Vec<f32>,
     /// `[num_graphs]`: the action label, `-1` where unlabelled.
     pub y: Vec<i64>,
 }
@@ -99,6 +102,7 @@ pub fn collate(graphs: &[(&SceneGraph, Option<ActionId>)], schema: &Schema) -> G
         near_held: Vec::with_capacity(num_nodes),
         beside_held: Vec::with_capacity(num_nodes),
         appears_beside_held: Vec::with_capacity(num_nodes),
+        vanishes_beside_held: Vec::with_capacity(num_nodes),
         y: Vec::with_capacity(graphs.len()),
     };
     let held_objects = HeldObjects::new(schema);
@@ -131,6 +135,7 @@ pub fn collate(graphs: &[(&SceneGraph, Option<ActionId>)], schema: &Schema) -> G
             t.lifetime.push(as_float(appears));
             t.lifetime.push(as_float(vanishes));
             t.appears_beside_held.push(as_float(appears && beside));
+            t.vanishes_beside_held.push(as_float(vanishes && beside));
         }
         for (k, &e) in edge_order(g).iter().enumerate() {
             let rel = &g.relations[e];
@@ -263,6 +268,24 @@ pub fn appears_beside_held(graph: &SceneGraph, schema: &Schema) -> Vec<bool> {
         .iter()
         .zip(beside)
         .map(|([appears, _], beside)| *appears && beside)
+        .collect()
+}
+
+/// Per node of the window `graph`: whether it goes out of view after its step (its instance
+/// is missing from the window's step after, see [`lifetime_flags`]) while touching an object
+/// a hand touches, not touched by a hand itself. Reads the window only; the mirror of
+/// [`appears_beside_held`].
+///
+/// Why: a hiding brings the cover down over the object, which touches the held cover in
+/// its last keyframe in view. Over MANIAC's training and validation keyframes this happens
+/// in all 13 hiding demonstrations, 1 of 13 take down and no pushing, put on top or
+/// uncover, the actions hiding is confused with.
+pub fn vanishes_beside_held(graph: &SceneGraph, schema: &Schema) -> Vec<bool> {
+    let beside = HeldObjects::new(schema).held_and_beside(graph).1;
+    lifetime_flags(graph)
+        .iter()
+        .zip(beside)
+        .map(|([_, vanishes], beside)| *vanishes && beside)
         .collect()
 }
 
@@ -805,6 +828,62 @@ mod tests {
         // A window that starts at the lift cannot tell the apple is new.
         let alone = concat_window(&[&lifted], schema.temporal_relation);
         assert!(appears_beside_held(&alone, &schema).iter().all(|f| !f));
+        // Nothing goes out of view beside the bowl: the plate is far from the hand.
+        assert!(vanishes_beside_held(&window, &schema).iter().all(|f| !f));
+    }
+
+    #[test]
+    fn an_object_going_under_a_lowered_cover_vanishes_beside_held() {
+        use crate::window::concat_window;
+        let schema = Schema::maniac().expect("schema");
+        // Step 0: the held bowl touches the ball, and a plate far from the hand stands in
+        // view. Step 1: the bowl covers the ball (out of view), the plate is gone too.
+        // Step 2: the hand lets go of the bowl.
+        let lowering = maniac_scene(
+            &schema,
+            &[
+                ("hand", "Hand"),
+                ("bowl", "Bowl"),
+                ("ball", "Ball"),
+                ("plate", "Plate"),
+            ],
+            &[
+                (0, 1, "touching"),
+                (1, 2, "touching"),
+                (0, 3, "noconnection"),
+            ],
+        );
+        let covered = maniac_scene(
+            &schema,
+            &[("hand", "Hand"), ("bowl", "Bowl")],
+            &[(0, 1, "touching")],
+        );
+        let released = maniac_scene(
+            &schema,
+            &[("hand", "Hand"), ("bowl", "Bowl")],
+            &[(0, 1, "noconnection")],
+        );
+        let window = concat_window(&[&lowering, &covered, &released], schema.temporal_relation);
+        let flagged: Vec<(u32, &str)> = window
+            .objects
+            .iter()
+            .zip(vanishes_beside_held(&window, &schema))
+            .filter(|&(_, flag)| flag)
+            .map(|(o, _)| (o.step, o.instance.as_str()))
+            .collect();
+        assert_eq!(flagged, vec![(0, "ball")]);
+        let t = collate(&[(&window, None)], &schema);
+        let as_float: Vec<f32> = vanishes_beside_held(&window, &schema)
+            .into_iter()
+            .map(|flag| if flag { 1.0 } else { 0.0 })
+            .collect();
+        assert_eq!(t.vanishes_beside_held, as_float);
+        assert_eq!(t.vanishes_beside_held.iter().sum::<f32>(), 1.0);
+        // A window that ends at the lowering cannot tell the ball goes.
+        let alone = concat_window(&[&lowering], schema.temporal_relation);
+        assert!(vanishes_beside_held(&alone, &schema).iter().all(|f| !f));
+        // Nor does anything appear beside the bowl in it.
+        assert!(appears_beside_held(&window, &schema).iter().all(|f| !f));
     }
 
     #[test]

@@ -56,6 +56,9 @@ pub struct Batch {
     /// `[N, 1]` 1 where the node came into view at its step touching a held object
     /// (`GraphTensors::appears_beside_held`).
     pub node_appears_beside_held: Tensor,
+    /// `[N, 1]` 1 where the node goes out of view after its step touching a held object
+    /// (`GraphTensors::vanishes_beside_held`).
+    pub node_vanishes_beside_held: Tensor,
     /// `[N]` which physical object (window and instance) each node is, numbered across the
     /// batch, so a per-object draw reaches every step of that object; `num_objects` of them.
     pub node_object: Tensor,
@@ -174,6 +177,7 @@ impl Batch {
         let node_near_held = Tensor::from_slice(&host.near_held).unsqueeze(1);
         let node_beside_held = Tensor::from_slice(&host.beside_held).unsqueeze(1);
         let node_appears_beside_held = Tensor::from_slice(&host.appears_beside_held).unsqueeze(1);
+        let node_vanishes_beside_held = Tensor::from_slice(&host.vanishes_beside_held).unsqueeze(1);
         let hands = manigraph_core::features::hand_classes(schema);
         let (mut node_object, mut is_hand) = (Vec::with_capacity(host.num_nodes), Vec::new());
         let mut num_objects = 0i64;
@@ -217,6 +221,7 @@ impl Batch {
             node_near_held,
             node_beside_held,
             node_appears_beside_held,
+            node_vanishes_beside_held,
             node_object,
             num_objects,
             node_is_hand,

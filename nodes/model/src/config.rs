@@ -146,6 +146,11 @@ pub struct ModelConfig {
     /// (`manigraph_core::features::appears_beside_held`; ours: the object an uncover lifts
     /// the cover off enters the graph touching the cover; reads the window only).
     pub appears_beside_held: bool,
+    /// Append a flag to every node: it goes out of view after its step (missing from the
+    /// window's step after) while touching a held object, not held itself
+    /// (`manigraph_core::features::vanishes_beside_held`; ours: the object a hiding covers
+    /// touches the cover in its last keyframe in view; reads the window only).
+    pub vanishes_beside_held: bool,
     /// Order the reconstruction targets' slots canonically by (step, class, position)
     /// instead of file order, so a permutation-invariant encoder can know the target
     /// (ours; the thesis used file order).
@@ -255,6 +260,7 @@ impl Default for ModelConfig {
             seen_for_near_held: false,
             seen_for_beside_held: false,
             appears_beside_held: false,
+            vanishes_beside_held: false,
             canonical_slots: false,
             vae_skip: false,
             initial_logvar: None,

@@ -559,6 +559,8 @@ pub struct CpuActionModel {
     seen_for_beside_held: bool,
     /// The appears-beside-held flag on the node input (`appears_beside_held`).
     appears_beside_held: bool,
+    /// The vanishes-beside-held flag on the node input (`vanishes_beside_held`).
+    vanishes_beside_held: bool,
     conv1: Conv,
     norm: BatchNormEval,
     conv2: Conv,
@@ -634,6 +636,7 @@ impl CpuActionModel {
             seen_for_near_held: net.config.seen_for_near_held,
             seen_for_beside_held: net.config.seen_for_beside_held,
             appears_beside_held: net.config.appears_beside_held,
+            vanishes_beside_held: net.config.vanishes_beside_held,
             conv1: Conv::new(&net.conv1, &net.edge_net),
             norm: BatchNormEval { scale, shift },
             conv2: Conv::new(&net.conv2, second),
@@ -810,9 +813,13 @@ impl CpuActionModel {
                             .copy_from_slice(&host.seen_for[buckets * i..buckets * (i + 1)]);
                     }
                 }
+                // The last columns, after every optional block above, in this order.
+                let vanishes_column = usize::from(self.vanishes_beside_held);
                 if self.appears_beside_held {
-                    // The last column, after every optional block above.
-                    input[width - 1] = host.appears_beside_held[i];
+                    input[width - 1 - vanishes_column] = host.appears_beside_held[i];
+                }
+                if self.vanishes_beside_held {
+                    input[width - 1] = host.vanishes_beside_held[i];
                 }
                 input
             })

@@ -298,8 +298,8 @@ fn readout_width(config: &ModelConfig) -> i64 {
 
 /// Width of a node's input: its class one-hot, its category one-hot (`class_categories`)
 /// its step one-hot (`step_features`), its appears / vanishes flags (`lifetime_features`)
-/// its time-in-view one-hot (`seen_for_features`) and its appears-beside-held flag
-/// (`appears_beside_held`).
+/// its time-in-view one-hot (`seen_for_features`), its appears-beside-held flag
+/// (`appears_beside_held`) and its vanishes-beside-held flag (`vanishes_beside_held`).
 fn node_input_width(config: &ModelConfig, shape: &NetworkShape) -> i64 {
     shape.num_classes
         + config.category_names().len() as i64
@@ -315,6 +315,7 @@ fn node_input_width(config: &ModelConfig, shape: &NetworkShape) -> i64 {
             0
         }
         + i64::from(config.appears_beside_held)
+        + i64::from(config.vanishes_beside_held)
 }
 
 /// The network; its variables live in the caller's `VarStore`.
@@ -760,6 +761,9 @@ impl SceneGraphNet {
         }
         if self.config.appears_beside_held {
             parts.push(batch.node_appears_beside_held.shallow_clone());
+        }
+        if self.config.vanishes_beside_held {
+            parts.push(batch.node_vanishes_beside_held.shallow_clone());
         }
         let node_input = Tensor::cat(&parts, 1);
         let h0 = self.node_encoder.forward(&node_input).relu();

@@ -45,6 +45,24 @@ fn windows_with_a_new_object_beside_held(
         .collect()
 }
 
+/// The first `count` training windows of `size` graphs in which an object goes out of view
+/// touching a held one (`vanishes_beside_held`; MANIAC's hiding demonstrations).
+fn windows_with_an_object_vanishing_beside_held(
+    size: usize,
+    count: usize,
+) -> Vec<(manigraph_core::SceneGraph, u16)> {
+    let ds = ManiacDataset::load(&maniac_dir()).expect("MANIAC loads");
+    let seqs = ds.sequences(Split::Training);
+    plan_windows(&seqs, size, WindowMode::DemoBounded)
+        .iter()
+        .map(|w| (materialise(&seqs, w, ds.schema.temporal_relation), w.label))
+        .filter(|(g, _)| {
+            manigraph_core::features::vanishes_beside_held(g, &ds.schema).contains(&true)
+        })
+        .take(count)
+        .collect()
+}
+
 fn windows(
     size: usize,
     count: usize,
@@ -912,6 +930,19 @@ fn plain_rust_inference_equals_the_tch_forward() {
             ..ours_extras.clone()
         },
         ModelConfig {
+            vanishes_beside_held: true,
+            previous_relations: true,
+            ..ours_extras.clone()
+        },
+        // Both flags: the last two columns, appears before vanishes.
+        ModelConfig {
+            seen_for_features: true,
+            appears_beside_held: true,
+            vanishes_beside_held: true,
+            previous_relations: true,
+            ..ours_extras.clone()
+        },
+        ModelConfig {
             readout: manigraph_model::config::Readout::MeanAttention,
             previous_relations: true,
             ..ours_extras.clone()
@@ -934,6 +965,7 @@ fn plain_rust_inference_equals_the_tch_forward() {
     for size in [1, 4] {
         let (schema, mut data) = windows(size, 24);
         data.extend(windows_with_a_new_object_beside_held(size, 4));
+        data.extend(windows_with_an_object_vanishing_beside_held(size, 4));
         let refs: Vec<_> = data.iter().map(|(g, l)| (g, Some(*l))).collect();
         let graphs: Vec<_> = data.iter().map(|(g, _)| g).collect();
         // Objects enter or leave inside some of these windows, so the lifetime flags are
@@ -989,6 +1021,13 @@ fn plain_rust_inference_equals_the_tch_forward() {
                     manigraph_core::features::appears_beside_held(g, &schema).contains(&true)
                 }),
             "no node appears beside a held object"
+        );
+        assert!(
+            size == 1
+                || graphs.iter().any(|g| {
+                    manigraph_core::features::vanishes_beside_held(g, &schema).contains(&true)
+                }),
+            "no node vanishes beside a held object"
         );
         for model in &configs {
             let vs = nn::VarStore::new(Device::Cpu);

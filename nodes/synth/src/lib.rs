@@ -23,8 +23,8 @@ pub use probe::{PipelineProbe, ProbeReport};
 pub use render::{RenderStyle, RenderedFrame, render_frame, render_styled};
 pub use scene::{Camera, Entity, OBJECT_MODELS, ObjectModel, SceneState, object_model};
 pub use script::{
-    ACTIONS, Bystanders, CoverLift, Demonstration, PUSHED_OBJECTS, PushedObject, SIDEWAYS_LIFT,
-    STACKED_PAIRS, SceneChoice, StackedPair, demonstration, demonstration_among,
+    ACTIONS, Bystanders, CoverDrop, CoverLift, Demonstration, PUSHED_OBJECTS, PushedObject,
+    SIDEWAYS_LIFT, STACKED_PAIRS, SceneChoice, StackedPair, demonstration, demonstration_among,
 };
 pub use training::{
     HandSample, SceneOptions, TrainingSample, hand_training_sample, symmetric_equivalents,

@@ -140,6 +140,21 @@ pub enum CoverLift {
     Sideways,
 }
 
+/// How a hiding demonstration's hand brings the bowl down over the ball.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum CoverDrop {
+    /// Straight down from above: the ball is covered before it and the bowl touch, so it
+    /// goes out of view without being seen touching the held bowl.
+    #[default]
+    Straight,
+    /// Down beside the ball to [`SIDEWAYS_LIFT`]'s height, then slid over it, then down: the
+    /// ball is seen touching the held bowl before the bowl covers it, as MANIAC's hidden
+    /// objects are (in all 13 of its training and validation hiding demonstrations an object
+    /// touching the held cover goes out of view in the next keyframe;
+    /// `scripts/maniac_separation_ages.py --near-held`).
+    Sideways,
+}
+
 /// The first leg of a sideways cover lift: (aside, up) in metres. Aside by more than the
 /// bowl overhangs the apple (4.25 cm), up by less than the apple's height (5.5 cm), so the
 /// apple shows past the rim while the two boxes still overlap.
@@ -155,6 +170,7 @@ pub struct SceneChoice {
     pub stacked_pair: StackedPair,
     pub pushed_object: PushedObject,
     pub cover_lift: CoverLift,
+    pub cover_drop: CoverDrop,
 }
 
 /// The object a pushing demonstration slides, as `choice` says.
@@ -674,6 +690,28 @@ pub fn demonstration_among(
             }
             if hidden {
                 c.place_at(left.0, left.1, 0.0);
+            } else if choice.cover_drop == CoverDrop::Sideways {
+                // The mirror of the sideways lift: from the side the bowl comes from.
+                let (aside, up) = SIDEWAYS_LIFT;
+                let beside = right.0 + (left.0 - right.0).signum() * aside;
+                let (_, offset) = c.held?;
+                let hand_over = |x: f64, bottom_z: f64| {
+                    [
+                        x + offset.x,
+                        right.1 + offset.y,
+                        bottom_z + bowl_size[2] / 2.0 + offset.z,
+                    ]
+                };
+                let carried_z = c.current[c.hand()].position[2];
+                c.hand_to(
+                    1.0,
+                    [beside + offset.x, right.1 + offset.y, carried_z],
+                    None,
+                );
+                c.hand_to(0.6, hand_over(beside, up), None);
+                c.hand_to(0.8, hand_over(right.0, up), None);
+                c.hand_to(0.4, hand_over(right.0, 0.0), None);
+                c.release();
             } else {
                 c.place_at(right.0, right.1, 0.0);
             }
@@ -1021,6 +1059,80 @@ mod tests {
             ..SceneChoice::default()
         };
         for action in ACTIONS.iter().filter(|a| **a != "uncover") {
+            let a = demonstration_among(action, 3, camera.clone(), 30.0, sideways).expect("known");
+            let b = demonstration(action, 3, camera.clone(), 30.0).expect("known");
+            assert_eq!(a.frame_count(), b.frame_count(), "{action}");
+            let last = a.frame_count() - 1;
+            assert_eq!(
+                a.state(last / 2).placements,
+                b.state(last / 2).placements,
+                "{action}"
+            );
+        }
+    }
+
+    /// The frames of a hiding demonstration where the ball touches the bowl and at least 100
+    /// of its pixels show (at 640 x 480).
+    fn ball_in_view_touching_bowl(cover_drop: CoverDrop, seed: u64) -> Vec<usize> {
+        let camera = Camera::default_for(640, 480);
+        let choice = SceneChoice {
+            bystanders: Bystanders::Drawn,
+            cover_drop,
+            ..SceneChoice::default()
+        };
+        let demo = demonstration_among("hiding", seed, camera, 30.0, choice).expect("known");
+        let (bowl, ball) = (&demo.entities[0], &demo.entities[1]);
+        assert_eq!(
+            (bowl.class_name.as_str(), ball.class_name.as_str()),
+            ("bowl", "ball")
+        );
+        let mut pair = [bowl.instance_id.clone(), ball.instance_id.clone()];
+        pair.sort();
+        (0..demo.frame_count())
+            .filter(|&index| touching_at(&demo, index).contains(&pair))
+            .filter(|&index| {
+                let frame =
+                    crate::render::render_frame(&demo.camera, &demo.entities, &demo.state(index));
+                frame.visible_pixels[1] >= 100
+            })
+            .collect()
+    }
+
+    #[test]
+    fn a_sideways_cover_drop_shows_the_ball_while_it_touches_the_bowl() {
+        for seed in [0, 7, 1_000_000] {
+            // Straight down, the ball is covered before the two touch (no saved synthetic
+            // hiding shows it vanish beside the held bowl:
+            // `scripts/maniac_separation_ages.py --near-held --synthetic FILE`).
+            let straight = ball_in_view_touching_bowl(CoverDrop::Straight, seed);
+            assert!(straight.len() <= 3, "seed {seed}: straight {straight:?}");
+            // Down beside it and slid over, the ball shows past the rim as the bowl comes
+            // (7-16 frames at these seeds).
+            let sideways = ball_in_view_touching_bowl(CoverDrop::Sideways, seed);
+            assert!(sideways.len() >= 6, "seed {seed}: sideways {sideways:?}");
+            // And ends covered: the last frame shows none of it.
+            let demo = demonstration_among(
+                "hiding",
+                seed,
+                Camera::default_for(640, 480),
+                30.0,
+                SceneChoice {
+                    cover_drop: CoverDrop::Sideways,
+                    ..SceneChoice::default()
+                },
+            )
+            .expect("known");
+            let last = demo.state(demo.frame_count() - 1);
+            let frame = crate::render::render_frame(&demo.camera, &demo.entities, &last);
+            assert_eq!(frame.visible_pixels[1], 0, "seed {seed}");
+        }
+        // Every other action keeps its script.
+        let camera = Camera::default_for(320, 240);
+        let sideways = SceneChoice {
+            cover_drop: CoverDrop::Sideways,
+            ..SceneChoice::default()
+        };
+        for action in ACTIONS.iter().filter(|a| **a != "hiding") {
             let a = demonstration_among(action, 3, camera.clone(), 30.0, sideways).expect("known");
             let b = demonstration(action, 3, camera.clone(), 30.0).expect("known");
             assert_eq!(a.frame_count(), b.frame_count(), "{action}");

@@ -29,7 +29,7 @@ use manigraph_perception::hand_backends::{
 };
 use manigraph_perception::onnx::{OnnxRuntime, runtime_library};
 use manigraph_synth::{
-    ACTIONS, Bystanders, Camera, CoverLift, DemoTruth, GroundTruthDetector, NoiseConfig,
+    ACTIONS, Bystanders, Camera, CoverDrop, CoverLift, DemoTruth, GroundTruthDetector, NoiseConfig,
     PushedObject, RenderedFrame, SceneChoice, StackedPair, demonstration_among, frame_truth,
     render_frame,
 };
@@ -132,6 +132,12 @@ pub struct DemoAccuracyArgs {
     /// `min_visible_pixels` (otherwise the apple is in view all along).
     #[arg(long, conflicts_with_all = ["graphs", "detections"])]
     pub sideways_cover_lifts: bool,
+    /// Bring each hiding demonstration's bowl down beside the ball and slide it over, so the
+    /// ball is seen touching the held bowl before it is covered (as MANIAC's hidden objects
+    /// are), instead of straight down. Only seen with a detections config that sets
+    /// `min_visible_pixels` (otherwise the ball stays in view under the bowl).
+    #[arg(long, conflicts_with_all = ["graphs", "detections"])]
+    pub sideways_cover_drops: bool,
     /// Also write the keyframe graphs as labelled sequences of the model's schema, the file
     /// a training config's `synthetic_training_sequences` reads.
     #[arg(long)]
@@ -249,9 +255,15 @@ fn detections_source(args: &DemoAccuracyArgs) -> String {
     } else {
         "straight up"
     };
+    // Named only when set, so the files written without it stay as they were.
+    let cover_drop = if args.sideways_cover_drops {
+        "; hiding drops: down beside the ball and slid over it"
+    } else {
+        ""
+    };
     format!(
         "objects: {objects}; hand: {hand}; bystanders: {bystanders}; stacked pairs: {stacked}; \
-         pushed object: {pushed}; uncover lifts: {cover_lift}"
+         pushed object: {pushed}; uncover lifts: {cover_lift}{cover_drop}"
     )
 }
 
@@ -341,6 +353,11 @@ fn detect_demo(
             CoverLift::Sideways
         } else {
             CoverLift::Straight
+        },
+        cover_drop: if args.sideways_cover_drops {
+            CoverDrop::Sideways
+        } else {
+            CoverDrop::Straight
         },
     };
     let demo = demonstration_among(action, seed, camera, args.fps, choice)
