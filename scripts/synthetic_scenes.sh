@@ -17,8 +17,11 @@
 #   20-occluded-sideways-appears-beside-held (that flag, with the 20 seen through occlusion
 #   and each uncover's bowl lifted up and aside) or 20-occluded-sideways-seen-for-beside-held
 #   (those 20, and the time in view only on objects touching a held one),
-#   20-occluded-sideways (those 20 scenes and no new input), against 20 (the choice since
-#   the twelfth session).
+#   20-occluded-sideways (those 20 scenes and no new input), or
+#   20-occluded-sideways-drops-beside-held-flags (those 20 with each hiding's bowl brought
+#   down beside the ball and slid over it, the appears-beside-held flag and its mirror for an
+#   object going out of view beside a held one), against 20 (the choice since the twelfth
+#   session).
 set -euo pipefail
 source "$(dirname "${BASH_SOURCE[0]}")/common.sh"
 cd "$REPO_ROOT"
@@ -29,6 +32,7 @@ draw_flags=(); sequences_suffix=""
 # uncover's bowl lifted up and aside as well.
 occluded=(--detections-config launch_scripts/config/ground_truth_detections_occluded.yaml)
 occluded_sideways=(--sideways-cover-lifts "${occluded[@]}")
+occluded_sideways_drops=("${occluded_sideways[@]}" --sideways-cover-drops)
 case "$candidate" in
   10) rule=$rules/maniac_w4_object_set_synthetic_scenes.txt; name=synthetic_scenes_reversed_leader ;;
   20) rule=$rules/maniac_w4_object_set_synthetic_scenes_20.txt; name=synthetic_scenes_20_reversed_leader ;;
@@ -64,7 +68,10 @@ case "$candidate" in
   20-occluded-sideways) rule=$rules/maniac_w4_object_set_synthetic_scenes_20_occluded_sideways.txt
     name=synthetic_scenes_20_occluded_sideways_reversed_leader
     draw_flags=("${occluded_sideways[@]}"); sequences_suffix=_occluded_sideways ;;
-  *) log "CANDIDATE must be 10, 20, 40, 20-stacked, 20-pushed, 20-class-dropout-0.4, 20-occluded, 20-occluded-seen-for, 20-occluded-seen-for-near-held, 20-occluded-seen-for-beside-held, 20-appears-beside-held, 20-occluded-sideways-appears-beside-held, 20-occluded-sideways-seen-for-beside-held or 20-occluded-sideways (the rules of $rules/), got $candidate"; exit 2 ;;
+  20-occluded-sideways-drops-beside-held-flags) rule=$rules/maniac_w4_object_set_synthetic_scenes_20_occluded_sideways_drops_beside_held_flags.txt
+    name=synthetic_scenes_20_occluded_sideways_drops_beside_held_flags_reversed_leader
+    draw_flags=("${occluded_sideways_drops[@]}"); sequences_suffix=_occluded_sideways_drops ;;
+  *) log "CANDIDATE must be 10, 20, 40, 20-stacked, 20-pushed, 20-class-dropout-0.4, 20-occluded, 20-occluded-seen-for, 20-occluded-seen-for-near-held, 20-occluded-seen-for-beside-held, 20-appears-beside-held, 20-occluded-sideways-appears-beside-held, 20-occluded-sideways-seen-for-beside-held, 20-occluded-sideways or 20-occluded-sideways-drops-beside-held-flags (the rules of $rules/), got $candidate"; exit 2 ;;
 esac
 # The demonstrations per action: the number before the first dash.
 count="${candidate%%-*}"
