@@ -23,44 +23,42 @@ fn seeded_torch(seed: i64) -> std::sync::MutexGuard<'static, ()> {
     guard
 }
 
-/// The first `count` training windows of `size` keyframes where an object that came into
-/// view after its demonstration began touches a held object (rare: an uncover's lift).
-fn windows_with_a_new_object_beside_held(
+/// The first `count` training windows of `size` keyframes that `keep` accepts.
+fn training_windows_where(
     size: usize,
     count: usize,
+    keep: impl Fn(&manigraph_core::SceneGraph, &manigraph_core::Schema) -> bool,
 ) -> Vec<(manigraph_core::SceneGraph, u16)> {
-    use manigraph_core::features::{beside_held_instances, seen_for_bucket};
     let ds = ManiacDataset::load(&maniac_dir()).expect("MANIAC loads");
     let seqs = ds.sequences(Split::Training);
     plan_windows(&seqs, size, WindowMode::DemoBounded)
         .iter()
         .map(|w| (materialise(&seqs, w, ds.schema.temporal_relation), w.label))
-        .filter(|(g, _)| {
-            g.objects
-                .iter()
-                .zip(beside_held_instances(g, &ds.schema))
-                .any(|(o, beside)| beside && seen_for_bucket(o.seen_for) < 6)
-        })
+        .filter(|(g, _)| keep(g, &ds.schema))
         .take(count)
         .collect()
 }
 
-/// The first `count` training windows of `size` graphs in which an object goes out of view
-/// touching a held one (`vanishes_beside_held`; MANIAC's hiding demonstrations).
-fn windows_with_an_object_vanishing_beside_held(
-    size: usize,
-    count: usize,
-) -> Vec<(manigraph_core::SceneGraph, u16)> {
-    let ds = ManiacDataset::load(&maniac_dir()).expect("MANIAC loads");
-    let seqs = ds.sequences(Split::Training);
-    plan_windows(&seqs, size, WindowMode::DemoBounded)
+/// Windows where an object that came into view after its demonstration began touches a
+/// held object (rare: an uncover's lift).
+fn a_new_object_beside_held(
+    g: &manigraph_core::SceneGraph,
+    schema: &manigraph_core::Schema,
+) -> bool {
+    use manigraph_core::features::{beside_held_instances, seen_for_bucket};
+    g.objects
         .iter()
-        .map(|w| (materialise(&seqs, w, ds.schema.temporal_relation), w.label))
-        .filter(|(g, _)| {
-            manigraph_core::features::vanishes_beside_held(g, &ds.schema).contains(&true)
-        })
-        .take(count)
-        .collect()
+        .zip(beside_held_instances(g, schema))
+        .any(|(o, beside)| beside && seen_for_bucket(o.seen_for) < 6)
+}
+
+/// Windows where an object goes out of view touching a held one (`vanishes_beside_held`;
+/// MANIAC's hiding demonstrations).
+fn an_object_vanishing_beside_held(
+    g: &manigraph_core::SceneGraph,
+    schema: &manigraph_core::Schema,
+) -> bool {
+    manigraph_core::features::vanishes_beside_held(g, schema).contains(&true)
 }
 
 fn windows(
@@ -964,8 +962,12 @@ fn plain_rust_inference_equals_the_tch_forward() {
     ];
     for size in [1, 4] {
         let (schema, mut data) = windows(size, 24);
-        data.extend(windows_with_a_new_object_beside_held(size, 4));
-        data.extend(windows_with_an_object_vanishing_beside_held(size, 4));
+        data.extend(training_windows_where(size, 4, a_new_object_beside_held));
+        data.extend(training_windows_where(
+            size,
+            4,
+            an_object_vanishing_beside_held,
+        ));
         let refs: Vec<_> = data.iter().map(|(g, l)| (g, Some(*l))).collect();
         let graphs: Vec<_> = data.iter().map(|(g, _)| g).collect();
         // Objects enter or leave inside some of these windows, so the lifetime flags are

@@ -1013,22 +1013,23 @@ mod tests {
         assert_eq!(names, ["cup", "big_box"]);
     }
 
-    /// The frames of an uncover demonstration where the apple shows at least 100 pixels of
-    /// a 640 x 480 frame (the occluded detections' threshold) while it touches the bowl.
-    fn apple_in_view_touching_bowl(cover_lift: CoverLift, seed: u64) -> Vec<usize> {
+    /// The frames of a hiding or uncover demonstration (as `choice` scripts it, among drawn
+    /// bystanders) where the object under the bowl shows at least 100 pixels of a 640 x 480
+    /// frame (the occluded detections' threshold) while it touches the bowl.
+    fn in_view_touching_bowl(action: &str, choice: SceneChoice, seed: u64) -> Vec<usize> {
         let camera = Camera::default_for(640, 480);
         let choice = SceneChoice {
             bystanders: Bystanders::Drawn,
-            cover_lift,
-            ..SceneChoice::default()
+            ..choice
         };
-        let demo = demonstration_among("uncover", seed, camera, 30.0, choice).expect("known");
-        let (bowl, apple) = (&demo.entities[0], &demo.entities[1]);
+        let demo = demonstration_among(action, seed, camera, 30.0, choice).expect("known");
+        let (bowl, under) = (&demo.entities[0], &demo.entities[1]);
+        let expected = if action == "uncover" { "apple" } else { "ball" };
         assert_eq!(
-            (bowl.class_name.as_str(), apple.class_name.as_str()),
-            ("bowl", "apple")
+            (bowl.class_name.as_str(), under.class_name.as_str()),
+            ("bowl", expected)
         );
-        let mut pair = [bowl.instance_id.clone(), apple.instance_id.clone()];
+        let mut pair = [bowl.instance_id.clone(), under.instance_id.clone()];
         pair.sort();
         (0..demo.frame_count())
             .filter(|&index| touching_at(&demo, index).contains(&pair))
@@ -1038,6 +1039,38 @@ mod tests {
                 frame.visible_pixels[1] >= 100
             })
             .collect()
+    }
+
+    /// Every action but `changed` has the same script under `choice` as by default.
+    fn assert_only_scripted_differently(changed: &str, choice: SceneChoice) {
+        let camera = Camera::default_for(320, 240);
+        for action in ACTIONS.iter().filter(|a| **a != changed) {
+            let a = demonstration_among(action, 3, camera.clone(), 30.0, choice).expect("known");
+            let b = demonstration(action, 3, camera.clone(), 30.0).expect("known");
+            assert_eq!(a.frame_count(), b.frame_count(), "{action}");
+            let last = a.frame_count() - 1;
+            assert_eq!(
+                a.state(last / 2).placements,
+                b.state(last / 2).placements,
+                "{action}"
+            );
+        }
+    }
+
+    fn apple_in_view_touching_bowl(cover_lift: CoverLift, seed: u64) -> Vec<usize> {
+        let choice = SceneChoice {
+            cover_lift,
+            ..SceneChoice::default()
+        };
+        in_view_touching_bowl("uncover", choice, seed)
+    }
+
+    fn ball_in_view_touching_bowl(cover_drop: CoverDrop, seed: u64) -> Vec<usize> {
+        let choice = SceneChoice {
+            cover_drop,
+            ..SceneChoice::default()
+        };
+        in_view_touching_bowl("hiding", choice, seed)
     }
 
     #[test]
@@ -1053,49 +1086,13 @@ mod tests {
             assert!(sideways.len() >= 8, "seed {seed}: sideways {sideways:?}");
         }
         // Hiding and every other action keep their scripts.
-        let camera = Camera::default_for(320, 240);
-        let sideways = SceneChoice {
-            cover_lift: CoverLift::Sideways,
-            ..SceneChoice::default()
-        };
-        for action in ACTIONS.iter().filter(|a| **a != "uncover") {
-            let a = demonstration_among(action, 3, camera.clone(), 30.0, sideways).expect("known");
-            let b = demonstration(action, 3, camera.clone(), 30.0).expect("known");
-            assert_eq!(a.frame_count(), b.frame_count(), "{action}");
-            let last = a.frame_count() - 1;
-            assert_eq!(
-                a.state(last / 2).placements,
-                b.state(last / 2).placements,
-                "{action}"
-            );
-        }
-    }
-
-    /// The frames of a hiding demonstration where the ball touches the bowl and at least 100
-    /// of its pixels show (at 640 x 480).
-    fn ball_in_view_touching_bowl(cover_drop: CoverDrop, seed: u64) -> Vec<usize> {
-        let camera = Camera::default_for(640, 480);
-        let choice = SceneChoice {
-            bystanders: Bystanders::Drawn,
-            cover_drop,
-            ..SceneChoice::default()
-        };
-        let demo = demonstration_among("hiding", seed, camera, 30.0, choice).expect("known");
-        let (bowl, ball) = (&demo.entities[0], &demo.entities[1]);
-        assert_eq!(
-            (bowl.class_name.as_str(), ball.class_name.as_str()),
-            ("bowl", "ball")
+        assert_only_scripted_differently(
+            "uncover",
+            SceneChoice {
+                cover_lift: CoverLift::Sideways,
+                ..SceneChoice::default()
+            },
         );
-        let mut pair = [bowl.instance_id.clone(), ball.instance_id.clone()];
-        pair.sort();
-        (0..demo.frame_count())
-            .filter(|&index| touching_at(&demo, index).contains(&pair))
-            .filter(|&index| {
-                let frame =
-                    crate::render::render_frame(&demo.camera, &demo.entities, &demo.state(index));
-                frame.visible_pixels[1] >= 100
-            })
-            .collect()
     }
 
     #[test]
@@ -1127,22 +1124,13 @@ mod tests {
             assert_eq!(frame.visible_pixels[1], 0, "seed {seed}");
         }
         // Every other action keeps its script.
-        let camera = Camera::default_for(320, 240);
-        let sideways = SceneChoice {
-            cover_drop: CoverDrop::Sideways,
-            ..SceneChoice::default()
-        };
-        for action in ACTIONS.iter().filter(|a| **a != "hiding") {
-            let a = demonstration_among(action, 3, camera.clone(), 30.0, sideways).expect("known");
-            let b = demonstration(action, 3, camera.clone(), 30.0).expect("known");
-            assert_eq!(a.frame_count(), b.frame_count(), "{action}");
-            let last = a.frame_count() - 1;
-            assert_eq!(
-                a.state(last / 2).placements,
-                b.state(last / 2).placements,
-                "{action}"
-            );
-        }
+        assert_only_scripted_differently(
+            "hiding",
+            SceneChoice {
+                cover_drop: CoverDrop::Sideways,
+                ..SceneChoice::default()
+            },
+        );
     }
 
     #[test]
