@@ -143,8 +143,8 @@ pub enum CoverLift {
 /// How a hiding demonstration's hand brings the bowl down over the ball.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum CoverDrop {
-    /// Straight down from above: the ball is covered before it and the bowl touch, so it
-    /// goes out of view without being seen touching the held bowl.
+    /// Straight down from above: the ball is covered as the bowl reaches it, so it goes out
+    /// of view without being seen touching the held bowl (in a frame or two at most).
     #[default]
     Straight,
     /// Down beside the ball to [`SIDEWAYS_LIFT`]'s height, then slid over it, then down: the
@@ -1098,8 +1098,8 @@ mod tests {
     #[test]
     fn a_sideways_cover_drop_shows_the_ball_while_it_touches_the_bowl() {
         for seed in [0, 7, 1_000_000] {
-            // Straight down, the ball is covered before the two touch (no saved synthetic
-            // hiding shows it vanish beside the held bowl:
+            // Straight down, the ball shows in a frame or two at most while the two touch
+            // (and no saved synthetic hiding shows it vanish beside the held bowl:
             // `scripts/maniac_separation_ages.py --near-held --synthetic FILE`).
             let straight = ball_in_view_touching_bowl(CoverDrop::Straight, seed);
             assert!(straight.len() <= 3, "seed {seed}: straight {straight:?}");
