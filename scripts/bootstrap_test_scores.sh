@@ -18,6 +18,7 @@ models=(
   "reversed_put_on_top_leader_folds runs/cv_w4_scene/reversed_put_on_top_leader/seed[0-9]/fold[0-9]"
   "synthetic_scenes_20_folds runs/cv_w4_scene/synthetic_scenes_20_reversed_leader/seed[0-9]/fold[0-9]"
   "synthetic_scenes_20_occluded_sideways_seen_for_beside_held_folds runs/cv_w4_scene/synthetic_scenes_20_occluded_sideways_seen_for_beside_held_reversed_leader/seed[0-9]/fold[0-9]"
+  "synthetic_scenes_20_occluded_sideways_drops_beside_held_flags_folds runs/cv_w4_scene/synthetic_scenes_20_occluded_sideways_drops_beside_held_flags_reversed_leader/seed[0-9]/fold[0-9]"
   "e2e_node_codes_w4 models/maniac-ours-e2e-node-codes-w4"
   "e2e_batch_64 runs/e2e_batch_64/seed[0-9]"
   "e2e_alpha_0.3 runs/sweep_e2e_alpha/alpha_0.3/seed[0-9]"
@@ -45,6 +46,7 @@ pairs=(
   "e2e_alpha_0.3 reversed_put_on_top_leader_folds"
   "reversed_put_on_top_leader_folds synthetic_scenes_20_folds"
   "synthetic_scenes_20_folds synthetic_scenes_20_occluded_sideways_seen_for_beside_held_folds"
+  "synthetic_scenes_20_folds synthetic_scenes_20_occluded_sideways_drops_beside_held_flags_folds"
   "e2e_alpha_0.3 e2e_synthetic_scenes_20_folds"
   "reversed_put_on_top_leader_folds e2e_synthetic_scenes_20_folds"
 )
@@ -63,6 +65,7 @@ for entry in \
   "scene-grouped choice, 12 fold models=reversed_put_on_top_leader_folds" \
   "+ synthetic scenes, 12 fold models=synthetic_scenes_20_folds" \
   "+ sideways lifts, time in view beside held (not W = 4), 12 fold models=synthetic_scenes_20_occluded_sideways_seen_for_beside_held_folds" \
+  "+ sideways lifts and drops, both beside-held flags, 12 fold models=synthetic_scenes_20_occluded_sideways_drops_beside_held_flags_folds" \
   "end to end, node codes, seed 0=e2e_node_codes_w4" \
   "end to end, batch 64, 3 seeds=e2e_batch_64" \
   "end to end, alpha 0.3, 3 seeds=e2e_alpha_0.3" \
