@@ -263,11 +263,9 @@ pub fn beside_held_instances(graph: &SceneGraph, schema: &Schema) -> Vec<bool> {
 /// Over MANIAC's training and validation keyframes this happens in 12 of the 13 uncover
 /// demonstrations, 1 of 13 take down and no hiding, pushing or put on top.
 pub fn appears_beside_held(graph: &SceneGraph, schema: &Schema) -> Vec<bool> {
-    let beside = HeldObjects::new(schema).held_and_beside(graph).1;
-    lifetime_flags(graph)
+    lifetime_flags_beside_held(graph, schema)
         .iter()
-        .zip(beside)
-        .map(|([appears, _], beside)| *appears && beside)
+        .map(|[appears, _]| *appears)
         .collect()
 }
 
@@ -281,11 +279,20 @@ pub fn appears_beside_held(graph: &SceneGraph, schema: &Schema) -> Vec<bool> {
 /// in all 13 hiding demonstrations, 1 of 13 take down and no pushing, put on top or
 /// uncover, the actions hiding is confused with.
 pub fn vanishes_beside_held(graph: &SceneGraph, schema: &Schema) -> Vec<bool> {
+    lifetime_flags_beside_held(graph, schema)
+        .iter()
+        .map(|[_, vanishes]| *vanishes)
+        .collect()
+}
+
+/// Per node: [`lifetime_flags`] (appears, vanishes), kept only where the node touches a held
+/// object, not held itself.
+fn lifetime_flags_beside_held(graph: &SceneGraph, schema: &Schema) -> Vec<[bool; 2]> {
     let beside = HeldObjects::new(schema).held_and_beside(graph).1;
     lifetime_flags(graph)
-        .iter()
+        .into_iter()
         .zip(beside)
-        .map(|([_, vanishes], beside)| *vanishes && beside)
+        .map(|(flags, beside)| flags.map(|flag| flag && beside))
         .collect()
 }
 
