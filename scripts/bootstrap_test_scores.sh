@@ -23,6 +23,8 @@ models=(
   "e2e_batch_64 runs/e2e_batch_64/seed[0-9]"
   "e2e_alpha_0.3 runs/sweep_e2e_alpha/alpha_0.3/seed[0-9]"
   "e2e_synthetic_scenes_20_folds runs/cv_w4_scene/e2e_leader_recipe_synthetic_scenes_20_batch_64/seed[0-9]/fold[0-9]"
+  "e2e_synthetic_scenes_20_seed0_folds runs/cv_w4_scene/e2e_leader_recipe_synthetic_scenes_20_batch_64/seed0/fold[0-9]"
+  "e2e_synthetic_scenes_20_occluded_sideways_drops_beside_held_flags_seen_for_seed0_folds runs/cv_w4_scene/e2e_leader_recipe_synthetic_scenes_20_occluded_sideways_drops_beside_held_flags_seen_for_batch_64/seed0/fold[0-9]"
 )
 for entry in "${models[@]}"; do
   read -r name pattern <<< "$entry"
@@ -49,6 +51,7 @@ pairs=(
   "synthetic_scenes_20_folds synthetic_scenes_20_occluded_sideways_drops_beside_held_flags_folds"
   "e2e_alpha_0.3 e2e_synthetic_scenes_20_folds"
   "reversed_put_on_top_leader_folds e2e_synthetic_scenes_20_folds"
+  "e2e_synthetic_scenes_20_seed0_folds e2e_synthetic_scenes_20_occluded_sideways_drops_beside_held_flags_seen_for_seed0_folds"
 )
 for pair in "${pairs[@]}"; do
   read -r first second <<< "$pair"
