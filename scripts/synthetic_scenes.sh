@@ -21,7 +21,10 @@
 #   20-occluded-sideways-drops-beside-held-flags (those 20 with each hiding's bowl brought
 #   down beside the ball and slid over it, the appears-beside-held flag and its mirror for an
 #   object going out of view beside a held one), against 20 (the choice since the twelfth
-#   session).
+#   session); or 20-occluded-sideways-drops-beside-held-flags-seen-for (those 20 scenes, both
+#   flags and the time in view beside held objects), against
+#   20-occluded-sideways-seen-for-beside-held (the choice beside the W = 4 goal since the
+#   seventeenth session, trained here if missing).
 set -euo pipefail
 source "$(dirname "${BASH_SOURCE[0]}")/common.sh"
 cd "$REPO_ROOT"
@@ -71,7 +74,10 @@ case "$candidate" in
   20-occluded-sideways-drops-beside-held-flags) rule=$rules/maniac_w4_object_set_synthetic_scenes_20_occluded_sideways_drops_beside_held_flags.txt
     name=synthetic_scenes_20_occluded_sideways_drops_beside_held_flags_reversed_leader
     draw_flags=("${occluded_sideways_drops[@]}"); sequences_suffix=_occluded_sideways_drops ;;
-  *) log "CANDIDATE must be 10, 20, 40, 20-stacked, 20-pushed, 20-class-dropout-0.4, 20-occluded, 20-occluded-seen-for, 20-occluded-seen-for-near-held, 20-occluded-seen-for-beside-held, 20-appears-beside-held, 20-occluded-sideways-appears-beside-held, 20-occluded-sideways-seen-for-beside-held, 20-occluded-sideways or 20-occluded-sideways-drops-beside-held-flags (the rules of $rules/), got $candidate"; exit 2 ;;
+  20-occluded-sideways-drops-beside-held-flags-seen-for) rule=$rules/maniac_w4_object_set_synthetic_scenes_20_occluded_sideways_drops_beside_held_flags_seen_for.txt
+    name=synthetic_scenes_20_occluded_sideways_drops_beside_held_flags_seen_for_reversed_leader
+    draw_flags=("${occluded_sideways_drops[@]}"); sequences_suffix=_occluded_sideways_drops ;;
+  *) log "CANDIDATE must be 10, 20, 40, 20-stacked, 20-pushed, 20-class-dropout-0.4, 20-occluded, 20-occluded-seen-for, 20-occluded-seen-for-near-held, 20-occluded-seen-for-beside-held, 20-appears-beside-held, 20-occluded-sideways-appears-beside-held, 20-occluded-sideways-seen-for-beside-held, 20-occluded-sideways, 20-occluded-sideways-drops-beside-held-flags or 20-occluded-sideways-drops-beside-held-flags-seen-for (the rules of $rules/), got $candidate"; exit 2 ;;
 esac
 # The demonstrations per action: the number before the first dash.
 count="${candidate%%-*}"
@@ -94,6 +100,12 @@ case "$candidate" in
     # predictions.
     SEEDS="0 1 2" bash scripts/cross_validate.sh $rules/maniac_w4_object_set_time_reversed_put_on_top.txt "$out" "$jobs" > /dev/null
     leader=$(scene_choice_reports_with_predictions "$out"); leader_name=leader ;;
+  20-occluded-sideways-drops-beside-held-flags-seen-for)
+    # Against the choice beside the W = 4 goal it would replace (trained here if missing).
+    write_sequences 20 _occluded_sideways "${occluded_sideways[@]}"
+    SEEDS="0 1 2" bash scripts/cross_validate.sh $rules/maniac_w4_object_set_synthetic_scenes_20_occluded_sideways_seen_for_beside_held.txt "$out" "$jobs" > /dev/null
+    leader="$out/synthetic_scenes_20_occluded_sideways_seen_for_beside_held_reversed_leader"
+    leader_name=synthetic_scenes_20_occluded_sideways_seen_for_beside_held ;;
   *)
     # Against the choice it would replace: 20 per action (trained here if missing).
     write_sequences 20 ""
