@@ -72,7 +72,8 @@ for entry in \
   "end to end, node codes, seed 0=e2e_node_codes_w4" \
   "end to end, batch 64, 3 seeds=e2e_batch_64" \
   "end to end, alpha 0.3, 3 seeds=e2e_alpha_0.3" \
-  "end to end + synthetic scenes, 12 fold models=e2e_synthetic_scenes_20_folds"; do
+  "end to end + synthetic scenes, 12 fold models=e2e_synthetic_scenes_20_folds" \
+  "+ sideways lifts and drops, both flags, time in view beside held (not W = 4), seed 0's 4 fold models=e2e_synthetic_scenes_20_occluded_sideways_drops_beside_held_flags_seen_for_seed0_folds"; do
   [ -f "$out/${entry#*=}.json" ] && rows+=(--report "${entry%=*}=$out/${entry#*=}.json")
 done
 [ "${#rows[@]}" -gt 0 ] || { log "no report to draw"; exit 0; }
