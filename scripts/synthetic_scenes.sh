@@ -24,7 +24,10 @@
 #   session); or 20-occluded-sideways-drops-beside-held-flags-seen-for (those 20 scenes, both
 #   flags and the time in view beside held objects), against
 #   20-occluded-sideways-seen-for-beside-held (the choice beside the W = 4 goal since the
-#   seventeenth session, trained here if missing).
+#   seventeenth session, trained here if missing); or the two ablations of the W = 4 choice
+#   since the nineteenth session (20-occluded-sideways-drops-beside-held-flags, trained here if
+#   missing and compared against): 20-occluded-sideways-drops (its scenes, neither flag) and
+#   20-occluded-sideways-drops-vanishes-beside-held (its scenes, the vanishes flag alone).
 set -euo pipefail
 source "$(dirname "${BASH_SOURCE[0]}")/common.sh"
 cd "$REPO_ROOT"
@@ -77,7 +80,13 @@ case "$candidate" in
   20-occluded-sideways-drops-beside-held-flags-seen-for) rule=$rules/maniac_w4_object_set_synthetic_scenes_20_occluded_sideways_drops_beside_held_flags_seen_for.txt
     name=synthetic_scenes_20_occluded_sideways_drops_beside_held_flags_seen_for_reversed_leader
     draw_flags=("${occluded_sideways_drops[@]}"); sequences_suffix=_occluded_sideways_drops ;;
-  *) log "CANDIDATE must be 10, 20, 40, 20-stacked, 20-pushed, 20-class-dropout-0.4, 20-occluded, 20-occluded-seen-for, 20-occluded-seen-for-near-held, 20-occluded-seen-for-beside-held, 20-appears-beside-held, 20-occluded-sideways-appears-beside-held, 20-occluded-sideways-seen-for-beside-held, 20-occluded-sideways, 20-occluded-sideways-drops-beside-held-flags or 20-occluded-sideways-drops-beside-held-flags-seen-for (the rules of $rules/), got $candidate"; exit 2 ;;
+  20-occluded-sideways-drops) rule=$rules/maniac_w4_object_set_synthetic_scenes_20_occluded_sideways_drops.txt
+    name=synthetic_scenes_20_occluded_sideways_drops_reversed_leader
+    draw_flags=("${occluded_sideways_drops[@]}"); sequences_suffix=_occluded_sideways_drops ;;
+  20-occluded-sideways-drops-vanishes-beside-held) rule=$rules/maniac_w4_object_set_synthetic_scenes_20_occluded_sideways_drops_vanishes_beside_held.txt
+    name=synthetic_scenes_20_occluded_sideways_drops_vanishes_beside_held_reversed_leader
+    draw_flags=("${occluded_sideways_drops[@]}"); sequences_suffix=_occluded_sideways_drops ;;
+  *) log "CANDIDATE must be 10, 20, 40, 20-stacked, 20-pushed, 20-class-dropout-0.4, 20-occluded, 20-occluded-seen-for, 20-occluded-seen-for-near-held, 20-occluded-seen-for-beside-held, 20-appears-beside-held, 20-occluded-sideways-appears-beside-held, 20-occluded-sideways-seen-for-beside-held, 20-occluded-sideways, 20-occluded-sideways-drops-beside-held-flags, 20-occluded-sideways-drops-beside-held-flags-seen-for, 20-occluded-sideways-drops or 20-occluded-sideways-drops-vanishes-beside-held (the rules of $rules/), got $candidate"; exit 2 ;;
 esac
 # The demonstrations per action: the number before the first dash.
 count="${candidate%%-*}"
@@ -106,6 +115,11 @@ case "$candidate" in
     SEEDS="0 1 2" bash scripts/cross_validate.sh $rules/maniac_w4_object_set_synthetic_scenes_20_occluded_sideways_seen_for_beside_held.txt "$out" "$jobs" > /dev/null
     leader="$out/synthetic_scenes_20_occluded_sideways_seen_for_beside_held_reversed_leader"
     leader_name=synthetic_scenes_20_occluded_sideways_seen_for_beside_held ;;
+  20-occluded-sideways-drops|20-occluded-sideways-drops-vanishes-beside-held)
+    # Against the W = 4 choice they ablate (trained here if missing; same sequences).
+    SEEDS="0 1 2" bash scripts/cross_validate.sh $rules/maniac_w4_object_set_synthetic_scenes_20_occluded_sideways_drops_beside_held_flags.txt "$out" "$jobs" > /dev/null
+    leader="$out/synthetic_scenes_20_occluded_sideways_drops_beside_held_flags_reversed_leader"
+    leader_name=synthetic_scenes_20_occluded_sideways_drops_beside_held_flags ;;
   *)
     # Against the choice it would replace: 20 per action (trained here if missing).
     write_sequences 20 ""
