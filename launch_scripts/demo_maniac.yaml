@@ -7,7 +7,9 @@ grace_period_s: 5
 nodes:
   - name: gnn_predictor
     executable: gnn_predictor
-    args: [--config, launch_scripts/config/gnn_predictor.yaml]
+    # The refit of the second cross-validation's choice: chosen out of fold, reads the window
+    # only, three networks (docs/results.md "Cross-validation, continued").
+    args: [--config, launch_scripts/config/gnn_predictor.yaml, --model, models/maniac-ours-refit-w4]
   - name: scene_graph_replay
     executable: scene_graph_replay
     args: [--config, launch_scripts/config/replay_maniac_test.yaml]

@@ -47,14 +47,15 @@ fn config(dir: &std::path::Path, name: &str, text: &str) -> String {
     path.display().to_string()
 }
 
-/// `manigraph evaluate --with-predictions` of the committed model on the MANIAC test split.
-fn offline_predictions(dir: &std::path::Path) -> Vec<Value> {
+/// `manigraph evaluate --with-predictions` of `model` on the MANIAC test split: its report's
+/// path and window predictions.
+fn offline_report(dir: &std::path::Path, model: &str) -> (std::path::PathBuf, Vec<Value>) {
     let out = dir.join("offline.json");
     let status = Command::new(workspace_bin("manigraph"))
         .args([
             "evaluate",
             "--model",
-            MODEL,
+            model,
             "--dataset",
             "maniac",
             "--split",
@@ -71,8 +72,14 @@ fn offline_predictions(dir: &std::path::Path) -> Vec<Value> {
         .expect("run manigraph evaluate");
     assert!(status.success());
     let v: Value =
-        serde_json::from_str(&std::fs::read_to_string(out).expect("read")).expect("json");
-    v["predictions"].as_array().expect("predictions").clone()
+        serde_json::from_str(&std::fs::read_to_string(&out).expect("read")).expect("json");
+    let predictions = v["predictions"].as_array().expect("predictions").clone();
+    (out, predictions)
+}
+
+/// The committed model's offline window predictions.
+fn offline_predictions(dir: &std::path::Path) -> Vec<Value> {
+    offline_report(dir, MODEL).1
 }
 
 fn assert_same_prediction(online: &Value, offline: &Value, k: usize) {
@@ -167,6 +174,44 @@ nodes:
     assert!(
         stdout.contains("[launch]   listener: exited normally"),
         "{stdout}"
+    );
+}
+
+#[test]
+fn the_main_demo_prints_its_models_offline_predictions() {
+    if !in_private_network("the_main_demo_prints_its_models_offline_predictions") {
+        return;
+    }
+    // README's main job: launch_scripts/demo_maniac.yaml, whose predictor runs the refit
+    // ensemble; its printed actions must be the offline report's, window for window.
+    let tmp = tempfile::tempdir().expect("tempdir");
+    let log = tmp.path().join("demo.log");
+    let status = Command::new(workspace_bin("manigraph_launch"))
+        .arg("launch_scripts/demo_maniac.yaml")
+        .current_dir(workspace_root())
+        .stdout(std::fs::File::create(&log).expect("log file"))
+        .stderr(Stdio::null())
+        .status()
+        .expect("run manigraph_launch");
+    assert!(status.success(), "the demo ends cleanly");
+    let (report, offline) = offline_report(tmp.path(), "models/maniac-ours-refit-w4");
+    assert_eq!(offline.len(), 307);
+    let out = Command::new(manigraph_system_tests::python())
+        .arg(workspace_root().join("scripts/score_demo_log.py"))
+        .args([&log, &report])
+        .output()
+        .expect("run scripts/score_demo_log.py");
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let score: Value = serde_json::from_slice(&out.stdout).expect("json");
+    assert_eq!(score["windows"], 307, "{score}");
+    assert_eq!(score["online_equals_offline"], 307, "{score}");
+    assert_eq!(
+        score["online_accuracy"], score["offline_accuracy"],
+        "{score}"
     );
 }
 
