@@ -6,7 +6,13 @@ An object is held in a keyframe when it touches a Hand node (Hand, Arm and Body 
 not counted). A demonstration's held class is the class held in the most keyframes. For each
 test demonstration this prints its held class, how many training + validation demonstrations
 of its action hold that class (in any keyframe) and which other action holds it most often;
-with --predictions, the share of its windows each report got right.
+with --predictions, the share of its windows each report got right, and those windows grouped
+by that count.
+
+With --held-out (instead): the same grouping for cross-validation held-out reports
+(`scripts/cross_validate.sh` writes them with every window's prediction), each held-out
+demonstration's count taken over the training + validation demonstrations outside its fold
+(the ones its model was trained with; the synthetic scenes are not counted).
 
 Why: take down (lift X off Y) and uncover (lift a cover X off Y) share their contacts, and a
 model that learnt "a cup is taken down, a bowl is lifted off" has nothing to go on when the
@@ -17,6 +23,8 @@ Usage:
     manigraph dataset export --dataset maniac --root ../shared/datasets/maniac --window 1 --out DIR
     python3 scripts/maniac_held_classes.py DIR [--predictions REPORT.json ...]
     (REPORT: `manigraph evaluate ... --split test --with-predictions --json REPORT.json`)
+    python3 scripts/maniac_held_classes.py DIR --held-out FOLD_REPORT.json [...]
+    (--actions "hiding,pushing,put on top,take down,uncover": group only those actions' windows)
 """
 import argparse
 import collections
@@ -50,45 +58,109 @@ def held_per_keyframe(root):
     return demos
 
 
+def held_class(steps):
+    """(class, keyframes) held in the most keyframes, or None."""
+    counts = collections.Counter(cls for held in steps for cls in held)
+    return counts.most_common(1)[0] if counts else None
+
+
+def holders_of(demos, names):
+    """class -> action -> how many of the demonstrations `names` hold it; and demos per action."""
+    holders = collections.defaultdict(collections.Counter)
+    per_action = collections.Counter()
+    for name in names:
+        action, steps = demos[name]
+        per_action[action] += 1
+        for cls in set().union(*steps):
+            holders[cls][action] += 1
+    return holders, per_action
+
+
+def read_predictions(path):
+    """demonstration -> [windows right, windows] of a report written with --with-predictions."""
+    with open(path) as file:
+        report = json.load(file)
+    if "predictions" not in report:
+        raise SystemExit(f"{path}: no window predictions (evaluate with --with-predictions)")
+    right = collections.defaultdict(lambda: [0, 0])
+    for window in report["predictions"]:
+        right[window["demonstration"]][0] += window["label"] == window["predicted"]
+        right[window["demonstration"]][1] += 1
+    return right
+
+
+GROUPS = ("none", "1 or 2", "3 or more")
+
+
+def group_of(count):
+    return GROUPS[0] if count == 0 else GROUPS[1] if count <= 2 else GROUPS[2]
+
+
+def print_groups(title, rows):
+    """rows: (count of training demonstrations of the action holding the class, right, windows)."""
+    totals = {g: [0, 0, 0] for g in GROUPS}
+    for count, right, windows in rows:
+        total = totals[group_of(count)]
+        total[0] += 1
+        total[1] += right
+        total[2] += windows
+    print(f"\n| {title}: training demonstrations of the action holding the held class | demonstrations | windows | accuracy |")
+    print("|---|---|---|---|")
+    for group, (n, right, windows) in totals.items():
+        accuracy = f"{right / windows:.3f}" if windows else "-"
+        print(f"| {group} | {n} | {windows} | {accuracy} |")
+
+
 def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("export", help="`manigraph dataset export --window 1` folder")
     parser.add_argument("--predictions", nargs="*", default=[],
                         help="test reports written with --with-predictions")
+    parser.add_argument("--held-out", nargs="*", default=[],
+                        help="cross-validation held-out reports (with window predictions)")
+    parser.add_argument("--actions", default=None,
+                        help="comma-separated actions the grouped tables keep (default: all)")
     args = parser.parse_args()
-    demos = held_per_keyframe(args.export)
+    by_split = held_per_keyframe(args.export)
+    demos = {name: value for (_, name), value in by_split.items()}
+    splits = {name: split for (split, name) in by_split}
+    seen = [name for name in demos if splits[name] != "test"]
+    actions = {label for label, _ in demos.values()}
+    kept = actions if args.actions is None else set(args.actions.split(","))
+    if kept - actions:
+        raise SystemExit(f"--actions: unknown {sorted(kept - actions)} (known: {sorted(actions)})")
+    scope = "all actions" if args.actions is None else args.actions
+
+    if args.held_out:
+        rows = []
+        for path in args.held_out:
+            right = read_predictions(path)
+            unknown = sorted(set(right) - set(seen))
+            if unknown:
+                raise SystemExit(f"{path}: not training or validation demonstrations: {unknown[:3]}")
+            holders, _ = holders_of(demos, [n for n in seen if n not in right])
+            for name, (hits, windows) in right.items():
+                if demos[name][0] not in kept:
+                    continue
+                held = held_class(demos[name][1])
+                count = holders[held[0]][demos[name][0]] if held else 0
+                rows.append((count, hits, windows))
+        print_groups(f"held out ({len(args.held_out)} reports, {scope})", rows)
+        return
 
     # Training + validation: which demonstrations of each action hold each class.
-    holders = collections.defaultdict(collections.Counter)  # class -> action -> demos
-    per_action = collections.Counter()
-    for (split, _), (action, steps) in demos.items():
-        if split == "test":
-            continue
-        per_action[action] += 1
-        for cls in set().union(*steps):
-            holders[cls][action] += 1
-
-    reports = []
-    for path in args.predictions:
-        with open(path) as file:
-            report = json.load(file)
-        if "predictions" not in report:
-            raise SystemExit(f"{path}: no window predictions (evaluate with --with-predictions)")
-        right = collections.defaultdict(lambda: [0, 0])
-        for window in report["predictions"]:
-            right[window["demonstration"]][0] += window["label"] == window["predicted"]
-            right[window["demonstration"]][1] += 1
-        reports.append((os.path.basename(path), right))
+    holders, per_action = holders_of(demos, seen)
+    reports = [(os.path.basename(path), read_predictions(path)) for path in args.predictions]
 
     header = "| test demonstration | action | held class (keyframes) | training + validation demonstrations of the action holding it | other action holding it most |"
     print(header + "".join(f" {name} windows right |" for name, _ in reports))
     print("|---" * (5 + len(reports)) + "|")
-    for (split, demo), (action, steps) in sorted(demos.items(), key=lambda kv: (kv[1][0], kv[0][1])):
-        if split != "test":
-            continue
-        counts = collections.Counter(cls for held in steps for cls in held)
-        if counts:
-            cls, keyframes = counts.most_common(1)[0]
+    grouped = [[] for _ in reports]
+    for name in sorted((n for n in demos if splits[n] == "test"), key=lambda n: (demos[n][0], n)):
+        action, steps = demos[name]
+        held = held_class(steps)
+        if held:
+            cls, keyframes = held
             same = holders[cls][action]
             others = [(n, a) for a, n in holders[cls].items() if a != action]
             other = max(others) if others else None
@@ -96,12 +168,17 @@ def main():
             same_text = f"{same} of {per_action[action]}"
             other_text = f"{other[1]}, {other[0]} of {per_action[other[1]]}" if other else "none"
         else:
+            same = 0
             held_text, same_text, other_text = "nothing", "-", "-"
-        row = f"| {demo} | {action} | {held_text} | {same_text} | {other_text} |"
-        for _, right in reports:
-            hits, total = right.get(demo, (0, 0))
+        row = f"| {name} | {action} | {held_text} | {same_text} | {other_text} |"
+        for k, (_, right) in enumerate(reports):
+            hits, total = right.get(name, (0, 0))
             row += f" {hits} of {total} |" if total else " - |"
+            if action in kept:
+                grouped[k].append((same, hits, total))
         print(row)
+    for (title, _), rows in zip(reports, grouped):
+        print_groups(f"{title} ({scope})", rows)
 
 
 if __name__ == "__main__":

@@ -86,6 +86,64 @@ fn held_classes_of_the_test_demonstrations_match_the_results() {
 }
 
 #[test]
+fn held_classes_group_a_committed_models_test_windows() {
+    let tmp = tempfile::tempdir().expect("tempdir");
+    let dir = tmp.path().join("w1");
+    export(1, &dir);
+    let report = tmp.path().join("refit.json");
+    let status = Command::new(workspace_bin("manigraph"))
+        .args(["evaluate", "--model", "models/maniac-ours-refit-w4"])
+        .args([
+            "--dataset",
+            "maniac",
+            "--split",
+            "test",
+            "--with-predictions",
+        ])
+        .arg("--root")
+        .arg(maniac_dir())
+        .arg("--json")
+        .arg(&report)
+        .current_dir(workspace_root())
+        .output()
+        .expect("run manigraph evaluate");
+    assert!(status.status.success(), "evaluate failed");
+    let out = Command::new(python())
+        .arg(workspace_root().join("scripts/maniac_held_classes.py"))
+        .arg(&dir)
+        .args(["--actions", "hiding,pushing,put on top,take down,uncover"])
+        .arg("--predictions")
+        .arg(&report)
+        .output()
+        .expect("run python");
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let table = String::from_utf8(out.stdout).expect("utf-8");
+    // docs/results.md, "What the hand holds in the test demonstrations lost whole".
+    assert_eq!(row(&table, "Take_Down_15")[5], "3 of 11");
+    assert_eq!(row(&table, "none"), ["none", "1", "11", "0.273"]);
+    assert_eq!(row(&table, "1 or 2"), ["1 or 2", "3", "17", "0.235"]);
+    assert_eq!(row(&table, "3 or more"), ["3 or more", "6", "70", "0.729"]);
+
+    let bad = Command::new(python())
+        .arg(workspace_root().join("scripts/maniac_held_classes.py"))
+        .arg(&dir)
+        .args(["--actions", "hiding,juggling", "--predictions"])
+        .arg(&report)
+        .output()
+        .expect("run python");
+    assert!(!bad.status.success());
+    assert!(
+        String::from_utf8_lossy(&bad.stderr).contains("--actions: unknown ['juggling']"),
+        "{}",
+        String::from_utf8_lossy(&bad.stderr)
+    );
+}
+
+#[test]
 fn held_classes_reject_an_export_of_another_window_size() {
     let tmp = tempfile::tempdir().expect("tempdir");
     let dir = tmp.path().join("w4");
