@@ -1,33 +1,56 @@
 //! The MANIAC analysis scripts that docs/results.md quotes, run on the project's own export of
 //! the real dataset: the numbers they print must be the ones written there.
 
+use std::ffi::OsStr;
 use std::path::Path;
-use std::process::Command;
+use std::process::{Command, Output};
 
 use manigraph_core::settings::maniac_dir;
 use manigraph_system_tests::{python, workspace_bin, workspace_root};
 
-fn export(window: usize, out: &Path) {
-    let status = Command::new(workspace_bin("manigraph"))
-        .args(["dataset", "export", "--dataset", "maniac", "--root"])
-        .arg(maniac_dir())
-        .args(["--window", &window.to_string(), "--out"])
-        .arg(out)
-        .output()
-        .expect("run manigraph dataset export");
+/// Runs a workspace binary or a Python script and returns its stdout, failing the test
+/// with its stderr when it fails.
+fn stdout_of(output: Output, what: &str) -> String {
     assert!(
-        status.status.success(),
-        "export failed:\n{}",
-        String::from_utf8_lossy(&status.stderr)
+        output.status.success(),
+        "{what} failed:\n{}",
+        String::from_utf8_lossy(&output.stderr)
     );
+    String::from_utf8(output.stdout).expect("utf-8")
 }
 
-fn run_script(script: &str, args: &[&Path]) -> std::process::Output {
+fn manigraph<I: AsRef<OsStr>>(args: impl IntoIterator<Item = I>) -> String {
+    let output = Command::new(workspace_bin("manigraph"))
+        .args(args)
+        .current_dir(workspace_root())
+        .output()
+        .expect("run manigraph");
+    stdout_of(output, "manigraph")
+}
+
+fn run_script<I: AsRef<OsStr>>(script: &str, args: impl IntoIterator<Item = I>) -> Output {
     Command::new(python())
         .arg(workspace_root().join("scripts").join(script))
         .args(args)
         .output()
         .expect("run python")
+}
+
+/// `manigraph dataset export` of MANIAC at `window` keyframes into `out`.
+fn export(window: usize, out: &Path) {
+    let window = window.to_string();
+    manigraph([
+        OsStr::new("dataset"),
+        "export".as_ref(),
+        "--dataset".as_ref(),
+        "maniac".as_ref(),
+        "--root".as_ref(),
+        maniac_dir().as_os_str(),
+        "--window".as_ref(),
+        window.as_ref(),
+        "--out".as_ref(),
+        out.as_os_str(),
+    ]);
 }
 
 /// The row of a markdown table whose first cell is `first`, as its cells.
@@ -47,13 +70,7 @@ fn held_classes_of_the_test_demonstrations_match_the_results() {
     let tmp = tempfile::tempdir().expect("tempdir");
     let dir = tmp.path().join("w1");
     export(1, &dir);
-    let out = run_script("maniac_held_classes.py", &[&dir]);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let table = String::from_utf8(out.stdout).expect("utf-8");
+    let table = stdout_of(run_script("maniac_held_classes.py", [&dir]), "script");
     // The header and one row per test demonstration, 2 per action.
     assert_eq!(
         table.lines().filter(|l| l.starts_with("| ")).count(),
@@ -91,55 +108,48 @@ fn held_classes_group_a_committed_models_test_windows() {
     let dir = tmp.path().join("w1");
     export(1, &dir);
     let report = tmp.path().join("refit.json");
-    let status = Command::new(workspace_bin("manigraph"))
-        .args(["evaluate", "--model", "models/maniac-ours-refit-w4"])
-        .args([
-            "--dataset",
-            "maniac",
-            "--split",
-            "test",
-            "--with-predictions",
-        ])
-        .arg("--root")
-        .arg(maniac_dir())
-        .arg("--json")
-        .arg(&report)
-        .current_dir(workspace_root())
-        .output()
-        .expect("run manigraph evaluate");
-    assert!(status.status.success(), "evaluate failed");
-    let out = Command::new(python())
-        .arg(workspace_root().join("scripts/maniac_held_classes.py"))
-        .arg(&dir)
-        .args(["--actions", "hiding,pushing,put on top,take down,uncover"])
-        .arg("--predictions")
-        .arg(&report)
-        .output()
-        .expect("run python");
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
+    manigraph([
+        OsStr::new("evaluate"),
+        "--model".as_ref(),
+        "models/maniac-ours-refit-w4".as_ref(),
+        "--dataset".as_ref(),
+        "maniac".as_ref(),
+        "--root".as_ref(),
+        maniac_dir().as_os_str(),
+        "--split".as_ref(),
+        "test".as_ref(),
+        "--with-predictions".as_ref(),
+        "--json".as_ref(),
+        report.as_os_str(),
+    ]);
+    let grouped = |actions: &str| {
+        run_script(
+            "maniac_held_classes.py",
+            [
+                dir.as_os_str(),
+                "--actions".as_ref(),
+                actions.as_ref(),
+                "--predictions".as_ref(),
+                report.as_os_str(),
+            ],
+        )
+    };
+    let table = stdout_of(
+        grouped("hiding,pushing,put on top,take down,uncover"),
+        "script",
     );
-    let table = String::from_utf8(out.stdout).expect("utf-8");
     // docs/results.md, "What the hand holds in the test demonstrations lost whole".
     assert_eq!(row(&table, "Take_Down_15")[5], "3 of 11");
     assert_eq!(row(&table, "none"), ["none", "1", "11", "0.273"]);
     assert_eq!(row(&table, "1 or 2"), ["1 or 2", "3", "17", "0.235"]);
     assert_eq!(row(&table, "3 or more"), ["3 or more", "6", "70", "0.729"]);
 
-    let bad = Command::new(python())
-        .arg(workspace_root().join("scripts/maniac_held_classes.py"))
-        .arg(&dir)
-        .args(["--actions", "hiding,juggling", "--predictions"])
-        .arg(&report)
-        .output()
-        .expect("run python");
+    let bad = grouped("hiding,juggling");
     assert!(!bad.status.success());
+    let stderr = String::from_utf8_lossy(&bad.stderr);
     assert!(
-        String::from_utf8_lossy(&bad.stderr).contains("--actions: unknown ['juggling']"),
-        "{}",
-        String::from_utf8_lossy(&bad.stderr)
+        stderr.contains("--actions: unknown ['juggling']"),
+        "{stderr}"
     );
 }
 
@@ -148,7 +158,7 @@ fn held_classes_reject_an_export_of_another_window_size() {
     let tmp = tempfile::tempdir().expect("tempdir");
     let dir = tmp.path().join("w4");
     export(4, &dir);
-    let out = run_script("maniac_held_classes.py", &[&dir]);
+    let out = run_script("maniac_held_classes.py", [&dir]);
     assert!(!out.status.success());
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert!(
@@ -162,13 +172,7 @@ fn window_ambiguity_at_four_keyframes_matches_the_results() {
     let tmp = tempfile::tempdir().expect("tempdir");
     let dir = tmp.path().join("w4");
     export(4, &dir);
-    let out = run_script("maniac_window_ambiguity.py", &[&dir]);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let table = String::from_utf8(out.stdout).expect("utf-8");
+    let table = stdout_of(run_script("maniac_window_ambiguity.py", [&dir]), "script");
     let rows: Vec<Vec<&str>> = table
         .lines()
         .filter(|l| l.starts_with("| 4 |"))
