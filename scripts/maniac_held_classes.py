@@ -31,30 +31,21 @@ import collections
 import json
 import os
 
-NOT_HELD = {"Hand", "Arm", "Body"}
+from maniac_separation_ages import BODY, demonstrations  # the same export reader
+
+SPLITS = ("training", "validation", "test")
 
 
 def held_per_keyframe(root):
-    """{(split, demonstration): (action, [set of held classes per keyframe])}"""
-    with open(os.path.join(root, "index.json")) as file:
-        index = json.load(file)
-    if index["window"] != 1:
-        raise SystemExit(f"{root}: export with --window 1 (got {index['window']})")
+    """{demonstration: (split, action, [set of held classes per keyframe])}"""
     demos = {}
-    for entry in index["graphs"]:
-        with open(os.path.join(root, entry["file"])) as file:
-            graph = json.load(file)
-        classes = {node["id"]: node["class"] for node in graph["nodes"]}
-        held = set()
-        for edge in graph["edges"]:
-            if "touching" not in edge["relations"]:
-                continue
-            pair = (classes[edge["source"]], classes[edge["target"]])
-            for this, other in (pair, pair[::-1]):
-                if this == "Hand" and other not in NOT_HELD:
-                    held.add(other)
-        key = (entry["file"].split("/")[0], entry["sequence"])
-        demos.setdefault(key, (entry["label"], []))[1].append(held)
+    for (split, name), (action, keyframes) in demonstrations(root, SPLITS, actions=None).items():
+        steps = []
+        for nodes, touching in keyframes:
+            hands = {i for i, node in nodes.items() if node["class"] == "Hand"}
+            steps.append({nodes[i]["class"] for pair in touching if pair & hands for i in pair
+                          if nodes[i]["class"] not in BODY})
+        demos[name] = (split, action, steps)
     return demos
 
 
@@ -64,12 +55,18 @@ def held_class(steps):
     return counts.most_common(1)[0] if counts else None
 
 
+def holding_count(holders, action, steps):
+    """How many demonstrations of `action` in `holders` hold this demonstration's held class."""
+    held = held_class(steps)
+    return holders[held[0]][action] if held else 0
+
+
 def holders_of(demos, names):
     """class -> action -> how many of the demonstrations `names` hold it; and demos per action."""
     holders = collections.defaultdict(collections.Counter)
     per_action = collections.Counter()
     for name in names:
-        action, steps = demos[name]
+        _, action, steps = demos[name]
         per_action[action] += 1
         for cls in set().union(*steps):
             holders[cls][action] += 1
@@ -121,11 +118,9 @@ def main():
     parser.add_argument("--actions", default=None,
                         help="comma-separated actions the grouped tables keep (default: all)")
     args = parser.parse_args()
-    by_split = held_per_keyframe(args.export)
-    demos = {name: value for (_, name), value in by_split.items()}
-    splits = {name: split for (split, name) in by_split}
-    seen = [name for name in demos if splits[name] != "test"]
-    actions = {label for label, _ in demos.values()}
+    demos = held_per_keyframe(args.export)
+    seen = [name for name, (split, _, _) in demos.items() if split != "test"]
+    actions = {action for _, action, _ in demos.values()}
     kept = actions if args.actions is None else set(args.actions.split(","))
     if kept - actions:
         raise SystemExit(f"--actions: unknown {sorted(kept - actions)} (known: {sorted(actions)})")
@@ -140,11 +135,9 @@ def main():
                 raise SystemExit(f"{path}: not training or validation demonstrations: {unknown[:3]}")
             holders, _ = holders_of(demos, [n for n in seen if n not in right])
             for name, (hits, windows) in right.items():
-                if demos[name][0] not in kept:
-                    continue
-                held = held_class(demos[name][1])
-                count = holders[held[0]][demos[name][0]] if held else 0
-                rows.append((count, hits, windows))
+                _, action, steps = demos[name]
+                if action in kept:
+                    rows.append((holding_count(holders, action, steps), hits, windows))
         print_groups(f"held out ({len(args.held_out)} reports, {scope})", rows)
         return
 
@@ -156,19 +149,19 @@ def main():
     print(header + "".join(f" {name} windows right |" for name, _ in reports))
     print("|---" * (5 + len(reports)) + "|")
     grouped = [[] for _ in reports]
-    for name in sorted((n for n in demos if splits[n] == "test"), key=lambda n: (demos[n][0], n)):
-        action, steps = demos[name]
+    tests = [name for name, (split, _, _) in demos.items() if split == "test"]
+    for name in sorted(tests, key=lambda n: (demos[n][1], n)):
+        _, action, steps = demos[name]
         held = held_class(steps)
+        same = holding_count(holders, action, steps)
         if held:
             cls, keyframes = held
-            same = holders[cls][action]
             others = [(n, a) for a, n in holders[cls].items() if a != action]
             other = max(others) if others else None
             held_text = f"{cls} ({keyframes})"
             same_text = f"{same} of {per_action[action]}"
             other_text = f"{other[1]}, {other[0]} of {per_action[other[1]]}" if other else "none"
         else:
-            same = 0
             held_text, same_text, other_text = "nothing", "-", "-"
         row = f"| {name} | {action} | {held_text} | {same_text} | {other_text} |"
         for k, (_, right) in enumerate(reports):

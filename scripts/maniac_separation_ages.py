@@ -41,13 +41,17 @@ SINCE_START = 2**32 - 1  # manigraph_core::graph::SEEN_SINCE_START
 
 
 def demonstrations(root, splits, actions=ACTIONS):
-    """{(split, demonstration): (label, [(nodes by id, touching id pairs)] in keyframe order)}."""
+    """{(split, demonstration): (label, [(nodes by id, touching id pairs)] in keyframe order)}
+    of the given splits and actions (None: every action)."""
     with open(os.path.join(root, "index.json")) as file:
         index = json.load(file)
+    # One graph per keyframe: a larger window would repeat keyframes across graphs.
+    if index["window"] != 1:
+        raise SystemExit(f"{root}: export with --window 1 (got {index['window']})")
     demos = collections.OrderedDict()
     for entry in index["graphs"]:
         split = entry["file"].split("/")[0]
-        if split not in splits or entry["label"] not in actions:
+        if split not in splits or (actions is not None and entry["label"] not in actions):
             continue
         with open(os.path.join(root, entry["file"])) as file:
             graph = json.load(file)
