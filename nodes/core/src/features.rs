@@ -38,6 +38,9 @@ pub struct GraphTensors {
     /// `[num_nodes, SEEN_FOR_BUCKETS]`: one-hot of how long the node's instance has been in
     /// view (see [`seen_for_bucket`]).
     pub seen_for: Vec<f32>,
+    /// `[num_nodes]`: 1 where the node's instance is held (a hand touches it; body parts
+    /// never are) at some step of its window, else 0 (see [`held_instances`]).
+    pub held: Vec<f32>,
     /// `[num_nodes]`: 1 where the node's instance is held or touches a held object at some
     /// step of its window, else 0 (see [`near_held_instances`]).
     pub near_held: Vec<f32>,
@@ -99,6 +102,7 @@ pub fn collate(graphs: &[(&SceneGraph, Option<ActionId>)], schema: &Schema) -> G
         hand_contact: Vec::with_capacity(num_nodes),
         lifetime: Vec::with_capacity(2 * num_nodes),
         seen_for: vec![0.0; num_nodes * SEEN_FOR_BUCKETS],
+        held: Vec::with_capacity(num_nodes),
         near_held: Vec::with_capacity(num_nodes),
         beside_held: Vec::with_capacity(num_nodes),
         appears_beside_held: Vec::with_capacity(num_nodes),
@@ -123,10 +127,12 @@ pub fn collate(graphs: &[(&SceneGraph, Option<ActionId>)], schema: &Schema) -> G
                 .into_iter()
                 .map(|touched| if touched { 1.0f32 } else { 0.0 }),
         );
-        // One pass over the contacts and the steps serves all three held-object columns.
+        // One pass over the contacts and the steps serves all four held-object columns.
         let as_float = |marked: bool| if marked { 1.0f32 } else { 0.0 };
         let (held, beside) = held_objects.held_and_beside(g);
         let near: Vec<bool> = held.iter().zip(&beside).map(|(h, b)| *h || *b).collect();
+        t.held
+            .extend(spread_over_instances(g, &held).into_iter().map(as_float));
         t.near_held
             .extend(spread_over_instances(g, &near).into_iter().map(as_float));
         t.beside_held
@@ -226,6 +232,12 @@ pub fn hand_contacts(graph: &SceneGraph, schema: &Schema) -> Vec<bool> {
         }
     }
     touched
+}
+
+/// Per node of the window `graph`: whether its instance, at some step of the window, is an
+/// object a hand touches. Body parts (hands, and MANIAC's "Arm" and "Body") never are.
+pub fn held_instances(graph: &SceneGraph, schema: &Schema) -> Vec<bool> {
+    spread_over_instances(graph, &HeldObjects::new(schema).held_and_beside(graph).0)
 }
 
 /// Per node of the window `graph`: whether its instance, at some step of the window, is an
@@ -784,7 +796,12 @@ mod tests {
                 .map(|o| o.instance == "box")
                 .collect::<Vec<_>>()
         );
+        // Held: the cup at both steps, not the arm that also touches the hand.
+        let held: Vec<bool> = window.objects.iter().map(|o| o.instance == "cup").collect();
+        assert_eq!(held_instances(&window, &schema), held);
         let t = collate(&[(&window, None)], &schema);
+        let as_float = |marked: &bool| if *marked { 1.0f32 } else { 0.0 };
+        assert_eq!(t.held, held.iter().map(as_float).collect::<Vec<_>>());
         assert_eq!(t.near_held.iter().sum::<f32>(), 4.0);
         assert_eq!(t.near_held.len(), t.num_nodes);
         assert_eq!(t.beside_held.iter().sum::<f32>(), 2.0);

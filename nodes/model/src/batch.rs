@@ -47,6 +47,8 @@ pub struct Batch {
     pub node_lifetime: Tensor,
     /// `[N, SEEN_FOR_BUCKETS]` time-in-view one-hot (`GraphTensors::seen_for`).
     pub node_seen_for: Tensor,
+    /// `[N, 1]` 1 where the node is held in its window (`GraphTensors::held`).
+    pub node_held: Tensor,
     /// `[N, 1]` 1 where the node is held or touches a held object in its window
     /// (`GraphTensors::near_held`).
     pub node_near_held: Tensor,
@@ -174,6 +176,7 @@ impl Batch {
         let node_lifetime = Tensor::from_slice(&host.lifetime).view([n, 2]);
         let node_seen_for = Tensor::from_slice(&host.seen_for)
             .view([n, manigraph_core::features::SEEN_FOR_BUCKETS as i64]);
+        let node_held = Tensor::from_slice(&host.held).unsqueeze(1);
         let node_near_held = Tensor::from_slice(&host.near_held).unsqueeze(1);
         let node_beside_held = Tensor::from_slice(&host.beside_held).unsqueeze(1);
         let node_appears_beside_held = Tensor::from_slice(&host.appears_beside_held).unsqueeze(1);
@@ -218,6 +221,7 @@ impl Batch {
             node_step,
             node_lifetime,
             node_seen_for,
+            node_held,
             node_near_held,
             node_beside_held,
             node_appears_beside_held,

@@ -211,6 +211,12 @@ pub struct ModelConfig {
     /// training demonstrations never showed would be) instead of being named by its own
     /// node one step away (ours).
     pub class_dropout_per_object: bool,
+    /// Training only, on top of `class_dropout`: probability of hiding, in every step of a
+    /// window, the class of each object a hand holds in that window (one draw per object
+    /// and window). Why: out of fold, windows whose held class only one or two training
+    /// demonstrations of the action hold are read about half right, so the network leans
+    /// on which object is held; hiding it teaches the action from the contacts (ours).
+    pub held_class_dropout: f64,
     /// Treat object classes never seen in training as unknown (zero class vector) instead
     /// of feeding their untrained weights; the known set is saved with the weights.
     pub unknown_unseen_classes: bool,
@@ -275,6 +281,7 @@ impl Default for ModelConfig {
             involved_through_hand: false,
             class_dropout: 0.0,
             class_dropout_per_object: false,
+            held_class_dropout: 0.0,
             unknown_unseen_classes: false,
             anonymous_bystanders: false,
             class_categories: BTreeMap::new(),
@@ -541,6 +548,12 @@ impl TrainConfig {
                 self.weight_average_decay
             ));
         }
+        if !(0.0..=1.0).contains(&self.model.held_class_dropout) {
+            return invalid(format!(
+                "model.held_class_dropout ({}) is a probability: it must be in [0, 1]",
+                self.model.held_class_dropout
+            ));
+        }
         if self.model.class_dropout_per_object && self.model.class_dropout <= 0.0 {
             return invalid("model.class_dropout_per_object needs model.class_dropout > 0".into());
         }
@@ -794,6 +807,19 @@ mod tests {
         let e = TrainConfig::from_yaml_str("cross_validation_grouping: scene\n")
             .expect_err("unknown grouping");
         assert!(e.to_string().contains("scene"), "{e}");
+    }
+
+    #[test]
+    fn held_class_dropout_is_a_probability() {
+        let yaml =
+            |model: &str| TrainConfig::from_yaml_str(&format!("model:\n{model}")).expect("yaml");
+        yaml("  held_class_dropout: 0.5\n").check().expect("valid");
+        for rate in ["1.5", "-0.1"] {
+            let e = yaml(&format!("  held_class_dropout: {rate}\n"))
+                .check()
+                .expect_err("out of range");
+            assert!(e.to_string().contains("model.held_class_dropout"), "{e}");
+        }
     }
 
     #[test]

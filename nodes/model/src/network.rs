@@ -287,6 +287,26 @@ pub struct Forward {
 }
 
 /// Width of one pooled graph vector of the temporal head.
+/// `[N, 1]` training mask of `held_class_dropout`: 0 at every node of an object held in its
+/// window (`Batch::node_held`) whose one draw for that window came up `rate`, else 1. One
+/// draw per object, not per node, so the class is not named by the object's own node one
+/// step away.
+pub fn held_class_keep(batch: &Batch, rate: f64) -> Tensor {
+    let options = (Kind::Float, tch::Device::Cpu);
+    // `node_held` is the same at every node of an instance, so any node's copy will do.
+    let object_held = Tensor::zeros([batch.num_objects], options).index_copy(
+        0,
+        &batch.node_object,
+        &batch.node_held.squeeze_dim(1),
+    );
+    let hidden = Tensor::ones([batch.num_objects], options).bernoulli_float_(rate) * object_held;
+    hidden
+        .index_select(0, &batch.node_object)
+        .neg()
+        .g_add_scalar(1.0)
+        .unsqueeze(1)
+}
+
 fn readout_width(config: &ModelConfig) -> i64 {
     match config.readout {
         Readout::Mean => config.hidden,
@@ -735,6 +755,9 @@ impl SceneGraphNet {
                     .bernoulli_float_(1.0 - self.config.class_dropout)
             };
             classes = &classes * keep;
+        }
+        if class_keep.is_none() && train && self.config.held_class_dropout > 0.0 {
+            classes = &classes * held_class_keep(batch, self.config.held_class_dropout);
         }
         let mut parts = vec![classes];
         parts.extend(categories);

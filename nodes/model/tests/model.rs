@@ -1378,3 +1378,41 @@ fn class_masks_are_seeded_and_hide_classes_as_training_does() {
         );
     }
 }
+
+#[test]
+fn held_class_dropout_hides_a_held_object_at_every_step_and_nothing_else() {
+    use manigraph_model::network::held_class_keep;
+    let _torch = seeded_torch(3);
+    let (ds, set) = maniac_test_windows(4);
+    let refs: Vec<_> = set.graphs.iter().take(64).map(|g| (g, None)).collect();
+    let batch = Batch::new(&refs, &ds.schema, 26);
+    let held: Vec<f32> = Vec::try_from(batch.node_held.squeeze_dim(1)).expect("held column");
+    assert!(held.iter().any(|&h| h > 0.5), "some window holds an object");
+    assert!(
+        held.iter().any(|&h| h < 0.5),
+        "and some objects are not held"
+    );
+    let keep = |rate: f64| -> Vec<f32> {
+        Vec::try_from(held_class_keep(&batch, rate).squeeze_dim(1)).expect("mask")
+    };
+    // Rate 1 hides exactly the held nodes; rate 0 hides nothing.
+    let all = keep(1.0);
+    assert_eq!(all, held.iter().map(|h| 1.0 - h).collect::<Vec<_>>());
+    assert!(keep(0.0).iter().all(|&k| k == 1.0));
+    // Rate 0.5: one draw per object, so every node of an object agrees, and some held
+    // objects are hidden while others are not.
+    let half = keep(0.5);
+    let objects: Vec<i64> = Vec::try_from(&batch.node_object).expect("objects");
+    let mut drawn = std::collections::HashMap::new();
+    for ((object, k), h) in objects.iter().zip(&half).zip(&held) {
+        assert!(*h > 0.5 || *k == 1.0, "an object not held is never hidden");
+        assert_eq!(*drawn.entry(*object).or_insert(*k), *k, "object {object}");
+    }
+    let held_draws: Vec<f32> = objects
+        .iter()
+        .zip(&held)
+        .filter(|(_, h)| **h > 0.5)
+        .map(|(o, _)| drawn[o])
+        .collect();
+    assert!(held_draws.contains(&0.0) && held_draws.contains(&1.0));
+}
