@@ -24,6 +24,7 @@ models=(
   "e2e_alpha_0.3 runs/sweep_e2e_alpha/alpha_0.3/seed[0-9]"
   "e2e_synthetic_scenes_20_folds runs/cv_w4_scene/e2e_leader_recipe_synthetic_scenes_20_batch_64/seed[0-9]/fold[0-9]"
   "e2e_synthetic_scenes_20_seed0_folds runs/cv_w4_scene/e2e_leader_recipe_synthetic_scenes_20_batch_64/seed0/fold[0-9]"
+  "e2e_synthetic_scenes_20_occluded_sideways_drops_beside_held_flags_seeds_1_2_folds runs/cv_w4_scene/e2e_leader_recipe_synthetic_scenes_20_occluded_sideways_drops_beside_held_flags_batch_64/seed[12]/fold[0-9]"
   "e2e_synthetic_scenes_20_occluded_sideways_drops_beside_held_flags_seen_for_seed0_folds runs/cv_w4_scene/e2e_leader_recipe_synthetic_scenes_20_occluded_sideways_drops_beside_held_flags_seen_for_batch_64/seed0/fold[0-9]"
 )
 for entry in "${models[@]}"; do
