@@ -215,7 +215,8 @@ pub struct ModelConfig {
     /// window, the class of each object a hand holds in that window (one draw per object
     /// and window). Why: out of fold, windows whose held class only one or two training
     /// demonstrations of the action hold are read about half right, so the network leans
-    /// on which object is held; hiding it teaches the action from the contacts (ours).
+    /// on which object is held; hiding it teaches the action from the contacts (ours; at 0.5
+    /// it scored lower out of fold, docs/results.md "Held-class dropout").
     pub held_class_dropout: f64,
     /// Treat object classes never seen in training as unknown (zero class vector) instead
     /// of feeding their untrained weights; the known set is saved with the weights.

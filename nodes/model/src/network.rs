@@ -286,11 +286,10 @@ pub struct Forward {
     pub packed_pairs: Option<PackedPairs>,
 }
 
-/// Width of one pooled graph vector of the temporal head.
 /// `[N, 1]` training mask of `held_class_dropout`: 0 at every node of an object held in its
-/// window (`Batch::node_held`) whose one draw for that window came up `rate`, else 1. One
-/// draw per object, not per node, so the class is not named by the object's own node one
-/// step away.
+/// window (`Batch::node_held`), with probability `rate` for that object and window, else 1.
+/// One draw per object, not per node, so the class is not named by the object's own node
+/// one step away.
 pub fn held_class_keep(batch: &Batch, rate: f64) -> Tensor {
     let options = (Kind::Float, tch::Device::Cpu);
     // `node_held` is the same at every node of an instance, so any node's copy will do.
@@ -307,6 +306,7 @@ pub fn held_class_keep(batch: &Batch, rate: f64) -> Tensor {
         .unsqueeze(1)
 }
 
+/// Width of one pooled graph vector of the temporal head.
 fn readout_width(config: &ModelConfig) -> i64 {
     match config.readout {
         Readout::Mean => config.hidden,
