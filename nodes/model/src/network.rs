@@ -292,18 +292,13 @@ pub struct Forward {
 /// one step away.
 pub fn held_class_keep(batch: &Batch, rate: f64) -> Tensor {
     let options = (Kind::Float, tch::Device::Cpu);
-    // `node_held` is the same at every node of an instance, so any node's copy will do.
-    let object_held = Tensor::zeros([batch.num_objects], options).index_copy(
-        0,
-        &batch.node_object,
-        &batch.node_held.squeeze_dim(1),
-    );
-    let hidden = Tensor::ones([batch.num_objects], options).bernoulli_float_(rate) * object_held;
-    hidden
+    // `node_held` is the same at every node of an instance, so one draw per object, spread
+    // to its nodes, hides a held object at all of them.
+    let drawn = Tensor::ones([batch.num_objects], options)
+        .bernoulli_float_(rate)
         .index_select(0, &batch.node_object)
-        .neg()
-        .g_add_scalar(1.0)
-        .unsqueeze(1)
+        .unsqueeze(1);
+    (drawn * &batch.node_held).neg().g_add_scalar(1.0)
 }
 
 /// Width of one pooled graph vector of the temporal head.
