@@ -24,7 +24,8 @@ pub use render::{RenderStyle, RenderedFrame, render_frame, render_styled};
 pub use scene::{Camera, Entity, OBJECT_MODELS, ObjectModel, SceneState, object_model};
 pub use script::{
     ACTIONS, Bystanders, CoverDrop, CoverLift, Demonstration, PUSHED_OBJECTS, PushedObject,
-    SIDEWAYS_LIFT, STACKED_PAIRS, SceneChoice, StackedPair, demonstration, demonstration_among,
+    SIDEWAYS_LIFT, STACKED_PAIRS, SceneChoice, StackedPair, VARIED_BASES, VARIED_MOVED_OBJECTS,
+    VARIED_PUSHED_OBJECTS, demonstration, demonstration_among,
 };
 pub use training::{
     HandSample, SceneOptions, TrainingSample, hand_training_sample, symmetric_equivalents,

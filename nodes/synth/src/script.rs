@@ -89,7 +89,34 @@ pub enum StackedPair {
     /// Drawn from the seed out of [`STACKED_PAIRS`], the moved object left of its base
     /// far enough that they never touch there.
     Drawn,
+    /// As `Drawn`, but the moved object out of [`VARIED_MOVED_OBJECTS`] and the base out of
+    /// [`VARIED_BASES`], each on a draw of its own: the hand also moves objects that MANIAC's
+    /// put on tops and take downs never hold, so the contacts, not the held class, carry
+    /// the action.
+    Varied,
 }
+
+/// The objects a [`StackedPair::Varied`] demonstration moves: every graspable catalogue
+/// object (not liquid, the big box or the cleaver), most of them held in no MANIAC training or
+/// validation put on top or take down (a spoon, a ball, the food, a knife, a plate).
+pub const VARIED_MOVED_OBJECTS: [&str; 12] = [
+    "cup",
+    "bowl",
+    "small_box",
+    "apple",
+    "ball",
+    "spoon",
+    "carrot",
+    "sausage",
+    "bread",
+    "cucumber",
+    "knife",
+    "plate",
+];
+
+/// The bases of a [`StackedPair::Varied`] demonstration: the catalogue objects wide enough
+/// to carry another (MANIAC stacks on a box, a cup and a bowl; a plate added).
+pub const VARIED_BASES: [&str; 4] = ["big_box", "cup", "bowl", "plate"];
 
 /// The (moved, base) pairs of MANIAC's training and validation put on top and take down
 /// demonstrations, as catalogue objects (the hand holds the first, which ends on or leaves
@@ -119,7 +146,26 @@ pub enum PushedObject {
     SmallBox,
     /// Drawn from the seed out of [`PUSHED_OBJECTS`].
     Drawn,
+    /// Drawn from the seed out of [`VARIED_PUSHED_OBJECTS`], most of them pushed in no
+    /// MANIAC training or validation demonstration.
+    Varied,
 }
+
+/// The objects a [`PushedObject::Varied`] demonstration pushes: the catalogue objects that
+/// stand on the table by themselves (not the tools, liquid or the standing spoon).
+pub const VARIED_PUSHED_OBJECTS: [&str; 11] = [
+    "small_box",
+    "big_box",
+    "ball",
+    "cup",
+    "bowl",
+    "apple",
+    "plate",
+    "bread",
+    "carrot",
+    "sausage",
+    "cucumber",
+];
 
 /// The objects the hand pushes in MANIAC's training and validation pushing demonstrations,
 /// as catalogue objects: a box (Pushing_01, 02, 08, 13; either box is MANIAC's `Box`), a
@@ -178,6 +224,7 @@ fn pushed_object(choice: PushedObject, seed: u64) -> &'static str {
     match choice {
         PushedObject::SmallBox => "small_box",
         PushedObject::Drawn => drawn_one(&PUSHED_OBJECTS, seed, 0x9D5E_D0B1),
+        PushedObject::Varied => drawn_one(&VARIED_PUSHED_OBJECTS, seed, 0x9D5E_D0B2),
     }
 }
 
@@ -196,6 +243,10 @@ fn stacked_pair(choice: StackedPair, seed: u64) -> (&'static str, &'static str) 
     match choice {
         StackedPair::CupOnBigBox => ("cup", "big_box"),
         StackedPair::Drawn => drawn_one(&STACKED_PAIRS, seed, 0x57AC_4ED0),
+        StackedPair::Varied => (
+            drawn_one(&VARIED_MOVED_OBJECTS, seed, 0x57AC_4ED1),
+            drawn_one(&VARIED_BASES, seed, 0x57AC_4ED2),
+        ),
     }
 }
 
@@ -724,7 +775,7 @@ pub fn demonstration_among(
                 // The first scene's place, unchanged (its demonstrations stay the same).
                 PushedObject::SmallBox => left,
                 // The push ends 2 cm further back than it starts.
-                PushedObject::Drawn => (
+                PushedObject::Drawn | PushedObject::Varied => (
                     left.0,
                     clear_of_back_row(&bystanders, left.1 + 0.02, pushed) - 0.02,
                 ),
@@ -754,7 +805,7 @@ pub fn demonstration_among(
             let (left, right) = match choice.stacked_pair {
                 // The first scene's places, unchanged (its demonstrations stay the same).
                 StackedPair::CupOnBigBox => (left, right),
-                StackedPair::Drawn => {
+                StackedPair::Drawn | StackedPair::Varied => {
                     // Larger objects than the cup and box: the two places move apart, and
                     // forward of the back row, as far as their footprints need.
                     let apart = footprint_radius(moved_class) + footprint_radius(base_class);
@@ -953,24 +1004,21 @@ mod tests {
         assert_eq!(names, ["cup", "big_box", "bowl", "apple", "hand"]);
     }
 
-    #[test]
-    fn drawn_stacked_pairs_come_from_maniac_and_touch_only_where_the_action_says() {
+    /// The (moved, base) class pairs of 60 seeds of put on top and take down as `choice`
+    /// stacks them, after checking each stacks them only where its action says: on each
+    /// other at the first frame (take down) or the last (put on top), nothing touching at
+    /// the other end, and nothing but the hand and the pair touching between.
+    fn stacked_pairs_touching_only_where_the_action_says(
+        choice: SceneChoice,
+    ) -> std::collections::BTreeSet<(String, String)> {
         let camera = Camera::default_for(320, 240);
-        let choice = SceneChoice {
-            bystanders: Bystanders::Drawn,
-            stacked_pair: StackedPair::Drawn,
-            ..SceneChoice::default()
-        };
+        let mut pairs = std::collections::BTreeSet::new();
         for action in ["put on top", "take down"] {
-            let mut pairs = std::collections::BTreeSet::new();
             for seed in 0..60 {
                 let demo = demonstration_among(action, seed, camera.clone(), 30.0, choice)
                     .expect("known action");
                 let (moved, base) = (&demo.entities[0], &demo.entities[1]);
-                let pair = (moved.class_name.as_str(), base.class_name.as_str());
-                let known = STACKED_PAIRS.iter().position(|p| *p == pair);
-                assert!(known.is_some(), "{action} {seed}: {pair:?}");
-                pairs.insert(known);
+                pairs.insert((moved.class_name.clone(), base.class_name.clone()));
                 let mut stacked = [moved.instance_id.clone(), base.instance_id.clone()];
                 stacked.sort();
                 let on = vec![stacked];
@@ -984,21 +1032,37 @@ mod tests {
                 } else {
                     (Vec::new(), on)
                 };
-                assert_eq!(first, before, "{action} {seed}: first frame");
-                assert_eq!(last, after, "{action} {seed}: last frame");
+                let pair = (&moved.class_name, &base.class_name);
+                assert_eq!(first, before, "{action} {seed} {pair:?}: first frame");
+                assert_eq!(last, after, "{action} {seed} {pair:?}: last frame");
                 // Between them only the hand and the pair touch (no bystander is brushed).
                 let acting = [&moved.instance_id, &base.instance_id, &"hand_0".to_owned()];
                 for index in 0..demo.frame_count() {
                     for touching in touching_at(&demo, index) {
                         assert!(
                             touching.iter().all(|id| acting.contains(&id)),
-                            "{action} {seed}: frame {index}: {touching:?}"
+                            "{action} {seed} {pair:?}: frame {index}: {touching:?}"
                         );
                     }
                 }
             }
-            assert!(pairs.len() >= 7, "{action}: only {pairs:?} in 60 seeds");
         }
+        pairs
+    }
+
+    #[test]
+    fn drawn_stacked_pairs_come_from_maniac_and_touch_only_where_the_action_says() {
+        let camera = Camera::default_for(320, 240);
+        let pairs = stacked_pairs_touching_only_where_the_action_says(SceneChoice {
+            bystanders: Bystanders::Drawn,
+            stacked_pair: StackedPair::Drawn,
+            ..SceneChoice::default()
+        });
+        for (moved, base) in &pairs {
+            let pair = (moved.as_str(), base.as_str());
+            assert!(STACKED_PAIRS.contains(&pair), "{pair:?}");
+        }
+        assert!(pairs.len() >= 7, "only {pairs:?} in 60 seeds");
         // The default scene is the first one: a cup and the big box, where they always were.
         let drawn_bystanders = SceneChoice {
             bystanders: Bystanders::Drawn,
@@ -1011,6 +1075,31 @@ mod tests {
             .map(|e| e.class_name.as_str())
             .collect();
         assert_eq!(names, ["cup", "big_box"]);
+    }
+
+    #[test]
+    fn varied_stacked_pairs_move_objects_maniac_never_stacks_and_touch_only_where_the_action_says()
+    {
+        let pairs = stacked_pairs_touching_only_where_the_action_says(SceneChoice {
+            bystanders: Bystanders::Drawn,
+            stacked_pair: StackedPair::Varied,
+            ..SceneChoice::default()
+        });
+        let moved: std::collections::BTreeSet<&str> =
+            pairs.iter().map(|(m, _)| m.as_str()).collect();
+        for (m, base) in &pairs {
+            assert!(VARIED_MOVED_OBJECTS.contains(&m.as_str()), "{m}");
+            assert!(VARIED_BASES.contains(&base.as_str()), "{base}");
+        }
+        // Most of the list turns up, among them objects no MANIAC stacked pair moves.
+        assert!(moved.len() >= 10, "only {moved:?}");
+        for never_stacked in ["spoon", "ball", "carrot", "knife"] {
+            assert!(STACKED_PAIRS.iter().all(|(m, _)| *m != never_stacked));
+            assert!(
+                moved.contains(never_stacked),
+                "{never_stacked} not in {moved:?}"
+            );
+        }
     }
 
     /// The frames of a hiding or uncover demonstration (as `choice` scripts it, among drawn
@@ -1133,31 +1222,28 @@ mod tests {
         );
     }
 
-    #[test]
-    fn drawn_pushed_objects_come_from_maniac_and_only_the_hand_touches_them() {
+    /// The objects 60 seeds of pushing push as `choice` says, after checking that only the
+    /// hand touches each, and that it slides along the table.
+    fn pushed_objects_only_the_hand_touches(
+        choice: SceneChoice,
+    ) -> std::collections::BTreeSet<String> {
         let camera = Camera::default_for(320, 240);
-        let choice = SceneChoice {
-            bystanders: Bystanders::Drawn,
-            pushed_object: PushedObject::Drawn,
-            ..SceneChoice::default()
-        };
         let mut drawn = std::collections::BTreeSet::new();
         for seed in 0..60 {
             let demo = demonstration_among("pushing", seed, camera.clone(), 30.0, choice)
                 .expect("known action");
             let pushed = &demo.entities[0];
-            assert!(
-                PUSHED_OBJECTS.contains(&pushed.class_name.as_str()),
-                "{seed}: {}",
-                pushed.class_name
-            );
             drawn.insert(pushed.class_name.clone());
             let mut expected = [pushed.instance_id.clone(), "hand_0".to_owned()];
             expected.sort();
             let mut pushed_by_hand = false;
             for index in 0..demo.frame_count() {
                 for touching in touching_at(&demo, index) {
-                    assert_eq!(touching, expected, "{seed}: frame {index}");
+                    assert_eq!(
+                        touching, expected,
+                        "{seed} {}: frame {index}",
+                        pushed.class_name
+                    );
                     pushed_by_hand = true;
                 }
             }
@@ -1169,7 +1255,44 @@ mod tests {
                 "{seed}: pushed along"
             );
         }
+        drawn
+    }
+
+    #[test]
+    fn drawn_pushed_objects_come_from_maniac_and_only_the_hand_touches_them() {
+        let drawn = pushed_objects_only_the_hand_touches(SceneChoice {
+            bystanders: Bystanders::Drawn,
+            pushed_object: PushedObject::Drawn,
+            ..SceneChoice::default()
+        });
+        assert!(
+            drawn.iter().all(|d| PUSHED_OBJECTS.contains(&d.as_str())),
+            "{drawn:?}"
+        );
         assert!(drawn.len() >= 4, "only {drawn:?} in 60 seeds");
+    }
+
+    #[test]
+    fn varied_pushed_objects_include_objects_maniac_never_pushes() {
+        let drawn = pushed_objects_only_the_hand_touches(SceneChoice {
+            bystanders: Bystanders::Drawn,
+            pushed_object: PushedObject::Varied,
+            ..SceneChoice::default()
+        });
+        assert!(
+            drawn
+                .iter()
+                .all(|d| VARIED_PUSHED_OBJECTS.contains(&d.as_str())),
+            "{drawn:?}"
+        );
+        assert!(drawn.len() >= 9, "only {drawn:?} in 60 seeds");
+        for never_pushed in ["apple", "plate", "carrot"] {
+            assert!(!PUSHED_OBJECTS.contains(&never_pushed));
+            assert!(
+                drawn.contains(never_pushed),
+                "{never_pushed} not in {drawn:?}"
+            );
+        }
     }
 
     #[test]

@@ -126,6 +126,12 @@ pub struct DemoAccuracyArgs {
     /// MANIAC's training and validation pushing demonstrations push) instead of the small box.
     #[arg(long, conflicts_with_all = ["graphs", "detections"])]
     pub drawn_pushed_objects: bool,
+    /// Draw each put on top and take down demonstration's moved object and base, and each
+    /// pushing demonstration's pushed object, from its seed out of the wider catalogue lists
+    /// (`VARIED_MOVED_OBJECTS`, `VARIED_BASES`, `VARIED_PUSHED_OBJECTS`): the hand also holds
+    /// objects MANIAC's demonstrations of the action never hold.
+    #[arg(long, conflicts_with_all = ["graphs", "detections", "drawn_stacked_pairs", "drawn_pushed_objects"])]
+    pub varied_held_objects: bool,
     /// Lift each uncover demonstration's bowl up and aside before on up, so the apple comes
     /// into view past the rim while the two still touch (as MANIAC's uncovered objects do),
     /// instead of straight up. Only seen with a detections config that sets
@@ -240,12 +246,16 @@ fn detections_source(args: &DemoAccuracyArgs) -> String {
     } else {
         "MANIAC-like"
     };
-    let stacked = if args.drawn_stacked_pairs {
+    let stacked = if args.varied_held_objects {
+        "drawn from each seed, out of the varied lists"
+    } else if args.drawn_stacked_pairs {
         "drawn from each seed"
     } else {
         "a cup on the big box"
     };
-    let pushed = if args.drawn_pushed_objects {
+    let pushed = if args.varied_held_objects {
+        "drawn from each seed, out of the varied list"
+    } else if args.drawn_pushed_objects {
         "drawn from each seed"
     } else {
         "the small box"
@@ -339,12 +349,16 @@ fn detect_demo(
         } else {
             Bystanders::ManiacLike
         },
-        stacked_pair: if args.drawn_stacked_pairs {
+        stacked_pair: if args.varied_held_objects {
+            StackedPair::Varied
+        } else if args.drawn_stacked_pairs {
             StackedPair::Drawn
         } else {
             StackedPair::CupOnBigBox
         },
-        pushed_object: if args.drawn_pushed_objects {
+        pushed_object: if args.varied_held_objects {
+            PushedObject::Varied
+        } else if args.drawn_pushed_objects {
             PushedObject::Drawn
         } else {
             PushedObject::SmallBox
