@@ -9,6 +9,10 @@ of its action hold that class (in any keyframe) and which other action holds it 
 with --predictions, the share of its windows each report got right, and those windows grouped
 by that count.
 
+With --synthetic FILE (instead of the export): the held class of each scripted demonstration
+saved by `manigraph evaluate-demos --save-sequences FILE`, counted per action (how varied what
+the scripts hold is).
+
 With --held-out (instead): the same grouping for cross-validation held-out reports
 (`scripts/cross_validate.sh` writes them with every window's prediction), each held-out
 demonstration's count taken over the training + validation demonstrations outside its fold
@@ -24,6 +28,7 @@ Usage:
     python3 scripts/maniac_held_classes.py DIR [--predictions REPORT.json ...]
     (REPORT: `manigraph evaluate ... --split test --with-predictions --json REPORT.json`)
     python3 scripts/maniac_held_classes.py DIR --held-out FOLD_REPORT.json [...]
+    python3 scripts/maniac_held_classes.py --synthetic SEQUENCES.json
     (--actions "hiding,pushing,put on top,take down,uncover": group only those actions' windows)
 """
 import argparse
@@ -31,22 +36,43 @@ import collections
 import json
 import os
 
-from maniac_separation_ages import BODY, demonstrations  # the same export reader
+from maniac_separation_ages import BODY, demonstrations, synthetic_demonstrations  # the same readers
 
 SPLITS = ("training", "validation", "test")
+
+
+def held_classes(keyframes):
+    """The set of classes a hand touches (Hand, Arm and Body left out), per keyframe."""
+    steps = []
+    for nodes, touching in keyframes:
+        hands = {i for i, node in nodes.items() if node["class"] == "Hand"}
+        steps.append({nodes[i]["class"] for pair in touching if pair & hands for i in pair
+                      if nodes[i]["class"] not in BODY})
+    return steps
 
 
 def held_per_keyframe(root):
     """{demonstration: (split, action, [set of held classes per keyframe])}"""
     demos = {}
     for (split, name), (action, keyframes) in demonstrations(root, SPLITS, actions=None).items():
-        steps = []
-        for nodes, touching in keyframes:
-            hands = {i for i, node in nodes.items() if node["class"] == "Hand"}
-            steps.append({nodes[i]["class"] for pair in touching if pair & hands for i in pair
-                          if nodes[i]["class"] not in BODY})
-        demos[name] = (split, action, steps)
+        demos[name] = (split, action, held_classes(keyframes))
     return demos
+
+
+def print_synthetic(path):
+    """Per action of a labelled-sequences file: its demonstrations' held classes, counted."""
+    with open(path) as file:
+        actions = tuple(sorted({s["action"] for s in json.load(file)["sequences"]}))
+    per_action = collections.defaultdict(collections.Counter)
+    for (_, _), (action, keyframes) in synthetic_demonstrations(path, actions).items():
+        held = held_class(held_classes(keyframes))
+        per_action[action][held[0] if held else "nothing"] += 1
+    print("| action | demonstrations | held classes | held class (demonstrations) |")
+    print("|---|---|---|---|")
+    for action in actions:
+        counts = per_action[action]
+        listed = ", ".join(f"{cls} ({n})" for cls, n in sorted(counts.items(), key=lambda c: (-c[1], c[0])))
+        print(f"| {action} | {sum(counts.values())} | {len(counts)} | {listed} |")
 
 
 def held_class(steps):
@@ -110,7 +136,9 @@ def print_groups(title, rows):
 
 def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("export", help="`manigraph dataset export --window 1` folder")
+    parser.add_argument("export", nargs="?", help="`manigraph dataset export --window 1` folder")
+    parser.add_argument("--synthetic", default=None,
+                        help="a labelled-sequences file (`evaluate-demos --save-sequences`) instead")
     parser.add_argument("--predictions", nargs="*", default=[],
                         help="test reports written with --with-predictions")
     parser.add_argument("--held-out", nargs="*", default=[],
@@ -118,6 +146,11 @@ def main():
     parser.add_argument("--actions", default=None,
                         help="comma-separated actions the grouped tables keep (default: all)")
     args = parser.parse_args()
+    if args.synthetic is not None:
+        print_synthetic(args.synthetic)
+        return
+    if args.export is None:
+        parser.error("give the export folder (or --synthetic FILE)")
     demos = held_per_keyframe(args.export)
     seen = [name for name, (split, _, _) in demos.items() if split != "test"]
     actions = {action for _, action, _ in demos.values()}

@@ -1108,6 +1108,29 @@ fn maniac_test_windows(window: usize) -> (ManiacDataset, manigraph_model::data::
     (ds, set)
 }
 
+/// A committed model's folder and its recorded `test.json`.
+fn committed_model_and_test_report(name: &str) -> (std::path::PathBuf, serde_json::Value) {
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../../models")
+        .join(name);
+    let report =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("test.json")).expect("test.json"))
+            .expect("json");
+    (dir, report)
+}
+
+/// Asserts that `value` equals the number at `key` of `name`'s recorded test report.
+fn assert_recorded(report: &serde_json::Value, name: &str, key: &str, value: f64) {
+    let recorded = report
+        .pointer(key)
+        .and_then(serde_json::Value::as_f64)
+        .expect(key);
+    assert!(
+        (value - recorded).abs() < 1e-6,
+        "{name} {key}: {value} now, {recorded} in test.json"
+    );
+}
+
 #[test]
 fn committed_decoder_models_reproduce_their_test_reports() {
     let (_, set) = maniac_test_windows(4);
@@ -1116,26 +1139,11 @@ fn committed_decoder_models_reproduce_their_test_reports() {
         "maniac-ours-e2e-histogram-w4",
         "maniac-ours-e2e-node-codes-w4",
     ] {
-        let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
-            .join("../../models")
-            .join(name);
+        let (dir, report) = committed_model_and_test_report(name);
         let model = TrainedModel::load(&dir).expect("committed model");
-        let report: serde_json::Value = serde_json::from_str(
-            &std::fs::read_to_string(dir.join("test.json")).expect("test.json"),
-        )
-        .expect("json");
         let evaluation =
             manigraph_model::evaluate::evaluate(&model.net, &set, &model.manifest.schema, 64);
-        let close = |a: f64, key: &str| {
-            let b = report
-                .pointer(key)
-                .and_then(serde_json::Value::as_f64)
-                .expect(key);
-            assert!(
-                (a - b).abs() < 1e-6,
-                "{name} {key}: {a} now, {b} in test.json"
-            );
-        };
+        let close = |value: f64, key: &str| assert_recorded(&report, name, key, value);
         let classification = evaluation.classification.expect("action head");
         close(classification.accuracy, "/accuracy");
         let reconstruction = evaluation.reconstruction.expect("decoder");
@@ -1188,6 +1196,48 @@ fn the_committed_ensemble_loads_its_members_and_reproduces_its_test_report() {
         (accuracy - recorded).abs() < 1e-6,
         "{accuracy} now, {recorded} in test.json"
     );
+}
+
+#[test]
+fn the_committed_refits_of_the_drop_scene_choices_reproduce_their_test_reports() {
+    let (ds, set) = maniac_test_windows(4);
+    for (name, decoder) in [
+        ("maniac-ours-drops-refit-w4", false),
+        ("maniac-ours-e2e-drops-refit-w4", true),
+    ] {
+        let (dir, report) = committed_model_and_test_report(name);
+        let (_, models) = manigraph_model::manifest::load_models(&dir).expect("ensemble");
+        assert_eq!(models.len(), 3, "{name}");
+        // Refits: trained on the validation demonstrations too, for a fixed epoch count.
+        assert!(
+            models
+                .iter()
+                .all(|m| m.manifest.training.train_on_validation && m.manifest.window == 4),
+            "{name}"
+        );
+        let evaluations = models
+            .iter()
+            .map(|m| manigraph_model::evaluate::evaluate(&m.net, &set, &m.manifest.schema, 64))
+            .collect();
+        let evaluation =
+            manigraph_model::evaluate::ensemble(evaluations, &ds.schema).expect("same windows");
+        let close = |value: f64, key: &str| assert_recorded(&report, name, key, value);
+        close(
+            evaluation.classification.expect("action head").accuracy,
+            "/accuracy",
+        );
+        match (decoder, evaluation.reconstruction) {
+            (true, Some(reconstruction)) => {
+                close(reconstruction.auc, "/reconstruction/auc");
+                close(
+                    reconstruction.nodes_within[0].1,
+                    "/reconstruction/nodes_within/0",
+                );
+            }
+            (false, None) => {}
+            (decoder, r) => panic!("{name}: decoder {decoder}, reconstruction {r:?}"),
+        }
+    }
 }
 
 #[test]
