@@ -1181,21 +1181,23 @@ fn the_committed_ensemble_loads_its_members_and_reproduces_its_test_report() {
         .count();
     assert_eq!(pruned, 3);
     let (ds, set) = maniac_test_windows(4);
+    let evaluation = ensemble_evaluation(&models, &set, &ds.schema);
+    let (_, report) = committed_model_and_test_report("maniac-ours-ensemble-w4");
+    let accuracy = evaluation.classification.expect("action head").accuracy;
+    assert_recorded(&report, "maniac-ours-ensemble-w4", "/accuracy", accuracy);
+}
+
+/// `models` scored on `set` as one ensemble (their mean probabilities).
+fn ensemble_evaluation(
+    models: &[TrainedModel],
+    set: &manigraph_model::data::WindowSet,
+    schema: &manigraph_core::schema::Schema,
+) -> manigraph_model::evaluate::Evaluation {
     let evaluations = models
         .iter()
-        .map(|m| manigraph_model::evaluate::evaluate(&m.net, &set, &m.manifest.schema, 64))
+        .map(|m| manigraph_model::evaluate::evaluate(&m.net, set, &m.manifest.schema, 64))
         .collect();
-    let evaluation =
-        manigraph_model::evaluate::ensemble(evaluations, &ds.schema).expect("same windows");
-    let report: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(dir.join("test.json")).expect("test.json"))
-            .expect("json");
-    let accuracy = evaluation.classification.expect("action head").accuracy;
-    let recorded = report["accuracy"].as_f64().expect("accuracy");
-    assert!(
-        (accuracy - recorded).abs() < 1e-6,
-        "{accuracy} now, {recorded} in test.json"
-    );
+    manigraph_model::evaluate::ensemble(evaluations, schema).expect("same windows")
 }
 
 #[test]
@@ -1215,12 +1217,7 @@ fn the_committed_refits_of_the_drop_scene_choices_reproduce_their_test_reports()
                 .all(|m| m.manifest.training.train_on_validation && m.manifest.window == 4),
             "{name}"
         );
-        let evaluations = models
-            .iter()
-            .map(|m| manigraph_model::evaluate::evaluate(&m.net, &set, &m.manifest.schema, 64))
-            .collect();
-        let evaluation =
-            manigraph_model::evaluate::ensemble(evaluations, &ds.schema).expect("same windows");
+        let evaluation = ensemble_evaluation(&models, &set, &ds.schema);
         let close = |value: f64, key: &str| assert_recorded(&report, name, key, value);
         close(
             evaluation.classification.expect("action head").accuracy,
