@@ -61,15 +61,13 @@ def held_per_keyframe(root):
 
 def print_synthetic(path):
     """Per action of a labelled-sequences file: its demonstrations' held classes, counted."""
-    with open(path) as file:
-        actions = tuple(sorted({s["action"] for s in json.load(file)["sequences"]}))
     per_action = collections.defaultdict(collections.Counter)
-    for (_, _), (action, keyframes) in synthetic_demonstrations(path, actions).items():
+    for action, keyframes in synthetic_demonstrations(path, actions=None).values():
         held = held_class(held_classes(keyframes))
         per_action[action][held[0] if held else "nothing"] += 1
     print("| action | demonstrations | held classes | held class (demonstrations) |")
     print("|---|---|---|---|")
-    for action in actions:
+    for action in sorted(per_action):
         counts = per_action[action]
         listed = ", ".join(f"{cls} ({n})" for cls, n in sorted(counts.items(), key=lambda c: (-c[1], c[0])))
         print(f"| {action} | {sum(counts.values())} | {len(counts)} | {listed} |")

@@ -62,15 +62,15 @@ def demonstrations(root, splits, actions=ACTIONS):
 
 
 def synthetic_demonstrations(path, actions=CONFUSED):
-    """demonstrations() of a labelled-sequences file, with seen_for counted from each
-    instance's first graph."""
+    """demonstrations() of a labelled-sequences file (None: every action), with seen_for
+    counted from each instance's first graph."""
     with open(path) as file:
         saved = json.load(file)
     classes, relations = saved["object_classes"], saved["relations"]
     touching_bit = 1 << relations.index("touching")
     demos = collections.OrderedDict()
     for sequence in saved["sequences"]:
-        if sequence["action"] not in actions:
+        if actions is not None and sequence["action"] not in actions:
             continue
         first_graph, keyframes = {}, []
         for t, graph in enumerate(sequence["graphs"]):

@@ -1004,46 +1004,45 @@ mod tests {
         assert_eq!(names, ["cup", "big_box", "bowl", "apple", "hand"]);
     }
 
-    /// The (moved, base) class pairs of 60 seeds of put on top and take down as `choice`
-    /// stacks them, after checking each stacks them only where its action says: on each
-    /// other at the first frame (take down) or the last (put on top), nothing touching at
-    /// the other end, and nothing but the hand and the pair touching between.
+    /// The (moved, base) class pairs of 60 seeds of `action` (put on top or take down) as
+    /// `choice` stacks them, after checking each stacks them only where the action says: on
+    /// each other at the first frame (take down) or the last (put on top), nothing touching
+    /// at the other end, and nothing but the hand and the pair touching between.
     fn stacked_pairs_touching_only_where_the_action_says(
+        action: &str,
         choice: SceneChoice,
     ) -> std::collections::BTreeSet<(String, String)> {
         let camera = Camera::default_for(320, 240);
         let mut pairs = std::collections::BTreeSet::new();
-        for action in ["put on top", "take down"] {
-            for seed in 0..60 {
-                let demo = demonstration_among(action, seed, camera.clone(), 30.0, choice)
-                    .expect("known action");
-                let (moved, base) = (&demo.entities[0], &demo.entities[1]);
-                pairs.insert((moved.class_name.clone(), base.class_name.clone()));
-                let mut stacked = [moved.instance_id.clone(), base.instance_id.clone()];
-                stacked.sort();
-                let on = vec![stacked];
-                let (first, last) = (
-                    touching_at(&demo, 0),
-                    touching_at(&demo, demo.frame_count() - 1),
-                );
-                // Nothing else touches at either end (the hand is out of view then).
-                let (before, after) = if action == "take down" {
-                    (on, Vec::new())
-                } else {
-                    (Vec::new(), on)
-                };
-                let pair = (&moved.class_name, &base.class_name);
-                assert_eq!(first, before, "{action} {seed} {pair:?}: first frame");
-                assert_eq!(last, after, "{action} {seed} {pair:?}: last frame");
-                // Between them only the hand and the pair touch (no bystander is brushed).
-                let acting = [&moved.instance_id, &base.instance_id, &"hand_0".to_owned()];
-                for index in 0..demo.frame_count() {
-                    for touching in touching_at(&demo, index) {
-                        assert!(
-                            touching.iter().all(|id| acting.contains(&id)),
-                            "{action} {seed} {pair:?}: frame {index}: {touching:?}"
-                        );
-                    }
+        for seed in 0..60 {
+            let demo = demonstration_among(action, seed, camera.clone(), 30.0, choice)
+                .expect("known action");
+            let (moved, base) = (&demo.entities[0], &demo.entities[1]);
+            pairs.insert((moved.class_name.clone(), base.class_name.clone()));
+            let mut stacked = [moved.instance_id.clone(), base.instance_id.clone()];
+            stacked.sort();
+            let on = vec![stacked];
+            let (first, last) = (
+                touching_at(&demo, 0),
+                touching_at(&demo, demo.frame_count() - 1),
+            );
+            // Nothing else touches at either end (the hand is out of view then).
+            let (before, after) = if action == "take down" {
+                (on, Vec::new())
+            } else {
+                (Vec::new(), on)
+            };
+            let pair = (&moved.class_name, &base.class_name);
+            assert_eq!(first, before, "{action} {seed} {pair:?}: first frame");
+            assert_eq!(last, after, "{action} {seed} {pair:?}: last frame");
+            // Between them only the hand and the pair touch (no bystander is brushed).
+            let acting = [&moved.instance_id, &base.instance_id, &"hand_0".to_owned()];
+            for index in 0..demo.frame_count() {
+                for touching in touching_at(&demo, index) {
+                    assert!(
+                        touching.iter().all(|id| acting.contains(&id)),
+                        "{action} {seed} {pair:?}: frame {index}: {touching:?}"
+                    );
                 }
             }
         }
@@ -1053,16 +1052,19 @@ mod tests {
     #[test]
     fn drawn_stacked_pairs_come_from_maniac_and_touch_only_where_the_action_says() {
         let camera = Camera::default_for(320, 240);
-        let pairs = stacked_pairs_touching_only_where_the_action_says(SceneChoice {
+        let choice = SceneChoice {
             bystanders: Bystanders::Drawn,
             stacked_pair: StackedPair::Drawn,
             ..SceneChoice::default()
-        });
-        for (moved, base) in &pairs {
-            let pair = (moved.as_str(), base.as_str());
-            assert!(STACKED_PAIRS.contains(&pair), "{pair:?}");
+        };
+        for action in ["put on top", "take down"] {
+            let pairs = stacked_pairs_touching_only_where_the_action_says(action, choice);
+            for (moved, base) in &pairs {
+                let pair = (moved.as_str(), base.as_str());
+                assert!(STACKED_PAIRS.contains(&pair), "{action}: {pair:?}");
+            }
+            assert!(pairs.len() >= 7, "{action}: only {pairs:?} in 60 seeds");
         }
-        assert!(pairs.len() >= 7, "only {pairs:?} in 60 seeds");
         // The default scene is the first one: a cup and the big box, where they always were.
         let drawn_bystanders = SceneChoice {
             bystanders: Bystanders::Drawn,
@@ -1080,25 +1082,28 @@ mod tests {
     #[test]
     fn varied_stacked_pairs_move_objects_maniac_never_stacks_and_touch_only_where_the_action_says()
     {
-        let pairs = stacked_pairs_touching_only_where_the_action_says(SceneChoice {
+        let choice = SceneChoice {
             bystanders: Bystanders::Drawn,
             stacked_pair: StackedPair::Varied,
             ..SceneChoice::default()
-        });
-        let moved: std::collections::BTreeSet<&str> =
-            pairs.iter().map(|(m, _)| m.as_str()).collect();
-        for (m, base) in &pairs {
-            assert!(VARIED_MOVED_OBJECTS.contains(&m.as_str()), "{m}");
-            assert!(VARIED_BASES.contains(&base.as_str()), "{base}");
-        }
-        // Most of the list turns up, among them objects no MANIAC stacked pair moves.
-        assert!(moved.len() >= 10, "only {moved:?}");
-        for never_stacked in ["spoon", "ball", "carrot", "knife"] {
-            assert!(STACKED_PAIRS.iter().all(|(m, _)| *m != never_stacked));
-            assert!(
-                moved.contains(never_stacked),
-                "{never_stacked} not in {moved:?}"
-            );
+        };
+        for action in ["put on top", "take down"] {
+            let pairs = stacked_pairs_touching_only_where_the_action_says(action, choice);
+            let moved: std::collections::BTreeSet<&str> =
+                pairs.iter().map(|(m, _)| m.as_str()).collect();
+            for (m, base) in &pairs {
+                assert!(VARIED_MOVED_OBJECTS.contains(&m.as_str()), "{action}: {m}");
+                assert!(VARIED_BASES.contains(&base.as_str()), "{action}: {base}");
+            }
+            // Most of the list turns up, among them objects no MANIAC stacked pair moves.
+            assert!(moved.len() >= 10, "{action}: only {moved:?}");
+            for never_stacked in ["spoon", "ball", "carrot", "knife"] {
+                assert!(STACKED_PAIRS.iter().all(|(m, _)| *m != never_stacked));
+                assert!(
+                    moved.contains(never_stacked),
+                    "{action}: {never_stacked} not in {moved:?}"
+                );
+            }
         }
     }
 
