@@ -218,6 +218,20 @@ pub struct ModelConfig {
     /// on which object is held; hiding it teaches the action from the contacts (ours; at 0.5
     /// it scored lower out of fold, docs/results.md "Held-class dropout").
     pub held_class_dropout: f64,
+    /// Hide, at training and inference alike, the class of every object a hand holds in
+    /// the window (its nodes get the zero class vector of an unknown object; its category
+    /// stays). Why: the network then reads the action from the contacts, and which object is
+    /// held comes back only through `held_class_prior_weight`, a smoothed count table that
+    /// cannot grow as sure of a rare pairing as the network does (ours).
+    pub held_class_blind: bool,
+    /// With `held_class_blind`: at inference each window's action log-probabilities gain
+    /// this weight times, per distinct class held in the window, log p(class | action) from
+    /// the training demonstrations of the dataset (synthetic and augmented copies left out),
+    /// Dirichlet-smoothed by `held_class_prior_smoothing` (naive Bayes with the blind
+    /// network as the likelihood of the rest; 0 is off; ours).
+    pub held_class_prior_weight: f64,
+    /// The pseudo-count added to every (action, class) cell of that table.
+    pub held_class_prior_smoothing: f64,
     /// Treat object classes never seen in training as unknown (zero class vector) instead
     /// of feeding their untrained weights; the known set is saved with the weights.
     pub unknown_unseen_classes: bool,
@@ -283,6 +297,9 @@ impl Default for ModelConfig {
             class_dropout: 0.0,
             class_dropout_per_object: false,
             held_class_dropout: 0.0,
+            held_class_blind: false,
+            held_class_prior_weight: 0.0,
+            held_class_prior_smoothing: 1.0,
             unknown_unseen_classes: false,
             anonymous_bystanders: false,
             class_categories: BTreeMap::new(),
@@ -555,6 +572,28 @@ impl TrainConfig {
                 self.model.held_class_dropout
             ));
         }
+        let prior = (
+            self.model.held_class_prior_weight,
+            self.model.held_class_prior_smoothing,
+        );
+        if !(prior.0.is_finite() && prior.0 >= 0.0) {
+            return invalid(format!(
+                "model.held_class_prior_weight ({}) must be a finite number >= 0 (0 is off)",
+                prior.0
+            ));
+        }
+        if !(prior.1.is_finite() && prior.1 > 0.0) {
+            return invalid(format!(
+                "model.held_class_prior_smoothing ({}) is a pseudo-count: it must be > 0",
+                prior.1
+            ));
+        }
+        if prior.0 > 0.0 && !self.model.held_class_blind {
+            return invalid(
+                "model.held_class_prior_weight needs model.held_class_blind: true (a network that sees the held class would count it twice)"
+                    .into(),
+            );
+        }
         if self.model.class_dropout_per_object && self.model.class_dropout <= 0.0 {
             return invalid("model.class_dropout_per_object needs model.class_dropout > 0".into());
         }
@@ -808,6 +847,39 @@ mod tests {
         let e = TrainConfig::from_yaml_str("cross_validation_grouping: scene\n")
             .expect_err("unknown grouping");
         assert!(e.to_string().contains("scene"), "{e}");
+    }
+
+    #[test]
+    fn the_held_class_prior_needs_a_blind_network_and_sane_numbers() {
+        let yaml =
+            |model: &str| TrainConfig::from_yaml_str(&format!("model:\n{model}")).expect("yaml");
+        yaml("  held_class_blind: true\n  held_class_prior_weight: 1.0\n")
+            .check()
+            .expect("valid");
+        yaml("  held_class_blind: true\n")
+            .check()
+            .expect("blind alone");
+        let e = yaml("  held_class_prior_weight: 1.0\n")
+            .check()
+            .expect_err("not blind");
+        assert!(e.to_string().contains("model.held_class_blind"), "{e}");
+        for (bad, named) in [
+            (
+                "  held_class_blind: true\n  held_class_prior_weight: -1.0\n",
+                "held_class_prior_weight",
+            ),
+            (
+                "  held_class_blind: true\n  held_class_prior_weight: .nan\n",
+                "held_class_prior_weight",
+            ),
+            (
+                "  held_class_blind: true\n  held_class_prior_smoothing: 0.0\n",
+                "held_class_prior_smoothing",
+            ),
+        ] {
+            let e = yaml(bad).check().expect_err(bad);
+            assert!(e.to_string().contains(named), "{e}");
+        }
     }
 
     #[test]

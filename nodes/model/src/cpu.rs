@@ -561,6 +561,10 @@ pub struct CpuActionModel {
     appears_beside_held: bool,
     /// The vanishes-beside-held flag on the node input (`vanishes_beside_held`).
     vanishes_beside_held: bool,
+    /// Held objects get the zero class vector (`held_class_blind`).
+    held_class_blind: bool,
+    /// `[C x A]` log p(held class | action) and its weight (`held_class_prior_weight`).
+    held_class_prior: Option<(Vec<f32>, f32)>,
     conv1: Conv,
     norm: BatchNormEval,
     conv2: Conv,
@@ -637,6 +641,11 @@ impl CpuActionModel {
             seen_for_beside_held: net.config.seen_for_beside_held,
             appears_beside_held: net.config.appears_beside_held,
             vanishes_beside_held: net.config.vanishes_beside_held,
+            held_class_blind: net.config.held_class_blind,
+            held_class_prior: net
+                .held_class_log_prior
+                .as_ref()
+                .map(|table| (host(table), net.config.held_class_prior_weight as f32)),
             conv1: Conv::new(&net.conv1, &net.edge_net),
             norm: BatchNormEval { scale, shift },
             conv2: Conv::new(&net.conv2, second),
@@ -781,7 +790,8 @@ impl CpuActionModel {
             .map(|i| {
                 let mut input = vec![0.0; width];
                 let class = &host.x[i * c..(i + 1) * c];
-                for k in 0..c {
+                let blind = self.held_class_blind && host.held[i] > 0.5;
+                for k in (0..c).filter(|_| !blind) {
                     let mask = self.known_classes.as_ref().map_or(1.0, |m| m[k]);
                     input[k] = class[k] * mask;
                 }
@@ -856,7 +866,7 @@ impl CpuActionModel {
             best
         };
         let pooled = mean_of(&mut (0..n));
-        let logits = match &self.head {
+        let mut logits = match &self.head {
             CpuHead::ThesisLstm { lstm, out, chunk } => {
                 let sequence: Vec<Vec<f32>> = pooled.chunks(*chunk).map(<[f32]>::to_vec).collect();
                 let last = lstm.last_hidden(&sequence);
@@ -931,6 +941,18 @@ impl CpuActionModel {
                 logits
             }
         };
+        if let Some((table, weight)) = &self.held_class_prior {
+            // The classes of the held nodes, as `SceneGraphNet` reads them off its batch.
+            let held: std::collections::BTreeSet<ClassId> = (0..n)
+                .filter(|&i| host.held[i] > 0.5)
+                .filter_map(|i| host.x[i * c..(i + 1) * c].iter().position(|&v| v > 0.5))
+                .filter_map(|k| ClassId::try_from(k).ok())
+                .collect();
+            let prior = crate::held_prior::prior_logits(table, logits.len(), &held, *weight);
+            for (l, p) in logits.iter_mut().zip(prior) {
+                *l += p;
+            }
+        }
         softmax(&logits)
     }
 }

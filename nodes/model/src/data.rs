@@ -14,6 +14,7 @@ use manigraph_datasets::maniac::{ManiacDataset, Split};
 
 use crate::config::{DatasetName, FoldGrouping, TrainConfig};
 use crate::error::{ModelError, Result};
+use crate::held_prior::HeldClassCounts;
 use crate::train::SplitMix64;
 
 /// Materialised windows (graphs joined by temporal edges) with their labels.
@@ -153,6 +154,9 @@ pub struct PreparedData {
     /// What the test windows are: MANIAC's test demonstrations are the same whichever fold
     /// or training set a model had, so a fold's name does not belong on a test report.
     pub test_description: String,
+    /// Which classes the dataset's own training demonstrations hold, per action (synthetic
+    /// scenes and augmented copies left out), for the held-class prior.
+    pub held_class_counts: HeldClassCounts,
 }
 
 /// `sequences` plus, for each sequence of an action in one of `pairs`, the same played
@@ -438,8 +442,10 @@ pub fn prepare(config: &TrainConfig) -> Result<PreparedData> {
                 } else {
                     (training, String::new())
                 };
+                let held_class_counts = HeldClassCounts::count(&training, &ds.schema);
                 let training = augmented_training(training, &pairs, config, &ds.schema)?;
                 return Ok(PreparedData {
+                    held_class_counts,
                     train: WindowSet::from_sequences(&training, size, mode, &ds.schema, &[]),
                     validation: WindowSet::from_sequences(&held_out, size, mode, &ds.schema, &[]),
                     test: set(Split::Test),
@@ -462,9 +468,11 @@ pub fn prepare(config: &TrainConfig) -> Result<PreparedData> {
             if config.train_on_validation {
                 training.extend(ds.sequences(Split::Validation));
             }
+            let held_class_counts = HeldClassCounts::count(&training, &ds.schema);
             let training = augmented_training(training, &pairs, config, &ds.schema)?;
             let train = WindowSet::from_sequences(&training, size, mode, &ds.schema, &[]);
             Ok(PreparedData {
+                held_class_counts,
                 train,
                 validation: set(Split::Validation),
                 test: set(Split::Test),
@@ -525,6 +533,7 @@ pub fn prepare(config: &TrainConfig) -> Result<PreparedData> {
                 fold.test_subject, config.validation_take
             );
             Ok(PreparedData {
+                held_class_counts: HeldClassCounts::count(&sequences(&fold.train), &ds.schema),
                 train: WindowSet::from_sequences(
                     &sequences(&fold.train),
                     size,

@@ -3,7 +3,7 @@
 //! - pre-process: [`data`] (windows from a dataset), [`batch`] (graphs -> tensors, targets);
 //! - model: [`layers`] (edge network, NNConv as message / aggregate / update, pooling),
 //!   [`recurrent`], [`network`] (thesis network and our variant), [`loss`];
-//! - post-process: [`evaluate`], [`metrics`], [`bootstrap`], [`plot`], [`reconstruct`] (decoded graphs),
+//! - post-process: [`evaluate`], [`held_prior`] (the held-class prior of a class-blind network), [`metrics`], [`bootstrap`], [`plot`], [`reconstruct`] (decoded graphs),
 //!   [`smoothing`] (causal smoothing of a stream's predictions);
 //! - [`train`] (the loop), [`manifest`] (weights + manifest on disk), [`config`] (YAML).
 //!
@@ -16,6 +16,7 @@ pub mod cpu;
 pub mod data;
 pub mod error;
 pub mod evaluate;
+pub mod held_prior;
 pub mod layers;
 pub mod loss;
 pub mod manifest;

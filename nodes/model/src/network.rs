@@ -352,6 +352,9 @@ pub struct SceneGraphNet {
     /// `[C, K]` class -> category one-hot (a saved, non-trainable buffer; see
     /// `class_categories`).
     pub(crate) class_categories: Option<Tensor>,
+    /// `[C, A]` log p(held class | action) of the training demonstrations (a saved,
+    /// non-trainable buffer; see `held_class_prior_weight`).
+    pub(crate) held_class_log_prior: Option<Tensor>,
 }
 
 impl SceneGraphNet {
@@ -639,7 +642,49 @@ impl SceneGraphNet {
                     &[shape.num_classes, config.category_names().len() as i64],
                 )
             }),
+            held_class_log_prior: (with_action_head && config.held_class_prior_weight > 0.0).then(
+                || {
+                    root.zeros_no_train(
+                        "held_class_log_prior",
+                        &[shape.num_classes, shape.num_actions],
+                    )
+                },
+            ),
         })
+    }
+
+    /// Fills the held-class prior buffer with `table` (`[classes x actions]` row-major,
+    /// `held_prior::HeldClassCounts::log_prior`); a table of another size is an error.
+    pub fn set_held_class_prior(&mut self, table: &[f32]) -> Result<()> {
+        let Some(buffer) = &mut self.held_class_log_prior else {
+            return Ok(());
+        };
+        let (classes, actions) = (self.shape.num_classes, self.shape.num_actions);
+        if table.len() as i64 != classes * actions {
+            return Err(ModelError::Invalid(format!(
+                "held-class prior of {} cells for {classes} classes x {actions} actions",
+                table.len()
+            )));
+        }
+        tch::no_grad(|| buffer.copy_(&Tensor::from_slice(table).view([classes, actions])));
+        Ok(())
+    }
+
+    /// `[B, A]` the held-class prior's addition to each window's action logits: the weight
+    /// times the sum of the table rows of the window's distinct held classes.
+    fn held_class_prior_logits(&self, table: &Tensor, batch: &Batch) -> Tensor {
+        let held_per_window = Tensor::zeros(
+            [batch.num_graphs, self.shape.num_classes],
+            (Kind::Float, tch::Device::Cpu),
+        )
+        .index_add(0, &batch.batch, &(&batch.x * &batch.node_held));
+        // Several nodes (steps) of one held object, or two held objects of one class, count
+        // the class once.
+        held_per_window
+            .gt(0.5)
+            .to_kind(Kind::Float)
+            .matmul(table)
+            .g_mul_scalar(self.config.held_class_prior_weight)
     }
 
     /// Fills the class -> category buffer from `class_categories` by the class names of
@@ -750,6 +795,9 @@ impl SceneGraphNet {
                     .bernoulli_float_(1.0 - self.config.class_dropout)
             };
             classes = &classes * keep;
+        }
+        if self.config.held_class_blind {
+            classes = &classes * (batch.node_held.neg() + 1.0);
         }
         if class_keep.is_none() && train && self.config.held_class_dropout > 0.0 {
             classes = &classes * held_class_keep(batch, self.config.held_class_dropout);
@@ -888,6 +936,14 @@ impl SceneGraphNet {
             }
         });
 
+        // The prior scores the finished network, so training fits the blind likelihood
+        // alone.
+        let action_logits = match (&self.held_class_log_prior, train) {
+            (Some(table), false) => {
+                action_logits.map(|logits| logits + self.held_class_prior_logits(table, batch))
+            }
+            _ => action_logits,
+        };
         let mut result = Forward {
             action_logits,
             mu: None,

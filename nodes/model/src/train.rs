@@ -272,6 +272,16 @@ pub fn train(
     if config.model.unknown_unseen_classes {
         net.set_known_classes(&in_training);
     }
+    if config.model.held_class_prior_weight > 0.0 {
+        let counts = &data.held_class_counts;
+        tracing::info!(
+            demonstrations = counts.demonstrations.iter().sum::<usize>(),
+            weight = config.model.held_class_prior_weight,
+            smoothing = config.model.held_class_prior_smoothing,
+            "held-class prior counted"
+        );
+        net.set_held_class_prior(&counts.log_prior(config.model.held_class_prior_smoothing))?;
+    }
     let mut optimizer = nn::AdamW {
         wd: config.weight_decay,
         ..Default::default()

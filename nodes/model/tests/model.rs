@@ -958,6 +958,14 @@ fn plain_rust_inference_equals_the_tch_forward() {
             previous_relations: true,
             ..ours_extras.clone()
         },
+        // Held classes hidden, and their prior added to the logits.
+        ModelConfig {
+            held_class_blind: true,
+            held_class_prior_weight: 0.7,
+            appears_beside_held: true,
+            previous_relations: true,
+            ..ours_extras.clone()
+        },
         ours_extras,
     ];
     for size in [1, 4] {
@@ -1047,6 +1055,10 @@ fn plain_rust_inference_equals_the_tch_forward() {
             known[3] = false;
             net.set_known_classes(&known);
             net.set_class_categories(&schema).expect("categories");
+            // A table with a different value in every cell, so a wrong row or column shows.
+            let cells = schema.objects.len() * schema.actions.len();
+            let table: Vec<f32> = (0..cells).map(|i| -0.1 * ((i * 7) % 23) as f32).collect();
+            net.set_held_class_prior(&table).expect("prior");
             // A few training passes give batch norm real running statistics.
             let batch = net.batch(&refs, &schema);
             for _ in 0..5 {
@@ -1462,4 +1474,129 @@ fn held_class_dropout_hides_a_held_object_at_every_step_and_nothing_else() {
         .map(|(o, _)| drawn[o])
         .collect();
     assert!(held_draws.contains(&0.0) && held_draws.contains(&1.0));
+}
+
+#[test]
+fn a_class_blind_network_ignores_the_held_class_and_its_prior_adds_the_table_rows() {
+    use manigraph_model::held_prior::{held_classes, prior_logits};
+    let _torch = seeded_torch(5);
+    let (ds, set) = maniac_test_windows(4);
+    let schema = &ds.schema;
+    let window = set
+        .graphs
+        .iter()
+        .find(|g| !held_classes(g, schema).is_empty())
+        .expect("a test window holds an object");
+    let held = manigraph_core::features::held_instances(window, schema);
+    let held_instance = window
+        .objects
+        .iter()
+        .zip(&held)
+        .find(|(_, h)| **h)
+        .map(|(o, _)| o.instance.clone())
+        .expect("a held instance");
+    // The same window with the held object named as another class at every step.
+    let mut renamed = window.clone();
+    for object in renamed
+        .objects
+        .iter_mut()
+        .filter(|o| o.instance == held_instance)
+    {
+        object.class = (object.class + 1) % schema.objects.len() as u16;
+    }
+    let network = |config: &ModelConfig| {
+        let vs = nn::VarStore::new(Device::Cpu);
+        let net = SceneGraphNet::new(&vs.root(), config, shape(schema, 0), true).expect("network");
+        (vs, net)
+    };
+    let log_probs = |net: &SceneGraphNet, g: &manigraph_core::SceneGraph| -> Vec<f32> {
+        let batch = net.batch(&[(g, None)], schema);
+        let probs = net.predict_proba(&batch).expect("head");
+        Vec::try_from(probs.log().flatten(0, -1)).expect("floats")
+    };
+    let largest_gap = |a: &[f32], b: &[f32]| {
+        a.iter()
+            .zip(b)
+            .map(|(x, y)| (x - y).abs())
+            .fold(0.0f32, f32::max)
+    };
+    let seeing = ModelConfig {
+        head: ActionHead::TemporalGru,
+        ..Default::default()
+    };
+    let (_seeing_vs, seeing_net) = network(&seeing);
+    assert!(
+        largest_gap(
+            &log_probs(&seeing_net, window),
+            &log_probs(&seeing_net, &renamed)
+        ) > 1e-6,
+        "a network that sees classes reads the renamed held object"
+    );
+    let blind = ModelConfig {
+        held_class_blind: true,
+        ..seeing.clone()
+    };
+    let with_prior = ModelConfig {
+        held_class_prior_weight: 0.5,
+        ..blind.clone()
+    };
+    let (prior_vs, mut prior_net) = network(&with_prior);
+    // The blind network takes the prior network's weights (all but the prior's buffer).
+    let (mut blind_vs, blind_net) = network(&blind);
+    blind_vs.copy(&prior_vs).expect("same weights");
+    let plain = log_probs(&blind_net, window);
+    assert!(largest_gap(&plain, &log_probs(&blind_net, &renamed)) < 1e-6);
+
+    // The same weights with the prior: the log-probabilities move by the rows of the held
+    // classes (up to the softmax's shift, the same for every action).
+    let actions = schema.actions.len();
+    let table: Vec<f32> = (0..schema.objects.len() * actions)
+        .map(|i| -0.2 * ((i * 5) % 17) as f32)
+        .collect();
+    prior_net.set_held_class_prior(&table).expect("prior");
+    let moved: Vec<f32> = log_probs(&prior_net, window)
+        .iter()
+        .zip(&plain)
+        .map(|(a, b)| a - b)
+        .collect();
+    let expected = prior_logits(&table, actions, &held_classes(window, schema), 0.5);
+    let shift = moved[0] - expected[0];
+    assert!(
+        expected.iter().any(|&e| (e - expected[0]).abs() > 1e-3),
+        "the table moves some action"
+    );
+    for (m, e) in moved.iter().zip(&expected) {
+        assert!((m - e - shift).abs() < 1e-4, "{moved:?} vs {expected:?}");
+    }
+    // A table of the wrong size is refused, naming the sizes.
+    let e = prior_net
+        .set_held_class_prior(&[0.0; 3])
+        .expect_err("wrong size");
+    assert!(e.to_string().contains("3 cells"), "{e}");
+}
+
+#[test]
+fn the_held_class_prior_counts_the_datasets_own_training_demonstrations_once() {
+    let ds = ManiacDataset::load(&maniac_dir()).expect("MANIAC loads");
+    let config = TrainConfig::from_yaml_str(
+        "dataset: maniac\nroot: maniac\nwindow: 4\ntime_reversed_pairs: [[put on top, take down]]\n",
+    )
+    .expect("yaml");
+    let data = manigraph_model::data::prepare(&config).expect("prepared");
+    let training = ds.sequences(Split::Training);
+    let counts = &data.held_class_counts;
+    // One count per demonstration and action: the reversed copies are not counted.
+    for (action, name) in ds.schema.actions.names().iter().enumerate() {
+        let demonstrations = training
+            .iter()
+            .filter(|s| s.labels.first().copied().flatten() == Some(action as u16))
+            .count();
+        assert_eq!(counts.demonstrations[action], demonstrations, "{name}");
+        let row = &counts.holding[action * counts.classes..(action + 1) * counts.classes];
+        assert!(row.iter().all(|&n| n <= demonstrations), "{name}: {row:?}");
+        assert!(
+            demonstrations == 0 || row.iter().any(|&n| n > 0),
+            "{name}: no demonstration holds anything"
+        );
+    }
 }
