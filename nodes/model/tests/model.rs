@@ -397,6 +397,10 @@ fn save_and_load_config(
     let vs = nn::VarStore::new(Device::Cpu);
     let mut net = SceneGraphNet::new(&vs.root(), &model, shape(schema, 26), true).expect("network");
     net.set_class_categories(schema).expect("categories");
+    // A no-op unless the network has the held-class prior's buffer.
+    let cells = schema.objects.len() * schema.actions.len();
+    let table: Vec<f32> = (0..cells).map(|i| -0.3 * ((i * 3) % 13) as f32).collect();
+    net.set_held_class_prior(&table).expect("prior");
     let before = net.forward_t(batch, false);
     let training = TrainConfig {
         objective,
@@ -627,6 +631,31 @@ fn save_then_load_gives_identical_outputs() {
         .expect("checksum mismatch")
         .to_string();
     assert!(err.contains("sha256"), "{err}");
+}
+
+#[test]
+fn the_held_class_prior_is_saved_and_loaded_with_the_weights() {
+    let _torch = seeded_torch(6);
+    let (ds, set) = maniac_test_windows(4);
+    let refs: Vec<_> = set.graphs.iter().take(32).map(|g| (g, None)).collect();
+    let batch = Batch::new(&refs, &ds.schema, 26);
+    let blind = ModelConfig {
+        head: ActionHead::TemporalGru,
+        held_class_blind: true,
+        held_class_prior_weight: 1.0,
+        ..Default::default()
+    };
+    let (before, after, tmp) = save_and_load_config(blind, Objective::Action, &ds.schema, &batch);
+    assert!(same(&before.action_logits, &after.action_logits));
+    // The loaded table is the one that moved the logits: zeroed, they change.
+    let mut loaded = TrainedModel::load(tmp.path()).expect("load");
+    let cells = ds.schema.objects.len() * ds.schema.actions.len();
+    loaded
+        .net
+        .set_held_class_prior(&vec![0.0; cells])
+        .expect("zero prior");
+    let without = loaded.net.forward_t(&batch, false);
+    assert!(!same(&after.action_logits, &without.action_logits));
 }
 
 /// A grouping of some MANIAC classes (the tests need only that it is used); the first four
