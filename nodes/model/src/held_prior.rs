@@ -40,7 +40,9 @@ impl HeldClassCounts {
     /// Counts `sequences`, the dataset's own training demonstrations (not synthetic scenes,
     /// not time-reversed or thinned copies, which would count one demonstration twice or
     /// under its partner action): a demonstration of an action holds a class when a hand
-    /// touches an object of it in some keyframe labelled with that action.
+    /// touches an object of it in some keyframe labelled with that action. A sequence counts
+    /// once per action it is labelled with (a thesis-mode concatenation of several
+    /// demonstrations, or a Bimacs recording seen from one hand, counts as one).
     pub fn count(sequences: &[LabelledSequence], schema: &Schema) -> Self {
         let (actions, classes) = (schema.actions.len(), schema.objects.len());
         let mut by_demonstration = BTreeMap::<(&str, ActionId), BTreeSet<ClassId>>::new();
