@@ -222,7 +222,9 @@ pub struct ModelConfig {
     /// the window (its nodes get the zero class vector of an unknown object; its category
     /// stays). Why: the network then reads the action from the contacts, and which object is
     /// held comes back only through `held_class_prior_weight`, a smoothed count table that
-    /// cannot grow as sure of a rare pairing as the network does (ours).
+    /// cannot grow as sure of a rare pairing as the network does (ours; with the prior it
+    /// scored lower out of fold, the class mattering together with the contacts,
+    /// docs/results.md "A class-blind network with a held-class prior").
     pub held_class_blind: bool,
     /// With `held_class_blind`: at inference each window's action log-probabilities gain
     /// this weight times, per distinct class held in the window, log p(class | action) from
