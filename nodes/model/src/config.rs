@@ -851,10 +851,13 @@ mod tests {
         assert!(e.to_string().contains("scene"), "{e}");
     }
 
+    /// A training config whose `model:` block is `model` (indented lines).
+    fn yaml(model: &str) -> TrainConfig {
+        TrainConfig::from_yaml_str(&format!("model:\n{model}")).expect("yaml")
+    }
+
     #[test]
     fn the_held_class_prior_needs_a_blind_network_and_sane_numbers() {
-        let yaml =
-            |model: &str| TrainConfig::from_yaml_str(&format!("model:\n{model}")).expect("yaml");
         yaml("  held_class_blind: true\n  held_class_prior_weight: 1.0\n")
             .check()
             .expect("valid");
@@ -886,8 +889,6 @@ mod tests {
 
     #[test]
     fn held_class_dropout_is_a_probability() {
-        let yaml =
-            |model: &str| TrainConfig::from_yaml_str(&format!("model:\n{model}")).expect("yaml");
         yaml("  held_class_dropout: 0.5\n").check().expect("valid");
         for rate in ["1.5", "-0.1"] {
             let e = yaml(&format!("  held_class_dropout: {rate}\n"))
@@ -899,8 +900,6 @@ mod tests {
 
     #[test]
     fn time_in_view_gates_need_the_count_and_exclude_each_other() {
-        let yaml =
-            |model: &str| TrainConfig::from_yaml_str(&format!("model:\n{model}")).expect("yaml");
         yaml("  seen_for_features: true\n  seen_for_beside_held: true\n")
             .check()
             .expect("valid");
