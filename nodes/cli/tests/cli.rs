@@ -356,6 +356,83 @@ fn train_then_evaluate_writes_model_logs_metrics_and_plots() {
     assert!(String::from_utf8_lossy(&out.stdout).contains("mean of 2 members"));
 }
 
+#[test]
+fn an_ensemble_of_two_windows_reads_the_last_graphs_of_each_window() {
+    let tmp = tempfile::tempdir().expect("tempdir");
+    let (w4, w2) = (
+        repo_file("models/maniac-ours-action-w4"),
+        repo_file("models/maniac-ours-action-w2"),
+    );
+    let root = maniac_dir();
+    let evaluate = |models: &[&str], json: &Path| {
+        let mut args = vec!["evaluate"];
+        for m in models {
+            args.extend(["--model", *m]);
+        }
+        args.extend([
+            "--dataset",
+            "maniac",
+            "--root",
+            path(&root),
+            "--split",
+            "test",
+        ]);
+        args.extend(["--with-predictions", "--json", path(json)]);
+        manigraph(&args)
+    };
+    let reports = ["w4.json", "w2.json", "both.json"].map(|f| tmp.path().join(f));
+    assert_success(&evaluate(&[&w4], &reports[0]));
+    assert_success(&evaluate(&[&w2], &reports[1]));
+    assert_success(&evaluate(&[&w4, &w2], &reports[2]));
+    let [alone_w4, alone_w2, both] = reports.map(|r| json_file(&r));
+    assert_eq!(both["n_samples"], alone_w4["n_samples"]);
+    assert!(
+        both["data"]
+            .as_str()
+            .is_some_and(|d| d.contains("1 of them reading the last 2 graphs of each window")),
+        "{}",
+        both["data"]
+    );
+    // A W = 2 window is the last two graphs of the W = 4 window ending at the same graph, so
+    // each demonstration's W = 4 windows pair with the tail of its W = 2 windows.
+    let by_demonstration = |report: &serde_json::Value| {
+        let mut map: std::collections::BTreeMap<String, Vec<Vec<f64>>> = Default::default();
+        for p in report["predictions"].as_array().expect("predictions") {
+            let probabilities = p["probabilities"].as_array().expect("probabilities");
+            map.entry(p["demonstration"].as_str().expect("name").to_string())
+                .or_default()
+                .push(probabilities.iter().filter_map(|x| x.as_f64()).collect());
+        }
+        map
+    };
+    let (w4_windows, w2_windows, mean) = (
+        by_demonstration(&alone_w4),
+        by_demonstration(&alone_w2),
+        by_demonstration(&both),
+    );
+    assert_eq!(mean.len(), w4_windows.len());
+    for (demonstration, windows) in &mean {
+        let long = &w4_windows[demonstration];
+        let short = &w2_windows[demonstration];
+        let tail = &short[short.len() - long.len()..];
+        for ((m, a), b) in windows.iter().zip(long).zip(tail) {
+            for ((m, a), b) in m.iter().zip(a).zip(b) {
+                assert!(
+                    (m - (a + b) / 2.0).abs() < 1e-5,
+                    "{demonstration}: {m} {a} {b}"
+                );
+            }
+        }
+    }
+    // The windows are the first model's: a longer-window member after it has no graphs to read.
+    let out = evaluate(&[&w2, &w4], &tmp.path().join("wrong_order.json"));
+    let stderr = failure_stderr(&out);
+    assert!(
+        stderr.contains("give the model with the longest window first"),
+        "{stderr}"
+    );
+}
+
 /// A MANIAC training config `name` in `dir`: the dataset lines, then `rest`.
 fn maniac_config(dir: &Path, name: &str, rest: &str) -> std::path::PathBuf {
     let config = dir.join(name);

@@ -157,6 +157,40 @@ pub fn concat_window(graphs: &[&SceneGraph], temporal: RelationId) -> SceneGraph
     window
 }
 
+/// The last `steps` graphs of a window (all of it where it has no more), as
+/// [`concat_window`] would join them: what a model with a shorter window reads of a longer
+/// one, so models of several window sizes can score the same windows.
+pub fn window_suffix(window: &SceneGraph, steps: usize) -> SceneGraph {
+    let first_kept = window.frames.len().saturating_sub(steps);
+    // Objects are in step order, so the kept ones are a tail of the list.
+    let offset = window
+        .objects
+        .iter()
+        .position(|o| o.step as usize >= first_kept)
+        .unwrap_or(window.objects.len());
+    SceneGraph {
+        sequence: window.sequence.clone(),
+        frames: window.frames[first_kept..].to_vec(),
+        objects: window.objects[offset..]
+            .iter()
+            .map(|o| SceneObject {
+                step: o.step - first_kept as u32,
+                ..o.clone()
+            })
+            .collect(),
+        relations: window
+            .relations
+            .iter()
+            .filter(|r| r.source >= offset && r.target >= offset)
+            .map(|r| crate::graph::Relation {
+                source: r.source - offset,
+                target: r.target - offset,
+                types: r.types,
+            })
+            .collect(),
+    }
+}
+
 /// Counts, over the graphs of one sequence fed in order, how long each instance has been in
 /// view ([`SceneObject::seen_for`]): an instance's first graph is its graph 0, and an instance
 /// that leaves and comes back keeps its first graph.
@@ -286,6 +320,42 @@ mod tests {
         // Windows cut by hand know nothing of the sequence.
         let plain = concat_window(&[&graphs[2], &graphs[3]], 1);
         assert!(plain.objects.iter().all(|o| o.seen_for.is_none()));
+    }
+
+    #[test]
+    fn a_window_suffix_is_the_shorter_window_ending_at_the_same_graph() {
+        let graphs = [
+            graph("d", 0, &["table", "cup"]),
+            graph("d", 1, &["table"]),
+            graph("d", 2, &["table", "apple"]),
+            graph("d", 3, &["table", "apple", "cup"]),
+        ];
+        let s = LabelledSequence {
+            id: "d".into(),
+            graphs: graphs.to_vec(),
+            labels: vec![Some(0); 4],
+        };
+        let window = |start: usize, len: usize| {
+            materialise(
+                std::slice::from_ref(&s),
+                &WindowRef {
+                    sequence: 0,
+                    start,
+                    len,
+                    label: 0,
+                },
+                1,
+            )
+        };
+        let whole = window(0, 4);
+        for steps in 1..=4 {
+            assert_eq!(
+                window_suffix(&whole, steps),
+                window(4 - steps, steps),
+                "{steps}"
+            );
+        }
+        assert_eq!(window_suffix(&whole, 9), whole);
     }
 
     #[test]

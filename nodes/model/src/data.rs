@@ -52,6 +52,19 @@ impl WindowSet {
         Self { graphs, labels }
     }
 
+    /// Every window cut to its last `steps` graphs ([`manigraph_core::window::window_suffix`]),
+    /// labels kept: the same windows as a model of window `steps` reads them.
+    pub fn last_steps(&self, steps: usize) -> Self {
+        Self {
+            graphs: self
+                .graphs
+                .iter()
+                .map(|g| manigraph_core::window::window_suffix(g, steps))
+                .collect(),
+            labels: self.labels.clone(),
+        }
+    }
+
     /// The largest node count of one window.
     pub fn max_nodes(&self) -> usize {
         self.graphs

@@ -74,7 +74,8 @@ pub struct SplitData {
 #[derive(Debug, Args)]
 pub struct EvaluateArgs {
     /// Model folder (manifest.json + weights) or ensemble folder (ensemble.json); repeat it
-    /// to score the average of several models' probabilities (a seed ensemble).
+    /// to score the average of several models' probabilities (a seed ensemble). The windows
+    /// are the first model's; a member with a shorter window reads their last graphs.
     #[arg(long, required = true)]
     pub model: Vec<PathBuf>,
     #[command(flatten)]
@@ -388,13 +389,23 @@ pub fn run_evaluate(args: &EvaluateArgs) -> Result<()> {
     }
     let model = &models[0];
     for other in &models[1..] {
-        if other.manifest.window != model.manifest.window
-            || other.manifest.labels != model.manifest.labels
-        {
+        if other.manifest.labels != model.manifest.labels {
             bail!(
-                "{} and {} differ in window or labels: not an ensemble",
+                "{} and {} differ in labels: not an ensemble",
                 model.manifest.model_id,
                 other.manifest.model_id
+            );
+        }
+        // A member with a shorter window reads the last graphs of each window; one with a
+        // longer window would need graphs the windows do not have.
+        if other.manifest.window > model.manifest.window {
+            bail!(
+                "{} reads {} graphs, more than the {} of the first model {}, whose windows are \
+                 scored: give the model with the longest window first",
+                other.manifest.model_id,
+                other.manifest.window,
+                model.manifest.window,
+                model.manifest.model_id
             );
         }
         // The windows come from the first model's config: a member validated on another
@@ -420,7 +431,16 @@ pub fn run_evaluate(args: &EvaluateArgs) -> Result<()> {
     let mut evaluations = Vec::with_capacity(models.len());
     for m in &models {
         let masks = class_masks(args, m)?;
-        evaluations.push(evaluate_with_class_masks(&m.net, &set, &schema, 256, masks));
+        let shorter;
+        let member_set = if m.manifest.window < model.manifest.window {
+            shorter = set.last_steps(m.manifest.window);
+            &shorter
+        } else {
+            &set
+        };
+        evaluations.push(evaluate_with_class_masks(
+            &m.net, member_set, &schema, 256, masks,
+        ));
     }
     let mut evaluation = manigraph_model::evaluate::ensemble(evaluations, &schema)
         .context("the models scored different windows")?;
@@ -450,8 +470,23 @@ pub fn run_evaluate(args: &EvaluateArgs) -> Result<()> {
         d => format!("{data_description}, smoothed over each demonstration's windows (decay {d})"),
     };
     let description = if models.len() > 1 {
+        // Members of shorter windows read each window's last graphs: the report says so.
+        let shorter: Vec<usize> = models
+            .iter()
+            .map(|m| m.manifest.window)
+            .filter(|&w| w < model.manifest.window)
+            .collect();
+        let windows: std::collections::BTreeSet<String> =
+            shorter.iter().map(usize::to_string).collect();
+        let views = match shorter.len() {
+            0 => String::new(),
+            n => format!(
+                " ({n} of them reading the last {} graphs of each window)",
+                windows.into_iter().collect::<Vec<_>>().join(" or ")
+            ),
+        };
         format!(
-            "{data_description}, split {:?}, ensemble of {} models",
+            "{data_description}, split {:?}, ensemble of {} models{views}",
             args.data.split,
             models.len()
         )
