@@ -188,3 +188,28 @@ fn window_ambiguity_at_four_keyframes_matches_the_results() {
         ["4", "structure", "1599", "329 (20.6%)", "307", "146", "28"]
     );
 }
+
+#[test]
+fn held_motion_of_the_confused_actions_matches_the_results() {
+    let tmp = tempfile::tempdir().expect("tempdir");
+    let dir = tmp.path().join("w1");
+    export(1, &dir);
+    let table = stdout_of(run_script("maniac_held_motion.py", [&dir]), "script");
+    // docs/results.md, "Two views of one window": which way the held objects move.
+    assert_eq!(
+        row(&table, "take down"),
+        ["take down", "13", "13", "4", "11", "-0.35", "+0.11"]
+    );
+    assert_eq!(
+        row(&table, "uncover"),
+        ["uncover", "13", "12", "8", "9", "-0.28", "-0.16"]
+    );
+    assert_eq!(
+        row(&table, "hiding"),
+        ["hiding", "13", "13", "6", "4", "+0.19", "-0.04"]
+    );
+    assert_eq!(
+        row(&table, "put on top"),
+        ["put on top", "13", "13", "8", "1", "-0.06", "-0.16"]
+    );
+}

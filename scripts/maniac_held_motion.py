@@ -1,0 +1,73 @@
+#!/usr/bin/env python3
+"""Which way the hand-held objects of MANIAC's confused actions move in the image: per
+demonstration, the held objects' displacements between consecutive keyframes (an object held
+in both, not a hand, arm or body) summed and divided by the sum of their lengths, so the
+direction is free of the unit (MANIAC's positions are pixels in some demonstrations and camera
+metres in others; both have x to the right and y down). Per action: how many demonstrations
+move up on the whole (y < 0), how many mostly sideways (|x| > |y|), and the mean of each
+component.
+
+Why: the five actions that share contacts in pairs (hiding / put on top / pushing, take down /
+uncover) might differ in how the held object moves, a cue the graphs' relations leave out.
+No model is involved; by default only the training and validation splits are read.
+
+Usage:
+    manigraph dataset export --dataset maniac --root ../shared/datasets/maniac --window 1 --out DIR
+    python3 scripts/maniac_held_motion.py DIR [SPLIT ...]   (default: training validation)
+"""
+import math
+import os
+import sys
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from maniac_separation_ages import BODY, CONFUSED, demonstrations  # noqa: E402
+
+
+def net_direction(keyframes):
+    """(x, y) of the held objects' summed displacement over its summed length, and the number
+    of displacements; None where no object is held in two consecutive keyframes."""
+    total_x = total_y = length = 0.0
+    count, before = 0, None
+    for nodes, touching in keyframes:
+        body = {i for i, node in nodes.items() if node["class"] in BODY}
+        hands = {i for i, node in nodes.items() if node["class"] == "Hand"}
+        held = {i for pair in touching if pair & hands for i in pair if i not in body}
+        if before is not None:
+            for i in held & before[1]:
+                if i not in before[0] or before[0][i].get("position") is None or nodes[i].get("position") is None:
+                    continue
+                dx = nodes[i]["position"][0] - before[0][i]["position"][0]
+                dy = nodes[i]["position"][1] - before[0][i]["position"][1]
+                total_x, total_y, length = total_x + dx, total_y + dy, length + math.hypot(dx, dy)
+                count += 1
+        before = (nodes, held)
+    if count == 0 or length == 0.0:
+        return None
+    return total_x / length, total_y / length, count
+
+
+def main():
+    args = sys.argv[1:]
+    if not args:
+        raise SystemExit(__doc__)
+    root, splits = args[0], args[1:] or ["training", "validation"]
+    demos = demonstrations(root, splits, CONFUSED)
+    rows = {}
+    for (_, _), (label, keyframes) in demos.items():
+        rows.setdefault(label, []).append(net_direction(keyframes))
+    print(f"| action ({', '.join(splits)}) | demonstrations | with a held object moving | "
+          "moving up on the whole | mostly sideways | mean x | mean y |")
+    print("|---|---|---|---|---|---|---|")
+    for label in CONFUSED:
+        found = [r for r in rows.get(label, []) if r is not None]
+        if not found:
+            continue
+        up = sum(1 for x, y, _ in found if y < 0)
+        sideways = sum(1 for x, y, _ in found if abs(x) > abs(y))
+        mean_x = sum(x for x, _, _ in found) / len(found)
+        mean_y = sum(y for _, y, _ in found) / len(found)
+        print(f"| {label} | {len(rows[label])} | {len(found)} | {up} | {sideways} | {mean_x:+.2f} | {mean_y:+.2f} |")
+
+
+if __name__ == "__main__":
+    main()
