@@ -389,9 +389,12 @@ pub fn run_evaluate(args: &EvaluateArgs) -> Result<()> {
     }
     let model = &models[0];
     for other in &models[1..] {
-        if other.manifest.labels != model.manifest.labels {
+        // The windows are built with the first model's schema, so every member must read it.
+        if other.manifest.labels != model.manifest.labels
+            || other.manifest.schema != model.manifest.schema
+        {
             bail!(
-                "{} and {} differ in labels: not an ensemble",
+                "{} and {} differ in labels or schema: not an ensemble",
                 model.manifest.model_id,
                 other.manifest.model_id
             );
