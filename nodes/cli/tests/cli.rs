@@ -256,10 +256,16 @@ fn bad_input_gives_a_clear_error_and_exit_code() {
 
 /// `manigraph evaluate` of `models` (one, or several as an ensemble) on MANIAC's test split.
 fn evaluate_on_maniac_test(models: &[&Path], json: &Path) -> Output {
+    evaluate_on_maniac_test_with(models, json, &[])
+}
+
+/// [`evaluate_on_maniac_test`] with `extra` arguments.
+fn evaluate_on_maniac_test_with(models: &[&Path], json: &Path, extra: &[&str]) -> Output {
     let mut args = vec!["evaluate"];
     for m in models {
         args.extend(["--model", path(m)]);
     }
+    args.extend(extra);
     let root = maniac_dir();
     args.extend([
         "--dataset",
@@ -363,27 +369,14 @@ fn an_ensemble_of_two_windows_reads_the_last_graphs_of_each_window() {
         repo_file("models/maniac-ours-action-w4"),
         repo_file("models/maniac-ours-action-w2"),
     );
-    let root = maniac_dir();
-    let evaluate = |models: &[&str], json: &Path| {
-        let mut args = vec!["evaluate"];
-        for m in models {
-            args.extend(["--model", *m]);
-        }
-        args.extend([
-            "--dataset",
-            "maniac",
-            "--root",
-            path(&root),
-            "--split",
-            "test",
-        ]);
-        args.extend(["--with-predictions", "--json", path(json)]);
-        manigraph(&args)
+    let (w4, w2) = (Path::new(&w4), Path::new(&w2));
+    let evaluate = |models: &[&Path], json: &Path| {
+        evaluate_on_maniac_test_with(models, json, &["--with-predictions"])
     };
     let reports = ["w4.json", "w2.json", "both.json"].map(|f| tmp.path().join(f));
-    assert_success(&evaluate(&[&w4], &reports[0]));
-    assert_success(&evaluate(&[&w2], &reports[1]));
-    assert_success(&evaluate(&[&w4, &w2], &reports[2]));
+    assert_success(&evaluate(&[w4], &reports[0]));
+    assert_success(&evaluate(&[w2], &reports[1]));
+    assert_success(&evaluate(&[w4, w2], &reports[2]));
     let [alone_w4, alone_w2, both] = reports.map(|r| json_file(&r));
     assert_eq!(both["n_samples"], alone_w4["n_samples"]);
     assert!(
@@ -425,7 +418,7 @@ fn an_ensemble_of_two_windows_reads_the_last_graphs_of_each_window() {
         }
     }
     // The windows are the first model's: a longer-window member after it has no graphs to read.
-    let out = evaluate(&[&w2, &w4], &tmp.path().join("wrong_order.json"));
+    let out = evaluate(&[w2, w4], &tmp.path().join("wrong_order.json"));
     let stderr = failure_stderr(&out);
     assert!(
         stderr.contains("give the model with the longest window first"),

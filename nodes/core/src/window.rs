@@ -281,26 +281,32 @@ mod tests {
         }
     }
 
+    /// Four graphs of one sequence: the cup leaves after graph 0 and comes back in graph 3,
+    /// the apple comes in graph 2.
+    fn cup_leaves_and_apple_comes() -> LabelledSequence {
+        LabelledSequence {
+            id: "d".into(),
+            graphs: vec![
+                graph("d", 0, &["table", "cup"]),
+                graph("d", 1, &["table"]),
+                graph("d", 2, &["table", "apple"]),
+                graph("d", 3, &["table", "apple", "cup"]),
+            ],
+            labels: vec![Some(0); 4],
+        }
+    }
+
     #[test]
     fn seen_for_counts_from_an_instance_first_graph_and_marks_the_sequence_start() {
-        let graphs = [
-            graph("d", 0, &["table", "cup"]),
-            graph("d", 1, &["table"]),
-            graph("d", 2, &["table", "apple"]),
-            graph("d", 3, &["table", "apple", "cup"]),
-        ];
-        let s = LabelledSequence {
-            id: "d".into(),
-            graphs: graphs.to_vec(),
-            labels: vec![Some(0); 4],
-        };
+        let s = cup_leaves_and_apple_comes();
+        let graphs = &s.graphs;
         let w = WindowRef {
             sequence: 0,
             start: 2,
             len: 2,
             label: 0,
         };
-        let window = materialise(&[s], &w, 1);
+        let window = materialise(std::slice::from_ref(&s), &w, 1);
         let ages: Vec<(&str, u32, Option<u32>)> = window
             .objects
             .iter()
@@ -324,17 +330,7 @@ mod tests {
 
     #[test]
     fn a_window_suffix_is_the_shorter_window_ending_at_the_same_graph() {
-        let graphs = [
-            graph("d", 0, &["table", "cup"]),
-            graph("d", 1, &["table"]),
-            graph("d", 2, &["table", "apple"]),
-            graph("d", 3, &["table", "apple", "cup"]),
-        ];
-        let s = LabelledSequence {
-            id: "d".into(),
-            graphs: graphs.to_vec(),
-            labels: vec![Some(0); 4],
-        };
+        let s = cup_leaves_and_apple_comes();
         let window = |start: usize, len: usize| {
             materialise(
                 std::slice::from_ref(&s),
