@@ -81,6 +81,10 @@ pub enum Objective {
     EndToEnd,
 }
 
+/// The most `ModelConfig::extra_convolutions`: a window is a few hops across, and each
+/// layer adds an edge network of `4 C^2` outputs.
+pub const MAX_EXTRA_CONVOLUTIONS: usize = 4;
+
 /// Network hyper-parameters. Defaults are the thesis's MANIAC network.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -106,6 +110,9 @@ pub struct ModelConfig {
     pub gru_hidden: i64,
     /// Dropout on node features between the convolutions (0 in the thesis).
     pub conv_dropout: f64,
+    /// Convolutions between the first and the second, each `2C -> 2C` with its own edge
+    /// network, then ReLU, added to its input (residual). 0 in the thesis: two in all.
+    pub extra_convolutions: usize,
     /// How the two encoder convolutions average their messages (the VAE's take the max).
     pub message_aggregation: MessageAggregation,
     /// Temporal head: pool each graph's (and step's) nodes by their mean, or by the mean
@@ -272,6 +279,7 @@ impl Default for ModelConfig {
             head_dropout: 0.1,
             gru_hidden: 64,
             conv_dropout: 0.0,
+            extra_convolutions: 0,
             message_aggregation: MessageAggregation::Mean,
             readout: Readout::Mean,
             reconstruction: Reconstruction::None,
@@ -568,6 +576,12 @@ impl TrainConfig {
                 self.weight_average_decay
             ));
         }
+        if self.model.extra_convolutions > MAX_EXTRA_CONVOLUTIONS {
+            return invalid(format!(
+                "model.extra_convolutions ({}) is at most {MAX_EXTRA_CONVOLUTIONS}",
+                self.model.extra_convolutions
+            ));
+        }
         if !(0.0..=1.0).contains(&self.model.held_class_dropout) {
             return invalid(format!(
                 "model.held_class_dropout ({}) is a probability: it must be in [0, 1]",
@@ -854,6 +868,21 @@ mod tests {
     /// A training config whose `model:` block is `model` (indented lines).
     fn yaml(model: &str) -> TrainConfig {
         TrainConfig::from_yaml_str(&format!("model:\n{model}")).expect("yaml")
+    }
+
+    #[test]
+    fn extra_convolutions_are_bounded() {
+        yaml("  extra_convolutions: 4\n")
+            .check()
+            .expect("at the bound");
+        let e = yaml("  extra_convolutions: 5\n")
+            .check()
+            .expect_err("past the bound");
+        assert!(
+            e.to_string().contains("model.extra_convolutions (5)"),
+            "{e}"
+        );
+        assert!(TrainConfig::from_yaml_str("model:\n  extra_convolutions: -1\n").is_err());
     }
 
     #[test]

@@ -567,6 +567,8 @@ pub struct CpuActionModel {
     held_class_prior: Option<(Vec<f32>, f32)>,
     conv1: Conv,
     norm: BatchNormEval,
+    /// `extra_convolutions`: residual convolutions between the two.
+    extra_convs: Vec<Conv>,
     conv2: Conv,
     head: CpuHead,
     messages: crate::batch::MessageOptions,
@@ -648,6 +650,11 @@ impl CpuActionModel {
                 .map(|table| (host(table), net.config.held_class_prior_weight as f32)),
             conv1: Conv::new(&net.conv1, &net.edge_net),
             norm: BatchNormEval { scale, shift },
+            extra_convs: net
+                .extra_convs
+                .iter()
+                .map(|(conv, edge_net)| Conv::new(conv, edge_net))
+                .collect(),
             conv2: Conv::new(&net.conv2, second),
             head,
             messages: net.message_options(schema),
@@ -748,13 +755,18 @@ impl CpuActionModel {
         std::hint::black_box(self.predict_proba(&warm_up_window(schema, steps), schema));
     }
 
-    /// How many entries the caches hold (edge matrices of both convolutions, first-layer
+    /// How many entries the caches hold (edge matrices of every convolution, first-layer
     /// products).
     pub fn cached_entries(&self) -> usize {
         let count = |m: &std::sync::Mutex<HashMap<Vec<u32>, Arc<Array2<f32>>>>| {
             m.lock().map_or(0, |cache| cache.len())
         };
         count(&self.conv1.matrices)
+            + self
+                .extra_convs
+                .iter()
+                .map(|conv| count(&conv.matrices))
+                .sum::<usize>()
             + count(&self.conv2.matrices)
             + self
                 .first_layer_cache
@@ -837,6 +849,11 @@ impl CpuActionModel {
         let mut h1 = self.first_layer(&inputs, &graph);
         h1.mapv_inplace(|v| v.max(0.0));
         self.norm.apply(&mut h1);
+        for conv in &self.extra_convs {
+            let mut added = conv.forward(&h1, &graph);
+            added.mapv_inplace(|v| v.max(0.0));
+            h1 += &added;
+        }
         let mut h2 = self.conv2.forward(&h1, &graph);
         h2.mapv_inplace(|v| v.max(0.0));
         let width = self.conv2.cout;

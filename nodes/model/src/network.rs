@@ -343,6 +343,8 @@ pub struct SceneGraphNet {
     pub(crate) second_edge_net: Option<EdgeNetwork>,
     pub(crate) conv1: NnConv,
     pub(crate) norm: nn::BatchNorm,
+    /// `extra_convolutions` residual `2C -> 2C` convolutions, each with its edge network.
+    pub(crate) extra_convs: Vec<(NnConv, EdgeNetwork)>,
     pub(crate) conv2: NnConv,
     pub(crate) head: Option<Head>,
     vae: Option<Vae>,
@@ -630,6 +632,24 @@ impl SceneGraphNet {
             second_edge_net,
             conv1: NnConv::new(root / "conv1", c, 2 * c, message_aggregation),
             norm: nn::batch_norm1d(root / "norm", 2 * c, Default::default()),
+            extra_convs: (0..config.extra_convolutions)
+                .map(|k| {
+                    (
+                        NnConv::new(
+                            root / format!("conv_extra{k}"),
+                            2 * c,
+                            2 * c,
+                            message_aggregation,
+                        ),
+                        EdgeNetwork::new(
+                            root / format!("edge_nn_extra{k}"),
+                            edge_inputs,
+                            config.edge_hidden,
+                            4 * c * c,
+                        ),
+                    )
+                })
+                .collect(),
             conv2: NnConv::new(root / "conv2", 2 * c, c, message_aggregation),
             head,
             vae,
@@ -838,6 +858,14 @@ impl SceneGraphNet {
             .forward(&h0, batch, &self.edge_net, distinct_edge_types)
             .relu()
             .apply_t(&self.norm, train);
+        let mut h1 = h1;
+        for (conv, edge_net) in &self.extra_convs {
+            let dropped = h1.dropout(self.config.conv_dropout, train);
+            h1 = &h1
+                + conv
+                    .forward(&dropped, batch, edge_net, distinct_edge_types)
+                    .relu();
+        }
         let h1_dropped = h1.dropout(self.config.conv_dropout, train);
         let second = self.second_edge_net.as_ref().unwrap_or(&self.edge_net);
         let h2 = self

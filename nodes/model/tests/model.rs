@@ -142,6 +142,15 @@ fn variants() -> Vec<(ModelConfig, Objective)> {
         (ours_step_codes, Objective::EndToEnd),
         (ours_product_pairs, Objective::EndToEnd),
         (ours_node_codes, Objective::EndToEnd),
+        // Last: the residual convolutions between the two.
+        (
+            ModelConfig {
+                head: ActionHead::TemporalGru,
+                extra_convolutions: 2,
+                ..Default::default()
+            },
+            Objective::Action,
+        ),
     ]
 }
 
@@ -273,7 +282,7 @@ fn training_on_filled_pairs_equals_every_pair() {
     let (schema, data) = windows(4, 12);
     let refs: Vec<_> = data.iter().map(|(g, l)| (g, Some(*l))).collect();
     // The count-slot variants (plain counts, histogram, step codes, product pairs, node codes).
-    for (model, objective) in variants().into_iter().skip(3) {
+    for (model, objective) in variants().into_iter().skip(3).take(5) {
         let vs = nn::VarStore::new(Device::Cpu);
         let net =
             SceneGraphNet::new(&vs.root(), &model, shape(&schema, 52), true).expect("network");
@@ -619,6 +628,14 @@ fn save_then_load_gives_identical_outputs() {
     assert!(same(&before.action_logits, &after.action_logits));
     assert!(same(&before.adjacency_logits, &after.adjacency_logits));
     assert!(same(&before.slot_class_logits, &after.slot_class_logits));
+    // The extra convolutions' weights are saved and loaded too.
+    let deeper = variants().len() - 1;
+    let (before_deeper, after_deeper, _deeper_dir) = save_and_load(deeper, &schema, &batch);
+    assert!(before_deeper.action_logits.is_some());
+    assert!(same(
+        &before_deeper.action_logits,
+        &after_deeper.action_logits
+    ));
 
     // A corrupted weights file is refused by its checksum.
     let weights = tmp.path().join("weights.safetensors");
@@ -993,6 +1010,17 @@ fn plain_rust_inference_equals_the_tch_forward() {
             held_class_prior_weight: 0.7,
             appears_beside_held: true,
             previous_relations: true,
+            ..ours_extras.clone()
+        },
+        // Residual convolutions between the two, with few edge vectors and with many.
+        ModelConfig {
+            extra_convolutions: 2,
+            ..ours_extras.clone()
+        },
+        ModelConfig {
+            extra_convolutions: 1,
+            previous_relations: true,
+            message_aggregation: manigraph_model::config::MessageAggregation::MeanPerEdgeType,
             ..ours_extras.clone()
         },
         ours_extras,
