@@ -424,6 +424,14 @@ fn an_ensemble_of_two_windows_reads_the_last_graphs_of_each_window() {
         stderr.contains("give the model with the longest window first"),
         "{stderr}"
     );
+    // Thesis-mode windows are labelled by their first graph: their tails are other windows.
+    let out = evaluate_on_maniac_test_with(
+        &[w4, w2],
+        &tmp.path().join("thesis.json"),
+        &["--window-mode", "thesis"],
+    );
+    let stderr = failure_stderr(&out);
+    assert!(stderr.contains("demo-bounded windows only"), "{stderr}");
 }
 
 /// A MANIAC training config `name` in `dir`: the dataset lines, then `rest`.

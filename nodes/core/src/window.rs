@@ -162,32 +162,34 @@ pub fn concat_window(graphs: &[&SceneGraph], temporal: RelationId) -> SceneGraph
 /// one, so models of several window sizes can score the same windows.
 pub fn window_suffix(window: &SceneGraph, steps: usize) -> SceneGraph {
     let first_kept = window.frames.len().saturating_sub(steps);
-    // Objects are in step order, so the kept ones are a tail of the list.
-    let offset = window
-        .objects
+    // Each kept object's index in the cut window, in the window's own order.
+    let mut kept = vec![None; window.objects.len()];
+    let mut objects = Vec::new();
+    for (index, o) in window.objects.iter().enumerate() {
+        if o.step as usize >= first_kept {
+            kept[index] = Some(objects.len());
+            objects.push(SceneObject {
+                step: o.step - first_kept as u32,
+                ..o.clone()
+            });
+        }
+    }
+    let relations = window
+        .relations
         .iter()
-        .position(|o| o.step as usize >= first_kept)
-        .unwrap_or(window.objects.len());
+        .filter_map(|r| {
+            Some(crate::graph::Relation {
+                source: kept.get(r.source).copied().flatten()?,
+                target: kept.get(r.target).copied().flatten()?,
+                types: r.types,
+            })
+        })
+        .collect();
     SceneGraph {
         sequence: window.sequence.clone(),
         frames: window.frames[first_kept..].to_vec(),
-        objects: window.objects[offset..]
-            .iter()
-            .map(|o| SceneObject {
-                step: o.step - first_kept as u32,
-                ..o.clone()
-            })
-            .collect(),
-        relations: window
-            .relations
-            .iter()
-            .filter(|r| r.source >= offset && r.target >= offset)
-            .map(|r| crate::graph::Relation {
-                source: r.source - offset,
-                target: r.target - offset,
-                types: r.types,
-            })
-            .collect(),
+        objects,
+        relations,
     }
 }
 

@@ -430,6 +430,19 @@ pub fn run_evaluate(args: &EvaluateArgs) -> Result<()> {
             );
         }
     }
+    let mixed_windows = models
+        .iter()
+        .any(|m| m.manifest.window < model.manifest.window);
+    let window_mode = args
+        .window_mode
+        .map_or(model.manifest.training.window_mode, Into::into);
+    // A thesis-mode window is labelled by its first graph, so its last graphs are not the
+    // shorter window of the same label.
+    if mixed_windows && window_mode != manigraph_core::window::WindowMode::DemoBounded {
+        bail!(
+            "models of different windows are averaged on demo-bounded windows only, not {window_mode:?}"
+        );
+    }
     let (schema, set, data_description) = model_windows(model, &args.data, args.window_mode)?;
     let mut evaluations = Vec::with_capacity(models.len());
     for m in &models {
