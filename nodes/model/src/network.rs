@@ -853,12 +853,11 @@ impl SceneGraphNet {
         }
         let node_input = Tensor::cat(&parts, 1);
         let h0 = self.node_encoder.forward(&node_input).relu();
-        let h1 = self
+        let mut h1 = self
             .conv1
             .forward(&h0, batch, &self.edge_net, distinct_edge_types)
             .relu()
             .apply_t(&self.norm, train);
-        let mut h1 = h1;
         for (conv, edge_net) in &self.extra_convs {
             let dropped = h1.dropout(self.config.conv_dropout, train);
             h1 = &h1
