@@ -1122,10 +1122,15 @@ fn plain_rust_inference_equals_the_tch_forward() {
                 let _ = net.forward_t(&batch, true);
             }
             let worst = cpu_vs_tch(&net, &schema, &graphs);
+            // Each residual convolution adds its float32 sums (in another order in each
+            // engine) to the next layer's input: two of them at random weights reach 3e-5 in
+            // some runs, where a wrong term would move probabilities by far more.
+            let tolerance = 1e-5 * (1 + 4 * model.extra_convolutions) as f32;
             assert!(
-                worst < 1e-5,
-                "{:?} W={size}: max difference {worst}",
-                model.head
+                worst < tolerance,
+                "{:?} W={size}, {} extra convolutions: max difference {worst}",
+                model.head,
+                model.extra_convolutions
             );
         }
     }
