@@ -430,15 +430,19 @@ pub fn run_evaluate(args: &EvaluateArgs) -> Result<()> {
             );
         }
     }
-    let mixed_windows = models
+    // The members that read each window's last graphs, by their window.
+    let shorter_windows: Vec<usize> = models
         .iter()
-        .any(|m| m.manifest.window < model.manifest.window);
+        .map(|m| m.manifest.window)
+        .filter(|&w| w < model.manifest.window)
+        .collect();
     let window_mode = args
         .window_mode
         .map_or(model.manifest.training.window_mode, Into::into);
     // A thesis-mode window is labelled by its first graph, so its last graphs are not the
     // shorter window of the same label.
-    if mixed_windows && window_mode != manigraph_core::window::WindowMode::DemoBounded {
+    if !shorter_windows.is_empty() && window_mode != manigraph_core::window::WindowMode::DemoBounded
+    {
         bail!(
             "models of different windows are averaged on demo-bounded windows only, not {window_mode:?}"
         );
@@ -487,14 +491,9 @@ pub fn run_evaluate(args: &EvaluateArgs) -> Result<()> {
     };
     let description = if models.len() > 1 {
         // Members of shorter windows read each window's last graphs: the report says so.
-        let shorter: Vec<usize> = models
-            .iter()
-            .map(|m| m.manifest.window)
-            .filter(|&w| w < model.manifest.window)
-            .collect();
         let windows: std::collections::BTreeSet<String> =
-            shorter.iter().map(usize::to_string).collect();
-        let views = match shorter.len() {
+            shorter_windows.iter().map(usize::to_string).collect();
+        let views = match shorter_windows.len() {
             0 => String::new(),
             n => format!(
                 " ({n} of them reading the last {} graphs of each window)",
