@@ -85,6 +85,9 @@ pub enum Objective {
 /// layer adds an edge network of `4 C^2` outputs.
 pub const MAX_EXTRA_CONVOLUTIONS: usize = 4;
 
+/// Above this the Beta(a, a) shares crowd at 1/2 and every window is half another's.
+pub const MAX_MIXUP_ALPHA: f64 = 10.0;
+
 /// Network hyper-parameters. Defaults are the thesis's MANIAC network.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -429,6 +432,14 @@ pub struct TrainConfig {
     /// updated after every optimizer step; validation, the checkpoint and the saved model
     /// use the average instead of the last step's weights (Polyak averaging; 0 = off).
     pub weight_average_decay: f64,
+    /// Training only: manifold mixup of the action head's input (Zhang et al. 2018, Verma et
+    /// al. 2019). Each batch draws one share `s ~ Beta(a, a)` and a pairing of its windows;
+    /// the pooled per-step graph vectors (and whole-window vector) of every window become
+    /// `s` of its own plus `1 - s` of its partner's, and the loss is `s` times the
+    /// cross-entropy with its label plus `1 - s` times that with the partner's. Graphs of
+    /// different sizes cannot be mixed node by node, so the mix is after the convolutions
+    /// and pooling (ours; 0 = off, `a` in (0, 10]).
+    pub mixup_alpha: f64,
     /// MANIAC: k-fold cross-validation over the training and validation demonstrations
     /// together (0 = the fixed split). Each action's demonstrations, in number order, go to
     /// fold `index % folds`; fold `cross_validation_fold` is validated on and the others are
@@ -507,6 +518,7 @@ impl Default for TrainConfig {
             train_on_validation: false,
             fixed_epochs: 0,
             weight_average_decay: 0.0,
+            mixup_alpha: 0.0,
             cross_validation_folds: 0,
             cross_validation_fold: 0,
             cross_validation_grouping: FoldGrouping::Demonstration,
@@ -575,6 +587,18 @@ impl TrainConfig {
                 "weight_average_decay ({}) must be in [0, 1): 0 is off, values near 1 average over more steps",
                 self.weight_average_decay
             ));
+        }
+        if !(self.mixup_alpha.is_finite() && (0.0..=MAX_MIXUP_ALPHA).contains(&self.mixup_alpha)) {
+            return invalid(format!(
+                "mixup_alpha ({}) must be in [0, {MAX_MIXUP_ALPHA}]: 0 is off, small values mix little",
+                self.mixup_alpha
+            ));
+        }
+        if self.mixup_alpha > 0.0 && self.objective == Objective::Reconstruction {
+            return invalid(
+                "mixup_alpha mixes the action head's input; a reconstruction-only run has no action head"
+                    .into(),
+            );
         }
         if self.model.extra_convolutions > MAX_EXTRA_CONVOLUTIONS {
             return invalid(format!(
@@ -868,6 +892,23 @@ mod tests {
     /// A training config whose `model:` block is `model` (indented lines).
     fn yaml(model: &str) -> TrainConfig {
         TrainConfig::from_yaml_str(&format!("model:\n{model}")).expect("yaml")
+    }
+
+    #[test]
+    fn mixup_alpha_is_bounded_and_needs_an_action_head() {
+        let read = |text: &str| TrainConfig::from_yaml_str(text).expect("yaml");
+        read("mixup_alpha: 0.4\n").check().expect("in range");
+        read("mixup_alpha: 10.0\n").check().expect("at the bound");
+        for bad in ["-0.1", "10.5", ".nan"] {
+            let e = read(&format!("mixup_alpha: {bad}\n"))
+                .check()
+                .expect_err(bad);
+            assert!(e.to_string().contains("mixup_alpha ("), "{bad}: {e}");
+        }
+        let e = read("objective: reconstruction\nmixup_alpha: 0.4\n")
+            .check()
+            .expect_err("no action head");
+        assert!(e.to_string().contains("no action head"), "{e}");
     }
 
     #[test]

@@ -2,7 +2,8 @@
 //!
 //! - pre-process: [`data`] (windows from a dataset), [`batch`] (graphs -> tensors, targets);
 //! - model: [`layers`] (edge network, NNConv as message / aggregate / update, pooling),
-//!   [`recurrent`], [`network`] (thesis network and our variant), [`loss`];
+//!   [`recurrent`], [`network`] (thesis network and our variant), [`loss`], [`mixup`]
+//!   (training's mix of the action head's input);
 //! - post-process: [`evaluate`], [`held_prior`] (the held-class prior of a class-blind network), [`metrics`], [`bootstrap`], [`plot`], [`reconstruct`] (decoded graphs),
 //!   [`smoothing`] (causal smoothing of a stream's predictions);
 //! - [`train`] (the loop), [`manifest`] (weights + manifest on disk), [`config`] (YAML).
@@ -21,6 +22,7 @@ pub mod layers;
 pub mod loss;
 pub mod manifest;
 pub mod metrics;
+pub mod mixup;
 pub mod network;
 pub mod plot;
 pub mod reconstruct;

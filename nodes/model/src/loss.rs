@@ -4,6 +4,7 @@ use tch::{Kind, Reduction, Tensor};
 
 use crate::batch::Batch;
 use crate::config::{Objective, TrainConfig};
+use crate::mixup::Mixup;
 use crate::network::{EMPTY_PAIR_LOGIT, Forward, PackedPairs};
 
 /// The parts of one batch's loss (host values for logging).
@@ -194,15 +195,29 @@ pub fn total_loss(
     config: &TrainConfig,
     weights: Option<&Tensor>,
 ) -> (Tensor, LossParts) {
+    total_loss_mixed(out, batch, config, weights, None)
+}
+
+/// [`total_loss`] of a pass whose action head read `mixup`'s mix of the windows: the
+/// action term is the mix of the cross-entropies with each window's label and with its
+/// partner's.
+pub fn total_loss_mixed(
+    out: &Forward,
+    batch: &Batch,
+    config: &TrainConfig,
+    weights: Option<&Tensor>,
+    mixup: Option<&Mixup>,
+) -> (Tensor, LossParts) {
     let mut parts = LossParts::default();
-    let action = out.action_logits.as_ref().map(|logits| {
-        logits.cross_entropy_loss(
-            &batch.y,
-            weights,
-            Reduction::Mean,
-            -1,
-            config.label_smoothing,
-        )
+    let cross_entropy = |logits: &Tensor, labels: &Tensor| {
+        logits.cross_entropy_loss(labels, weights, Reduction::Mean, -1, config.label_smoothing)
+    };
+    let action = out.action_logits.as_ref().map(|logits| match mixup {
+        Some(m) => {
+            cross_entropy(logits, &batch.y) * m.share
+                + cross_entropy(logits, &m.partner_labels(&batch.y)) * (1.0 - m.share)
+        }
+        None => cross_entropy(logits, &batch.y),
     });
     let reconstruction = match (
         reconstruction_loss(out, batch, config.balanced_relations),

@@ -9,6 +9,7 @@ use crate::config::{
 };
 use crate::error::{ModelError, Result};
 use crate::layers::{Aggregation, EdgeNetwork, NnConv, attention_pool, max_pool, mean_pool};
+use crate::mixup::Mixup;
 use crate::recurrent::{Cell, Recurrent};
 use manigraph_core::features::SEEN_FOR_BUCKETS;
 
@@ -767,7 +768,21 @@ impl SceneGraphNet {
         distinct_edge_types: bool,
         pairs: PairEvaluation,
     ) -> Forward {
-        self.forward_masked(batch, train, distinct_edge_types, pairs, None)
+        self.forward_masked(batch, train, distinct_edge_types, pairs, None, None)
+    }
+
+    /// A training pass whose action head reads `mixup`'s mix of the windows' pooled graph
+    /// vectors (see `TrainConfig::mixup_alpha`); everything before the pooling, and the
+    /// reconstruction branch, see each window as it is.
+    pub fn forward_mixed(&self, batch: &Batch, mixup: &Mixup) -> Forward {
+        self.forward_masked(
+            batch,
+            true,
+            self.config.edge_type_speedup,
+            PairEvaluation::FilledOnly,
+            None,
+            Some(mixup),
+        )
     }
 
     /// An eval-mode pass with the node classes that `class_keep` (`[num_nodes, 1]`, 1 =
@@ -781,6 +796,7 @@ impl SceneGraphNet {
             speedup,
             PairEvaluation::Every,
             Some(class_keep),
+            None,
         )
     }
 
@@ -791,6 +807,7 @@ impl SceneGraphNet {
         distinct_edge_types: bool,
         pairs: PairEvaluation,
         class_keep: Option<&Tensor>,
+        mixup: Option<&Mixup>,
     ) -> Forward {
         let mut classes = batch.x.shallow_clone();
         // Categories come from the class before masking: what dropout and the unknown-class
@@ -872,10 +889,14 @@ impl SceneGraphNet {
             .forward(&h1_dropped, batch, second, distinct_edge_types)
             .relu();
         let pooled = mean_pool(&h2, &batch.batch, batch.num_graphs, &batch.nodes_per_graph);
+        let mixed = |x: Tensor| match mixup {
+            Some(m) => m.mix(&x),
+            None => x,
+        };
 
         let action_logits = self.head.as_ref().map(|head| match head {
             Head::ThesisLstm { lstm, out, chunk } => {
-                let steps = pooled.view([batch.num_graphs, -1, *chunk]);
+                let steps = mixed(pooled.view([batch.num_graphs, -1, *chunk]));
                 let last = lstm.last_hidden(&steps, train);
                 out.forward(&last.dropout(self.config.head_dropout, train))
             }
@@ -950,7 +971,8 @@ impl SceneGraphNet {
                         }
                     }
                 }
-                let per_step = per_step.view([batch.num_graphs, batch.num_steps, -1]);
+                let per_step = mixed(per_step.view([batch.num_graphs, batch.num_steps, -1]));
+                let whole = mixed(whole);
                 let last = gru.last_hidden(&per_step, train);
                 let joined =
                     Tensor::cat(&[last, whole], 1).dropout(self.config.head_dropout, train);

@@ -15,8 +15,9 @@ use crate::config::{Objective, Selection, TrainConfig};
 use crate::data::PreparedData;
 use crate::error::{ModelError, Result};
 use crate::evaluate::{Evaluation, ReconstructionReport, evaluate};
-use crate::loss::{class_weights, total_loss};
+use crate::loss::{class_weights, total_loss, total_loss_mixed};
 use crate::manifest::{MANIFEST_FORMAT, Manifest, TrainedModel, parameter_count};
+use crate::mixup::Mixup;
 use crate::network::{NetworkShape, SceneGraphNet};
 
 /// Which of `num_classes` object classes occur in `graphs` (indexed by class id).
@@ -307,6 +308,8 @@ pub fn train(
     let mut noise_rng = SplitMix64::new(config.seed ^ 0xD1B5_4A32_D192_ED03);
     // And the swaps theirs: the noise stays that of a run without swaps.
     let mut swap_rng = SplitMix64::new(config.seed ^ 0x8CB9_2BA7_2F3D_8DD7);
+    // And mixup its own.
+    let mut mixup_rng = SplitMix64::new(config.seed ^ 0x5851_F42D_4C95_7F2D);
     let mut order: Vec<usize> = (0..data.train.len()).collect();
     let mut history = Vec::new();
     let mut best: Option<Best> = None;
@@ -368,8 +371,14 @@ pub fn train(
                 })
                 .collect();
             let batch = net.batch(&refs, schema);
-            let out = net.forward_t(&batch, true);
-            let (loss, parts) = total_loss(&out, &batch, config, weights.as_ref());
+            let mixup = (config.mixup_alpha > 0.0)
+                .then(|| Mixup::draw(config.mixup_alpha, chunk.len(), &mut mixup_rng));
+            let out = match &mixup {
+                Some(mixup) => net.forward_mixed(&batch, mixup),
+                None => net.forward_t(&batch, true),
+            };
+            let (loss, parts) =
+                total_loss_mixed(&out, &batch, config, weights.as_ref(), mixup.as_ref());
             optimizer.zero_grad();
             loss.backward();
             optimizer.step();

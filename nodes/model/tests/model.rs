@@ -5,8 +5,9 @@ use manigraph_core::window::{WindowMode, materialise, plan_windows};
 use manigraph_datasets::maniac::{ManiacDataset, Split};
 use manigraph_model::batch::Batch;
 use manigraph_model::config::{ActionHead, ModelConfig, Objective, Reconstruction, TrainConfig};
-use manigraph_model::loss::total_loss;
+use manigraph_model::loss::{total_loss, total_loss_mixed};
 use manigraph_model::manifest::{MANIFEST_FORMAT, Manifest, TrainedModel};
+use manigraph_model::mixup::Mixup;
 use manigraph_model::network::{NetworkShape, SceneGraphNet};
 use manigraph_model::tch::nn::{self, OptimizerConfig};
 use manigraph_model::tch::{Device, Kind, Tensor};
@@ -212,6 +213,130 @@ fn a_few_training_steps_reduce_the_loss() {
             model.head
         );
     }
+}
+
+/// The mixed pass's action head reads `share` of each window and `1 - share` of its
+/// partner's: with share 1 it is the plain pass, with share 0 each window's logits are its
+/// partner's plain logits (dropout off, so both passes are deterministic).
+#[test]
+fn a_mixed_pass_reads_the_share_of_each_window_and_the_rest_of_its_partners() {
+    let _torch = seeded_torch(11);
+    let (schema, data) = windows(4, 12);
+    let refs: Vec<_> = data.iter().map(|(g, l)| (g, Some(*l))).collect();
+    let batch = Batch::new(&refs, &schema, 52);
+    let partner: Vec<i64> = (0..12).map(|i| (i * 5 + 3) % 12).collect();
+    let readouts = [
+        manigraph_model::config::Readout::Mean,
+        manigraph_model::config::Readout::MeanMax,
+    ];
+    for (head, readout) in [
+        (ActionHead::ThesisLstm, readouts[0]),
+        (ActionHead::TemporalGru, readouts[0]),
+        (ActionHead::TemporalGru, readouts[1]),
+    ] {
+        let model = ModelConfig {
+            head,
+            readout,
+            head_dropout: 0.0,
+            conv_dropout: 0.0,
+            ..Default::default()
+        };
+        let vs = nn::VarStore::new(Device::Cpu);
+        let net =
+            SceneGraphNet::new(&vs.root(), &model, shape(&schema, 52), true).expect("network");
+        let logits = |out: manigraph_model::network::Forward| out.action_logits.expect("a head");
+        let plain = logits(net.forward_t(&batch, true));
+        for share in [1.0, 0.0] {
+            let mixup = Mixup {
+                share,
+                partner: Tensor::from_slice(&partner),
+            };
+            let mixed = logits(net.forward_mixed(&batch, &mixup));
+            let expected = if share == 1.0 {
+                plain.shallow_clone()
+            } else {
+                plain.index_select(0, &mixup.partner)
+            };
+            let gap = (mixed - expected).abs().max().double_value(&[]);
+            assert!(gap < 1e-5, "{head:?} {readout:?} share {share}: gap {gap}");
+        }
+        // A half mix is neither window alone.
+        let half = Mixup {
+            share: 0.5,
+            partner: Tensor::from_slice(&partner),
+        };
+        let gap = (logits(net.forward_mixed(&batch, &half)) - &plain)
+            .abs()
+            .max()
+            .double_value(&[]);
+        assert!(
+            gap > 1e-3,
+            "{head:?}: a half mix left the logits as they were"
+        );
+    }
+}
+
+/// The mixed loss is the share of the cross-entropy with each window's label plus the rest
+/// of that with its partner's, and a few mixed training steps still bring it down.
+#[test]
+fn mixed_training_steps_reduce_the_mixed_loss() {
+    let _torch = seeded_torch(13);
+    let (schema, data) = windows(4, 32);
+    let refs: Vec<_> = data.iter().map(|(g, l)| (g, Some(*l))).collect();
+    let batch = Batch::new(&refs, &schema, 52);
+    let model = ModelConfig {
+        head: ActionHead::TemporalGru,
+        head_dropout: 0.0,
+        ..Default::default()
+    };
+    let config = TrainConfig {
+        objective: Objective::Action,
+        mixup_alpha: 0.4,
+        model: model.clone(),
+        ..Default::default()
+    };
+    let vs = nn::VarStore::new(Device::Cpu);
+    let net = SceneGraphNet::new(&vs.root(), &model, shape(&schema, 52), true).expect("network");
+    // By hand on one pass: share 0.3 with a rotation of the batch.
+    let mixup = Mixup {
+        share: 0.3,
+        partner: Tensor::from_slice(&(0..32).map(|i| (i + 1) % 32).collect::<Vec<i64>>()),
+    };
+    let out = net.forward_mixed(&batch, &mixup);
+    let (loss, _) = total_loss_mixed(&out, &batch, &config, None, Some(&mixup));
+    let logits = out.action_logits.as_ref().expect("a head");
+    let ce = |labels: &Tensor| {
+        logits.cross_entropy_loss::<Tensor>(
+            labels,
+            None,
+            manigraph_model::tch::Reduction::Mean,
+            -1,
+            0.0,
+        )
+    };
+    let by_hand = ce(&batch.y) * 0.3 + ce(&batch.y.index_select(0, &mixup.partner)) * 0.7;
+    let gap = (loss.double_value(&[]) - by_hand.double_value(&[])).abs();
+    assert!(gap < 1e-6, "mixed loss off the hand-computed one by {gap}");
+
+    let mut rng = manigraph_model::train::SplitMix64::new(5);
+    let mut opt = nn::Adam::default().build(&vs, 0.005).expect("optimizer");
+    let mut losses = Vec::new();
+    for _ in 0..80 {
+        let mixup = Mixup::draw(config.mixup_alpha, 32, &mut rng);
+        let out = net.forward_mixed(&batch, &mixup);
+        let (loss, _) = total_loss_mixed(&out, &batch, &config, None, Some(&mixup));
+        opt.zero_grad();
+        loss.backward();
+        opt.step();
+        losses.push(loss.double_value(&[]));
+    }
+    // Each step's share differs, so compare the means of the first and last ten steps.
+    let mean = |xs: &[f64]| xs.iter().sum::<f64>() / xs.len() as f64;
+    let (first, last) = (mean(&losses[..10]), mean(&losses[70..]));
+    assert!(
+        last.is_finite() && last < 0.8 * first,
+        "mixed loss {first} -> {last}"
+    );
 }
 
 #[test]
