@@ -2,7 +2,7 @@
 //! share and one pairing of the windows per batch, drawn from the run's own stream so a run
 //! stays reproducible and its shuffles stay those of a run without mixup.
 
-use tch::{Kind, Tensor};
+use tch::Tensor;
 
 use crate::train::SplitMix64;
 
@@ -34,7 +34,7 @@ impl Mixup {
 
     /// The partners' labels.
     pub fn partner_labels(&self, labels: &Tensor) -> Tensor {
-        labels.index_select(0, &self.partner.to_kind(Kind::Int64))
+        labels.index_select(0, &self.partner)
     }
 }
 
@@ -92,14 +92,15 @@ mod tests {
 
     #[test]
     fn beta_draws_have_the_mean_and_variance_of_beta_a_a() {
-        // Beta(a, a): mean 1/2, variance 1 / (4 (2a + 1)); 20,000 draws put the sample
-        // moments within a few standard errors (about 0.002 and 0.001 here).
+        // Beta(a, a): mean 1/2, variance 1 / (4 (2a + 1)). With 20,000 draws the standard
+        // errors are at most about 0.003 (mean) and 0.0013 (variance, at a = 0.2), so the
+        // bounds are about 3 and 4 of them.
         for a in [0.2, 0.4, 1.0, 2.0] {
             let (mean, var) = moments(a, 20_000);
             let expected_var = 1.0 / (4.0 * (2.0 * a + 1.0));
             assert!((mean - 0.5).abs() < 0.01, "a = {a}: mean {mean}");
             assert!(
-                (var - expected_var).abs() < 0.01,
+                (var - expected_var).abs() < 0.005,
                 "a = {a}: variance {var} against {expected_var}"
             );
         }
