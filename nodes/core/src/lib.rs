@@ -6,13 +6,15 @@
 //! - [`nodelink`]: NetworkX node-link JSON, both ways;
 //! - [`window`]: windows of consecutive graphs joined by temporal edges;
 //! - [`features`]: dense arrays (`x`, `edge_index`, `edge_attr`, `batch`, `y`);
-//! - [`augment`]: detection noise for training windows.
+//! - [`augment`]: detection noise for training windows;
+//! - [`random`]: the project's one deterministic generator (SplitMix64).
 
 pub mod augment;
 pub mod class_swap;
 pub mod features;
 pub mod graph;
 pub mod nodelink;
+pub mod random;
 pub mod schema;
 pub mod settings;
 #[cfg(test)]

@@ -38,13 +38,6 @@ impl Mixup {
     }
 }
 
-/// A standard normal draw (Box-Muller; the uniform is kept away from 0 for the logarithm).
-fn standard_normal(rng: &mut SplitMix64) -> f64 {
-    let u = rng.next_f64().max(f64::MIN_POSITIVE);
-    let v = rng.next_f64();
-    (-2.0 * u.ln()).sqrt() * (std::f64::consts::TAU * v).cos()
-}
-
 /// A Gamma(`shape`, 1) draw (Marsaglia and Tsang 2000; shapes below 1 through
 /// `Gamma(shape + 1) * U^(1 / shape)`).
 fn gamma(shape: f64, rng: &mut SplitMix64) -> f64 {
@@ -55,7 +48,7 @@ fn gamma(shape: f64, rng: &mut SplitMix64) -> f64 {
     let d = shape - 1.0 / 3.0;
     let c = 1.0 / (9.0 * d).sqrt();
     loop {
-        let x = standard_normal(rng);
+        let x = rng.normal();
         let v = (1.0 + c * x).powi(3);
         if v <= 0.0 {
             continue;

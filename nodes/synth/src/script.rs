@@ -2,6 +2,7 @@
 //! moves between key poses; a grasped object follows the hand rigidly until released.
 //! Positions, sizes, yaws and timings vary with the seed (same seed, same demonstration).
 
+use manigraph_core::random::SplitMix64;
 use nalgebra::Vector3;
 
 use crate::hand_model::HandPose;
@@ -392,26 +393,23 @@ impl Track {
     }
 }
 
-/// A small deterministic generator (SplitMix64): no dependency, the same stream everywhere.
+/// The project's generator (SplitMix64) with the scripts' own seed offset, so every script's
+/// stream stays the one it has always been.
 #[derive(Debug, Clone)]
-pub struct SeededRandom(u64);
+pub struct SeededRandom(SplitMix64);
 
 impl SeededRandom {
     pub fn new(seed: u64) -> Self {
-        Self(seed ^ 0x5DEE_CE66_D1CE_4E5B)
+        Self(SplitMix64::new(seed ^ 0x5DEE_CE66_D1CE_4E5B))
     }
 
     pub fn next_u64(&mut self) -> u64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^ (z >> 31)
+        self.0.next_u64()
     }
 
     /// Uniform in [0, 1).
     pub fn unit(&mut self) -> f64 {
-        (self.next_u64() >> 11) as f64 / (1u64 << 53) as f64
+        self.0.next_f64()
     }
 
     /// Uniform in [-half_width, half_width].
@@ -421,9 +419,7 @@ impl SeededRandom {
 
     /// Standard normal (Box-Muller).
     pub fn normal(&mut self) -> f64 {
-        let u1 = self.unit().max(1e-12);
-        let u2 = self.unit();
-        (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos()
+        self.0.normal()
     }
 }
 
