@@ -1,9 +1,9 @@
 #!/usr/bin/env bash
 # K-fold cross-validation on MANIAC's training + validation demonstrations: every candidate
-# of CANDIDATES (lines "name CONFIG key=value ...", see configs/cross_validation/) is trained
-# once per fold and seed with that fold held out, scored on it, and the out-of-fold windows
-# are pooled per candidate (scripts/summarize_cross_validation.py). Nothing here reads the
-# test split.
+# of CANDIDATES (lines "name CONFIG key=value ...", see configs/cross_validation/; "{seed}" in
+# a value is the run's seed) is trained once per fold and seed with that fold held out, scored
+# on it, and the out-of-fold windows are pooled per candidate
+# (scripts/summarize_cross_validation.py). Nothing here reads the test split.
 #   usage: scripts/cross_validate.sh CANDIDATES OUT_DIR [JOBS (default 2)]
 #   FOLDS (default 4), WINDOW (default 4) and SEEDS (default "0") as environment variables.
 set -euo pipefail
@@ -29,7 +29,8 @@ fold_one() {
   [ -f "$dir/held_out.json" ] && return 0
   mkdir -p "$(dirname "$dir")"
   args=(--set "cross_validation_folds=$folds" --set "cross_validation_fold=$fold")
-  for s in $sets; do args+=(--set "$s"); done
+  # "{seed}" in a setting stands for the run's seed (a per-seed init_from folder).
+  for s in $sets; do args+=(--set "${s//"{seed}"/$seed}"); done
   RUST_LOG=warn "$M" train --config "$config" --window "$window" --seed "$seed" --out "$dir" \
     --model-id "cv-$name-w$window-seed$seed-fold$fold" "${args[@]}" > "$dir.log" 2>&1
   # The model's manifest carries the fold, so `--split validation` is the held-out fold. The

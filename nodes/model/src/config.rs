@@ -468,6 +468,15 @@ pub struct TrainConfig {
     /// (`manigraph evaluate-demos --save-sequences`), in every fold alike; validation and
     /// test are untouched (ours; default none).
     pub synthetic_training_sequences: Option<PathBuf>,
+    /// MANIAC: train on `synthetic_training_sequences` alone, the dataset's own training
+    /// demonstrations left out (validation and test untouched), to pretrain a network that
+    /// a later run continues with `init_from` (ours; default off).
+    pub synthetic_only: bool,
+    /// A trained model folder whose weights training starts from instead of a random
+    /// initialisation (same model config, window, objective and schema; its weights'
+    /// sha256 goes into the new manifest). The classes known to an `unknown_unseen_classes`
+    /// network are this run's, not the first run's (ours; default none).
+    pub init_from: Option<PathBuf>,
     pub model: ModelConfig,
 }
 
@@ -526,6 +535,8 @@ impl Default for TrainConfig {
             detection_noise: manigraph_core::augment::DetectionNoise::default(),
             class_substitution: Default::default(),
             synthetic_training_sequences: None,
+            synthetic_only: false,
+            init_from: None,
             model: ModelConfig::default(),
         }
     }
@@ -720,15 +731,36 @@ impl TrainConfig {
         if !cross_validated && self.cross_validation_grouping != FoldGrouping::Demonstration {
             return invalid("cross_validation_grouping needs cross_validation_folds > 0".into());
         }
+        if self.synthetic_only {
+            if self.synthetic_training_sequences.is_none() {
+                return invalid(
+                    "synthetic_only needs synthetic_training_sequences (there would be nothing to train on)"
+                        .into(),
+                );
+            }
+            if self.train_on_validation || self.training_demonstrations > 0 {
+                return invalid(
+                    "synthetic_only leaves the dataset's demonstrations out; train_on_validation and training_demonstrations would put them back"
+                        .into(),
+                );
+            }
+            if self.model.held_class_prior_weight > 0.0 {
+                return invalid(
+                    "synthetic_only: the held-class prior counts the dataset's own training demonstrations, and there are none"
+                        .into(),
+                );
+            }
+        }
         let demo_options = self.train_on_validation
             || self.training_demonstrations > 0
             || cross_validated
-            || self.synthetic_training_sequences.is_some();
+            || self.synthetic_training_sequences.is_some()
+            || self.synthetic_only;
         if demo_options
             && (self.dataset != DatasetName::Maniac || self.window_mode != WindowMode::DemoBounded)
         {
             return invalid(
-                "train_on_validation, training_demonstrations, cross_validation_folds and synthetic_training_sequences: MANIAC demo-bounded windows only"
+                "train_on_validation, training_demonstrations, cross_validation_folds, synthetic_training_sequences and synthetic_only: MANIAC demo-bounded windows only"
                     .into(),
             );
         }
@@ -892,6 +924,41 @@ mod tests {
     /// A training config whose `model:` block is `model` (indented lines).
     fn yaml(model: &str) -> TrainConfig {
         TrainConfig::from_yaml_str(&format!("model:\n{model}")).expect("yaml")
+    }
+
+    #[test]
+    fn synthetic_only_needs_a_sequences_file_and_leaves_the_demonstrations_out() {
+        let read = |text: &str| TrainConfig::from_yaml_str(text).expect("yaml");
+        let file = "synthetic_training_sequences: seqs.json\n";
+        let c = read(&format!(
+            "{file}synthetic_only: true\ninit_from: runs/pretrained\n"
+        ));
+        assert!(c.synthetic_only);
+        assert_eq!(c.init_from.as_deref(), Some(Path::new("runs/pretrained")));
+        c.check().expect("valid");
+        for (text, expected) in [
+            (
+                "synthetic_only: true\n".to_owned(),
+                "needs synthetic_training_sequences",
+            ),
+            (
+                format!("{file}synthetic_only: true\ntraining_demonstrations: 3\n"),
+                "put them back",
+            ),
+            (
+                format!(
+                    "{file}synthetic_only: true\nmodel:\n  held_class_blind: true\n  held_class_prior_weight: 1.0\n"
+                ),
+                "held-class prior",
+            ),
+            (
+                format!("{file}synthetic_only: true\ndataset: bimacs\n"),
+                "MANIAC demo-bounded windows only",
+            ),
+        ] {
+            let e = read(&text).check().expect_err(expected);
+            assert!(e.to_string().contains(expected), "{text}: {e}");
+        }
     }
 
     #[test]

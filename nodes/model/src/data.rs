@@ -228,14 +228,17 @@ pub fn add_keyframe_skips(
     sequences.into_iter().chain(thinned).collect()
 }
 
-/// The training sequences with the configured copies added: time-reversed first, then the
-/// keyframe-skip copies of them all.
+/// The training sequences with the configured copies added: the synthetic sequences (alone
+/// with `synthetic_only`), time-reversed copies, then the keyframe-skip copies of them all.
 fn augmented_training(
     mut training: Vec<LabelledSequence>,
     pairs: &[(ActionId, ActionId)],
     config: &TrainConfig,
     schema: &Schema,
 ) -> Result<Vec<LabelledSequence>> {
+    if config.synthetic_only {
+        training.clear();
+    }
     if let Some(path) = &config.synthetic_training_sequences {
         training.extend(SequencesFile::load_labelled(path, schema)?);
     }
@@ -251,6 +254,15 @@ fn augmented_training(
         );
     }
     Ok(training)
+}
+
+/// What a split description adds when the dataset's training demonstrations were left out.
+fn synthetic_only_note(config: &TrainConfig) -> &'static str {
+    if config.synthetic_only {
+        " (training on the synthetic sequences only)"
+    } else {
+        ""
+    }
 }
 
 /// The action ids of `config.time_reversed_pairs` (names resolved in `schema`).
@@ -463,9 +475,10 @@ pub fn prepare(config: &TrainConfig) -> Result<PreparedData> {
                     validation: WindowSet::from_sequences(&held_out, size, mode, &ds.schema, &[]),
                     test: set(Split::Test),
                     description: format!(
-                        "MANIAC {folds}-fold cross-validation on training + validation (fold {} held out, grouped by {:?}{scenes}), {size}-graph windows ({mode:?})",
+                        "MANIAC {folds}-fold cross-validation on training + validation (fold {} held out, grouped by {:?}{scenes}{}), {size}-graph windows ({mode:?})",
                         fold + 1,
-                        config.cross_validation_grouping
+                        config.cross_validation_grouping,
+                        synthetic_only_note(config)
                     ),
                     test_description: maniac_test_description(size, mode),
                     schema: ds.schema,
@@ -490,12 +503,13 @@ pub fn prepare(config: &TrainConfig) -> Result<PreparedData> {
                 validation: set(Split::Validation),
                 test: set(Split::Test),
                 description: format!(
-                    "MANIAC fixed split{}, {size}-graph windows ({mode:?})",
+                    "MANIAC fixed split{}{}, {size}-graph windows ({mode:?})",
                     if config.train_on_validation {
                         " (training on training + validation)"
                     } else {
                         ""
-                    }
+                    },
+                    synthetic_only_note(config)
                 ),
                 test_description: maniac_test_description(size, mode),
                 schema: ds.schema,
@@ -1030,6 +1044,20 @@ mod tests {
         assert!(added.iter().all(|&l| l == pushing), "{added:?}");
         assert_eq!(with.validation.len(), plain.validation.len());
         assert_eq!(with.test.len(), plain.test.len());
+        // Alone: only those 5 windows are trained on, and the split says so.
+        let alone = prepare(&TrainConfig {
+            synthetic_training_sequences: Some(path.clone()),
+            synthetic_only: true,
+            ..base.clone()
+        })
+        .expect("the synthetic sequences alone");
+        assert_eq!(alone.train.labels, added);
+        assert_eq!(alone.validation.len(), plain.validation.len());
+        assert!(
+            alone.description.contains("synthetic sequences only"),
+            "{}",
+            alone.description
+        );
         // A file of another vocabulary, an unknown action, or no file at all: errors naming it.
         let mut other = file.clone();
         other.object_classes.reverse();

@@ -95,6 +95,54 @@ pub struct Manifest {
     pub validation: serde_json::Value,
     pub weights_file: String,
     pub weights_sha256: String,
+    /// The model training started from (`TrainConfig::init_from`), if any.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub initialised_from: Option<InitialModel>,
+}
+
+/// Which trained model a run's weights started from.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct InitialModel {
+    pub model_id: String,
+    pub path: PathBuf,
+    pub weights_sha256: String,
+}
+
+/// Copies every variable of `source` into the same-named variable of `target` (weights and
+/// batch-norm statistics). Both must hold the same names with the same shapes: a plain
+/// tensor copy would broadcast a smaller tensor silently.
+pub fn copy_variables(target: &VarStore, source: &VarStore) -> Result<()> {
+    let (into, from) = (target.variables(), source.variables());
+    let mut names: Vec<&String> = into.keys().chain(from.keys()).collect();
+    names.sort();
+    names.dedup();
+    for name in names {
+        match (into.get(name), from.get(name)) {
+            (Some(to), Some(value)) if to.size() == value.size() => {
+                let mut to = to.shallow_clone();
+                tch::no_grad(|| to.copy_(value));
+            }
+            (Some(to), Some(value)) => {
+                return Err(ModelError::Invalid(format!(
+                    "variable {name}: shape {:?} here, {:?} in the source",
+                    to.size(),
+                    value.size()
+                )));
+            }
+            (into_has, _) => {
+                return Err(ModelError::Invalid(format!(
+                    "variable {name} is only in the {}",
+                    if into_has.is_some() {
+                        "network being trained"
+                    } else {
+                        "source"
+                    }
+                )));
+            }
+        }
+    }
+    Ok(())
 }
 
 /// A JSON file as `T`; a wrong field is an error naming the file and its JSON path.

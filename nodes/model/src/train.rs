@@ -9,14 +9,16 @@ use serde::{Deserialize, Serialize};
 use tch::nn::{self, OptimizerConfig, VarStore};
 use tch::{Device, Tensor};
 
-use manigraph_core::SceneGraph;
+use manigraph_core::{SceneGraph, Schema};
 
 use crate::config::{Objective, Selection, TrainConfig};
 use crate::data::PreparedData;
 use crate::error::{ModelError, Result};
 use crate::evaluate::{Evaluation, ReconstructionReport, evaluate};
 use crate::loss::{class_weights, total_loss, total_loss_mixed};
-use crate::manifest::{MANIFEST_FORMAT, Manifest, TrainedModel, parameter_count};
+use crate::manifest::{
+    InitialModel, MANIFEST_FORMAT, Manifest, TrainedModel, copy_variables, parameter_count,
+};
 use crate::mixup::Mixup;
 use crate::network::{NetworkShape, SceneGraphNet};
 
@@ -209,6 +211,46 @@ pub fn validation_report(evaluation: &Evaluation, config: &TrainConfig) -> serde
     summary
 }
 
+/// Copies the weights of the trained model in `dir` into `vs`, after checking that it is
+/// the same network on the same kind of windows (`TrainConfig::init_from`).
+fn start_from(
+    vs: &VarStore,
+    dir: &Path,
+    config: &TrainConfig,
+    schema: &Schema,
+) -> Result<InitialModel> {
+    let source = TrainedModel::load(dir)?;
+    let m = &source.manifest;
+    let mismatch = if m.model != config.model {
+        Some("another model config".to_owned())
+    } else if (m.window, m.window_mode) != (config.window, config.window_mode) {
+        Some(format!(
+            "{}-graph {:?} windows, not {}-graph {:?}",
+            m.window, m.window_mode, config.window, config.window_mode
+        ))
+    } else if m.objective != config.objective {
+        Some(format!(
+            "objective {:?}, not {:?}",
+            m.objective, config.objective
+        ))
+    } else if m.schema != *schema {
+        Some("another dataset schema".to_owned())
+    } else {
+        None
+    };
+    let named = |why: String| ModelError::Invalid(format!("init_from {}: {why}", dir.display()));
+    if let Some(why) = mismatch {
+        return Err(named(why));
+    }
+    copy_variables(vs, &source.vs).map_err(|e| named(e.to_string()))?;
+    tracing::info!(from = %dir.display(), model = %m.model_id, "training starts from trained weights");
+    Ok(InitialModel {
+        model_id: m.model_id.clone(),
+        path: dir.to_owned(),
+        weights_sha256: m.weights_sha256.clone(),
+    })
+}
+
 /// Trains a model on prepared windows. `model_id` names it in manifests and predictions.
 pub fn train(
     config: &TrainConfig,
@@ -241,6 +283,11 @@ pub fn train(
     let vs = VarStore::new(Device::Cpu);
     let with_head = config.objective != Objective::Reconstruction;
     let mut net = SceneGraphNet::new(&vs.root(), &config.model, shape, with_head)?;
+    let initialised_from = config
+        .init_from
+        .as_deref()
+        .map(|dir| start_from(&vs, dir, config, schema))
+        .transpose()?;
     net.set_class_categories(schema)?;
     let in_training = classes_in(&data.train.graphs, schema.objects.len());
     if config.model.unknown_unseen_classes {
@@ -471,6 +518,7 @@ pub fn train(
         validation: validation_report(&validation, config),
         weights_file: String::new(),
         weights_sha256: String::new(),
+        initialised_from,
     };
     Ok(TrainOutcome {
         model: TrainedModel { vs, net, manifest },

@@ -6,7 +6,7 @@ use manigraph_datasets::maniac::{ManiacDataset, Split};
 use manigraph_model::batch::Batch;
 use manigraph_model::config::{ActionHead, ModelConfig, Objective, Reconstruction, TrainConfig};
 use manigraph_model::loss::{total_loss, total_loss_mixed};
-use manigraph_model::manifest::{MANIFEST_FORMAT, Manifest, TrainedModel};
+use manigraph_model::manifest::{MANIFEST_FORMAT, Manifest, TrainedModel, copy_variables};
 use manigraph_model::mixup::Mixup;
 use manigraph_model::network::{NetworkShape, SceneGraphNet};
 use manigraph_model::tch::nn::{self, OptimizerConfig};
@@ -559,6 +559,7 @@ fn save_and_load_config(
         validation: serde_json::json!({}),
         weights_file: String::new(),
         weights_sha256: String::new(),
+        initialised_from: None,
     };
     let tmp = tempfile::tempdir().expect("tempdir");
     let mut trained = TrainedModel { vs, net, manifest };
@@ -773,6 +774,78 @@ fn save_then_load_gives_identical_outputs() {
         .expect("checksum mismatch")
         .to_string();
     assert!(err.contains("sha256"), "{err}");
+}
+
+/// `init_from`: a run starts from a saved model's weights and records which; a saved model
+/// of another network is refused naming its folder, and `copy_variables` refuses another
+/// shape instead of broadcasting.
+#[test]
+fn a_run_starts_from_a_trained_models_weights_and_refuses_another_network() {
+    let _torch = seeded_torch(3);
+    let config = |hidden: i64| {
+        TrainConfig::from_yaml_str(&format!(
+            "dataset: maniac\nroot: {}\nwindow: 1\nepochs: 1\nbatch_size: 64\nmodel:\n  hidden: {hidden}\n  edge_hidden: 16\n",
+            maniac_dir().display()
+        ))
+        .expect("config")
+    };
+    let first = config(16);
+    let data = manigraph_model::data::prepare(&first).expect("MANIAC windows");
+    let mut trained = manigraph_model::train::train(&first, &data, "first", false)
+        .expect("training")
+        .model;
+    let tmp = tempfile::tempdir().expect("tempdir");
+    trained.save(tmp.path()).expect("save");
+
+    // Copied into a network initialised from another seed, the trained weights give the
+    // trained network's outputs.
+    let (schema, picked) = windows(1, 16);
+    let refs: Vec<_> = picked.iter().map(|(g, l)| (g, Some(*l))).collect();
+    let batch = Batch::new(&refs, &schema, trained.manifest.shape.max_nodes);
+    manigraph_model::tch::manual_seed(99);
+    let fresh = nn::VarStore::new(Device::Cpu);
+    let net = SceneGraphNet::new(&fresh.root(), &first.model, trained.manifest.shape, true)
+        .expect("network");
+    let logits = |n: &SceneGraphNet| n.forward_t(&batch, false).action_logits;
+    assert!(!same(&logits(&net), &logits(&trained.net)));
+    copy_variables(&fresh, &trained.vs).expect("same variables");
+    assert!(same(&logits(&net), &logits(&trained.net)));
+
+    // A run from it records the model and its weights' digest.
+    let second = TrainConfig {
+        init_from: Some(tmp.path().to_owned()),
+        ..first.clone()
+    };
+    let continued = manigraph_model::train::train(&second, &data, "second", false)
+        .expect("training from the first model")
+        .model;
+    let from = continued
+        .manifest
+        .initialised_from
+        .as_ref()
+        .expect("recorded");
+    assert_eq!(from.model_id, "first");
+    assert_eq!(from.weights_sha256, trained.manifest.weights_sha256);
+
+    // Another width: refused by the manifest check, and by the copy itself.
+    let wider = TrainConfig {
+        init_from: Some(tmp.path().to_owned()),
+        ..config(32)
+    };
+    let err = manigraph_model::train::train(&wider, &data, "wider", false)
+        .err()
+        .expect("another model config")
+        .to_string();
+    assert!(
+        err.contains("init_from") && err.contains(&tmp.path().display().to_string()),
+        "{err}"
+    );
+    let other = nn::VarStore::new(Device::Cpu);
+    SceneGraphNet::new(&other.root(), &wider.model, trained.manifest.shape, true).expect("network");
+    let err = copy_variables(&other, &trained.vs)
+        .expect_err("another shape")
+        .to_string();
+    assert!(err.contains("shape"), "{err}");
 }
 
 #[test]
