@@ -1,6 +1,7 @@
 """Tabulates a scripts/cross_validate.sh run: per candidate, the out-of-fold windows of all
 folds pooled into one confusion matrix per seed, and its accuracy, weighted and macro F1
-(mean (min-max) over seeds) and per-action recall; best epochs give the refit's epoch count.
+(mean (min-max) over seeds) and per-action recall; best epochs give the refit's epoch count;
+then the windows of the first candidate's six largest confusions, summed over seeds, for all.
 An ensemble's folds (scripts/cross_validate_ensemble.sh) have no best epoch: '-'.
 
 Usage: summarize_cross_validation.py CV_DIR  -> Markdown tables, best mean weighted F1 first
@@ -38,6 +39,24 @@ def scores(confusion):
     }
 
 
+CONFUSION_COLUMNS = 6
+
+
+def added(total, confusion):
+    """`total + confusion` cell by cell (`confusion` alone when `total` is None)."""
+    if total is None:
+        return [list(row) for row in confusion]
+    return [[a + b for a, b in zip(r, s)] for r, s in zip(total, confusion)]
+
+
+def largest_confusions(confusion, count):
+    """The `count` largest off-diagonal cells as (true, predicted), largest first (ties in
+    label order)."""
+    n = len(confusion)
+    off = [(-confusion[t][p], t, p) for t in range(n) for p in range(n) if t != p]
+    return [(t, p) for _, t, p in sorted(off)[:count]]
+
+
 def pooled(seed_dir):
     """The summed confusion of every fold of one seed, the labels, the number of folds and
     the best epochs (none for an ensemble of scripts/cross_validate_ensemble.sh)."""
@@ -65,20 +84,21 @@ def main() -> int:
     root = run_dir(sys.argv, "summarize_cross_validation.py CV_DIR")
     rows = []
     for candidate in sorted(p for p in root.iterdir() if p.is_dir()):
-        per_seed, labels, epochs, folds = [], None, [], set()
+        per_seed, labels, epochs, folds, total = [], None, [], set(), None
         for seed_dir in sorted(candidate.glob("seed*")):
             confusion, labels, fold_count, seed_epochs = pooled(seed_dir)
             if confusion is None:
                 continue
             per_seed.append(scores(confusion))
+            total = added(total, confusion)
             epochs += seed_epochs
             folds.add(fold_count)
         if per_seed:
-            rows.append((statistics.mean(s["weighted_f1"] for s in per_seed), candidate.name, per_seed, labels, epochs, folds))
+            rows.append((statistics.mean(s["weighted_f1"] for s in per_seed), candidate.name, per_seed, labels, epochs, folds, total))
     rows.sort(key=lambda r: -r[0])
     print("| candidate | seeds | folds | out-of-fold windows | accuracy | weighted F1 | macro F1 | best epochs (median) |")
     print("|---|---|---|---|---|---|---|---|")
-    for _, name, per_seed, _, epochs, folds in rows:
+    for _, name, per_seed, _, epochs, folds, _ in rows:
         metric = lambda k: [s[k] for s in per_seed]
         print(f"| {name} | {len(per_seed)} | {'/'.join(map(str, sorted(folds)))} | {per_seed[0]['windows']} | "
               f"{cell(metric('accuracy'))} | {cell(metric('weighted_f1'))} | {cell(metric('macro_f1'))} | "
@@ -88,9 +108,18 @@ def main() -> int:
         print()
         print("| candidate | " + " | ".join(labels) + " |")
         print("|---|" + "---|" * len(labels))
-        for _, name, per_seed, _, _, _ in rows:
+        for _, name, per_seed, _, _, _, _ in rows:
             recall = [statistics.mean(s["recall"][c] for s in per_seed) for c in range(len(labels))]
             print(f"| {name} | " + " | ".join(f"{r:.2f}" for r in recall) + " |")
+        # The confusions that cost the first candidate most, in the same columns for all.
+        cells = largest_confusions(rows[0][6], CONFUSION_COLUMNS)
+        print()
+        print("| candidate (windows summed over every seed and fold) | "
+              + " | ".join(f"{labels[t]} read as {labels[p]}" for t, p in cells) + " |")
+        print("|---|" + "---|" * len(cells))
+        for row in rows:
+            total = row[6]
+            print(f"| {row[1]} | " + " | ".join(str(total[t][p]) for t, p in cells) + " |")
     return 0
 
 

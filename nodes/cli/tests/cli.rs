@@ -1056,6 +1056,9 @@ fn cross_validation_scores_every_demonstration_once_and_pools_the_folds() {
              assert abs(r['macro_f1'] - 11 / 15) < 1e-12 and r['recall'] == [0.5, 1.0], r\n\
              r = s.scores([[3, 0, 0], [0, 0, 0], [1, 0, 0]])\n\
              assert abs(r['macro_f1'] - (6 / 7) / 2) < 1e-12, r  # an absent class is left out\n\
+             c = [[5, 2, 0], [3, 4, 1], [0, 3, 9]]\n\
+             assert s.largest_confusions(c, 3) == [(1, 0), (2, 1), (0, 1)]  # ties in label order\n\
+             assert s.added(None, c) == c and s.added(c, c)[2] == [0, 6, 18]\n\
              import pathlib, tempfile\n\
              bad = pathlib.Path(tempfile.mkdtemp()) / 'held_out.json'\n\
              bad.write_text('{truncated')\n\
