@@ -33,3 +33,19 @@ scene_choice_reports_with_predictions() {
   fi
   echo "$rescored"
 }
+# The paired rule's comparison: the 12 seed-fold held-out reports (seeds 0-2, folds 0-3,
+# seed-major on both sides) of LEADER_DIR against CANDIDATE_DIR, `manigraph compare` with
+# 10,000 resamples and seed 0, written to JSON. Needs M (use_manigraph_binary).
+#   usage: compare_with_leader LEADER_DIR CANDIDATE_DIR JSON
+compare_with_leader() {
+  local leader="$1" candidate="$2" json="$3" s k
+  local first=() second=()
+  for s in 0 1 2; do
+    for k in 0 1 2 3; do
+      first+=(--first "$leader/seed$s/fold$k/held_out.json")
+      second+=(--second "$candidate/seed$s/fold$k/held_out.json")
+    done
+  done
+  mkdir -p "$(dirname "$json")"
+  "$M" compare "${first[@]}" "${second[@]}" --resamples 10000 --seed 0 --json "$json"
+}

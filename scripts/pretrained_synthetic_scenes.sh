@@ -59,13 +59,6 @@ pretrain_one 2
 
 SEEDS="0 1 2" bash scripts/cross_validate.sh "$choice_rule" "$out" "$jobs" > /dev/null
 SEEDS="0 1 2" bash scripts/cross_validate.sh "$rule" "$out" "$jobs"
-leader="$out/synthetic_scenes_20_occluded_sideways_drops_beside_held_flags_reversed_leader"
-first=(); second=()
-for s in 0 1 2; do
-  for k in 0 1 2 3; do
-    first+=(--first "$leader/seed$s/fold$k/held_out.json")
-    second+=(--second "$out/$name/seed$s/fold$k/held_out.json")
-  done
-done
-"$M" compare "${first[@]}" "${second[@]}" --resamples 10000 --seed 0 \
-  --json "runs/cv_w4_scene_predictions/compare_${name%_reversed_leader}_minus_synthetic_scenes_20_occluded_sideways_drops_beside_held_flags.json"
+compare_with_leader "$out/synthetic_scenes_20_occluded_sideways_drops_beside_held_flags_reversed_leader" \
+  "$out/$name" \
+  "runs/cv_w4_scene_predictions/compare_${name%_reversed_leader}_minus_synthetic_scenes_20_occluded_sideways_drops_beside_held_flags.json"

@@ -143,12 +143,5 @@ case "$candidate" in
     SEEDS="0 1 2" bash scripts/cross_validate.sh $rules/maniac_w4_object_set_synthetic_scenes_20.txt "$out" "$jobs" > /dev/null
     leader="$out/synthetic_scenes_20_reversed_leader"; leader_name=synthetic_scenes_20 ;;
 esac
-first=(); second=()
-for s in 0 1 2; do
-  for k in 0 1 2 3; do
-    first+=(--first "$leader/seed$s/fold$k/held_out.json")
-    second+=(--second "$out/$name/seed$s/fold$k/held_out.json")
-  done
-done
-"$M" compare "${first[@]}" "${second[@]}" --resamples 10000 --seed 0 \
-  --json "runs/cv_w4_scene_predictions/compare_${name%_reversed_leader}_minus_$leader_name.json"
+compare_with_leader "$leader" "$out/$name" \
+  "runs/cv_w4_scene_predictions/compare_${name%_reversed_leader}_minus_$leader_name.json"
