@@ -738,9 +738,12 @@ impl TrainConfig {
                         .into(),
                 );
             }
-            if self.train_on_validation || self.training_demonstrations > 0 {
+            if self.train_on_validation
+                || self.training_demonstrations > 0
+                || self.training_scene_share < 1.0
+            {
                 return invalid(
-                    "synthetic_only leaves the dataset's demonstrations out; train_on_validation and training_demonstrations would put them back"
+                    "synthetic_only leaves the dataset's demonstrations out; train_on_validation, training_demonstrations and training_scene_share choose among them"
                         .into(),
                 );
             }
@@ -943,7 +946,13 @@ mod tests {
             ),
             (
                 format!("{file}synthetic_only: true\ntraining_demonstrations: 3\n"),
-                "put them back",
+                "choose among them",
+            ),
+            (
+                format!(
+                    "{file}synthetic_only: true\ncross_validation_folds: 4\ncross_validation_grouping: object-set\ntraining_scene_share: 0.5\n"
+                ),
+                "choose among them",
             ),
             (
                 format!(

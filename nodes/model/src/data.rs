@@ -256,6 +256,17 @@ fn augmented_training(
     Ok(training)
 }
 
+/// The held-class counts of the dataset's own demonstrations that are trained on: none with
+/// `synthetic_only`.
+fn own_held_class_counts(
+    training: &[LabelledSequence],
+    config: &TrainConfig,
+    schema: &Schema,
+) -> HeldClassCounts {
+    let trained_on = if config.synthetic_only { &[] } else { training };
+    HeldClassCounts::count(trained_on, schema)
+}
+
 /// What a split description adds when the dataset's training demonstrations were left out.
 fn synthetic_only_note(config: &TrainConfig) -> &'static str {
     if config.synthetic_only {
@@ -467,7 +478,7 @@ pub fn prepare(config: &TrainConfig) -> Result<PreparedData> {
                 } else {
                     (training, String::new())
                 };
-                let held_class_counts = HeldClassCounts::count(&training, &ds.schema);
+                let held_class_counts = own_held_class_counts(&training, config, &ds.schema);
                 let training = augmented_training(training, &pairs, config, &ds.schema)?;
                 return Ok(PreparedData {
                     held_class_counts,
@@ -494,7 +505,7 @@ pub fn prepare(config: &TrainConfig) -> Result<PreparedData> {
             if config.train_on_validation {
                 training.extend(ds.sequences(Split::Validation));
             }
-            let held_class_counts = HeldClassCounts::count(&training, &ds.schema);
+            let held_class_counts = own_held_class_counts(&training, config, &ds.schema);
             let training = augmented_training(training, &pairs, config, &ds.schema)?;
             let train = WindowSet::from_sequences(&training, size, mode, &ds.schema, &[]);
             Ok(PreparedData {
@@ -1052,6 +1063,10 @@ mod tests {
         })
         .expect("the synthetic sequences alone");
         assert_eq!(alone.train.labels, added);
+        assert_eq!(
+            alone.held_class_counts.demonstrations.iter().sum::<usize>(),
+            0
+        );
         assert_eq!(alone.validation.len(), plain.validation.len());
         assert!(
             alone.description.contains("synthetic sequences only"),

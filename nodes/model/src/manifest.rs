@@ -110,37 +110,34 @@ pub struct InitialModel {
 }
 
 /// Copies every variable of `source` into the same-named variable of `target` (weights and
-/// batch-norm statistics). Both must hold the same names with the same shapes: a plain
-/// tensor copy would broadcast a smaller tensor silently.
+/// batch-norm statistics). Both must hold the same names with the same shapes, checked
+/// before anything is copied, so a refused copy leaves `target` as it was; a plain tensor
+/// copy would broadcast a smaller tensor silently.
 pub fn copy_variables(target: &VarStore, source: &VarStore) -> Result<()> {
     let (into, from) = (target.variables(), source.variables());
-    let mut names: Vec<&String> = into.keys().chain(from.keys()).collect();
-    names.sort();
-    names.dedup();
-    for name in names {
-        match (into.get(name), from.get(name)) {
-            (Some(to), Some(value)) if to.size() == value.size() => {
-                let mut to = to.shallow_clone();
-                tch::no_grad(|| to.copy_(value));
-            }
-            (Some(to), Some(value)) => {
-                return Err(ModelError::Invalid(format!(
-                    "variable {name}: shape {:?} here, {:?} in the source",
-                    to.size(),
-                    value.size()
-                )));
-            }
-            (into_has, _) => {
-                return Err(ModelError::Invalid(format!(
-                    "variable {name} is only in the {}",
-                    if into_has.is_some() {
-                        "network being trained"
-                    } else {
-                        "source"
-                    }
-                )));
-            }
+    if let Some(name) = into.keys().find(|name| !from.contains_key(*name)) {
+        return Err(ModelError::Invalid(format!(
+            "variable {name} is in the network being trained but not in the source"
+        )));
+    }
+    if let Some(name) = from.keys().find(|name| !into.contains_key(*name)) {
+        return Err(ModelError::Invalid(format!(
+            "variable {name} is in the source but not in the network being trained"
+        )));
+    }
+    for (name, to) in &into {
+        let value = &from[name];
+        if to.size() != value.size() {
+            return Err(ModelError::Invalid(format!(
+                "variable {name}: shape {:?} in the network being trained, {:?} in the source",
+                to.size(),
+                value.size()
+            )));
         }
+    }
+    for (name, to) in &into {
+        let mut to = to.shallow_clone();
+        tch::no_grad(|| to.copy_(&from[name]));
     }
     Ok(())
 }

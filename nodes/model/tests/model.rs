@@ -842,10 +842,18 @@ fn a_run_starts_from_a_trained_models_weights_and_refuses_another_network() {
     );
     let other = nn::VarStore::new(Device::Cpu);
     SceneGraphNet::new(&other.root(), &wider.model, trained.manifest.shape, true).expect("network");
+    let before: Vec<(String, Tensor)> = other
+        .variables()
+        .into_iter()
+        .map(|(name, t)| (name, t.copy()))
+        .collect();
     let err = copy_variables(&other, &trained.vs)
         .expect_err("another shape")
         .to_string();
     assert!(err.contains("shape"), "{err}");
+    // Refused before anything was copied.
+    let after = other.variables();
+    assert!(before.iter().all(|(name, t)| after[name].equal(t)));
 }
 
 #[test]
