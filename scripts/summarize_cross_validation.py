@@ -73,7 +73,7 @@ def pooled(seed_dir):
         if report["labels"] != labels:
             raise SystemExit(f"{fold}: labels differ from the other folds")
         m = report["confusion"]
-        confusion = m if confusion is None else [[a + b for a, b in zip(r, s)] for r, s in zip(confusion, m)]
+        confusion = added(confusion, m)
         log = fold.parent / "validation.json"
         if log.exists():
             epochs.append(read_training_record(log)["best_epoch"])
