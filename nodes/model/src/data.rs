@@ -228,17 +228,22 @@ pub fn add_keyframe_skips(
     sequences.into_iter().chain(thinned).collect()
 }
 
-/// The training sequences with the configured copies added: the synthetic sequences (alone
-/// with `synthetic_only`), time-reversed copies, then the keyframe-skip copies of them all.
+/// The held-class counts of the dataset's own demonstrations trained on (none with
+/// `synthetic_only`), and the training sequences with the configured additions: the
+/// synthetic sequences (alone with `synthetic_only`), time-reversed copies, then the
+/// keyframe-skip copies of them all.
 fn augmented_training(
-    mut training: Vec<LabelledSequence>,
+    training: Vec<LabelledSequence>,
     pairs: &[(ActionId, ActionId)],
     config: &TrainConfig,
     schema: &Schema,
-) -> Result<Vec<LabelledSequence>> {
-    if config.synthetic_only {
-        training.clear();
-    }
+) -> Result<(HeldClassCounts, Vec<LabelledSequence>)> {
+    let mut training = if config.synthetic_only {
+        Vec::new()
+    } else {
+        training
+    };
+    let held_class_counts = HeldClassCounts::count(&training, schema);
     if let Some(path) = &config.synthetic_training_sequences {
         training.extend(SequencesFile::load_labelled(path, schema)?);
     }
@@ -253,18 +258,7 @@ fn augmented_training(
             config.seed,
         );
     }
-    Ok(training)
-}
-
-/// The held-class counts of the dataset's own demonstrations that are trained on: none with
-/// `synthetic_only`.
-fn own_held_class_counts(
-    training: &[LabelledSequence],
-    config: &TrainConfig,
-    schema: &Schema,
-) -> HeldClassCounts {
-    let trained_on = if config.synthetic_only { &[] } else { training };
-    HeldClassCounts::count(trained_on, schema)
+    Ok((held_class_counts, training))
 }
 
 /// What a split description adds when the dataset's training demonstrations were left out.
@@ -478,8 +472,8 @@ pub fn prepare(config: &TrainConfig) -> Result<PreparedData> {
                 } else {
                     (training, String::new())
                 };
-                let held_class_counts = own_held_class_counts(&training, config, &ds.schema);
-                let training = augmented_training(training, &pairs, config, &ds.schema)?;
+                let (held_class_counts, training) =
+                    augmented_training(training, &pairs, config, &ds.schema)?;
                 return Ok(PreparedData {
                     held_class_counts,
                     train: WindowSet::from_sequences(&training, size, mode, &ds.schema, &[]),
@@ -505,8 +499,8 @@ pub fn prepare(config: &TrainConfig) -> Result<PreparedData> {
             if config.train_on_validation {
                 training.extend(ds.sequences(Split::Validation));
             }
-            let held_class_counts = own_held_class_counts(&training, config, &ds.schema);
-            let training = augmented_training(training, &pairs, config, &ds.schema)?;
+            let (held_class_counts, training) =
+                augmented_training(training, &pairs, config, &ds.schema)?;
             let train = WindowSet::from_sequences(&training, size, mode, &ds.schema, &[]);
             Ok(PreparedData {
                 held_class_counts,
