@@ -440,6 +440,14 @@ pub struct TrainConfig {
     /// different sizes cannot be mixed node by node, so the mix is after the convolutions
     /// and pooling (ours; 0 = off, `a` in (0, 10]).
     pub mixup_alpha: f64,
+    /// Training only: weight each training window's action loss so that, within its
+    /// action, windows holding a rarely-held class count more: a window of action `a` in
+    /// group `g` (a class a hand holds in it, or "holds nothing") gets
+    /// `(N_a / (G_a * n_g)) ^ p` averaged over its groups, `N_a` the action's windows,
+    /// `G_a` its groups and `n_g` the group's windows, scaled so each action keeps its total
+    /// weight. 1 weighs every (action, held class) group alike, 0 is off. Against the
+    /// networks' habit of reading an action from the class it is usually done with (ours).
+    pub held_group_balance: f64,
     /// MANIAC: k-fold cross-validation over the training and validation demonstrations
     /// together (0 = the fixed split). Each action's demonstrations, in number order, go to
     /// fold `index % folds`; fold `cross_validation_fold` is validated on and the others are
@@ -528,6 +536,7 @@ impl Default for TrainConfig {
             fixed_epochs: 0,
             weight_average_decay: 0.0,
             mixup_alpha: 0.0,
+            held_group_balance: 0.0,
             cross_validation_folds: 0,
             cross_validation_fold: 0,
             cross_validation_grouping: FoldGrouping::Demonstration,
@@ -608,6 +617,19 @@ impl TrainConfig {
         if self.mixup_alpha > 0.0 && self.objective == Objective::Reconstruction {
             return invalid(
                 "mixup_alpha mixes the action head's input; a reconstruction-only run has no action head"
+                    .into(),
+            );
+        }
+        if !(self.held_group_balance.is_finite() && (0.0..=1.0).contains(&self.held_group_balance))
+        {
+            return invalid(format!(
+                "held_group_balance ({}) is a power in [0, 1]: 0 is off, 1 weighs every (action, held class) group alike",
+                self.held_group_balance
+            ));
+        }
+        if self.held_group_balance > 0.0 && self.objective == Objective::Reconstruction {
+            return invalid(
+                "held_group_balance weighs the action loss; a reconstruction-only run has none"
                     .into(),
             );
         }
@@ -968,6 +990,25 @@ mod tests {
             let e = read(&text).check().expect_err(expected);
             assert!(e.to_string().contains(expected), "{text}: {e}");
         }
+    }
+
+    #[test]
+    fn held_group_balance_is_a_power_and_needs_an_action_head() {
+        let read = |text: &str| TrainConfig::from_yaml_str(text).expect("yaml");
+        read("held_group_balance: 0.5\n").check().expect("in range");
+        read("held_group_balance: 1.0\n")
+            .check()
+            .expect("at the bound");
+        for bad in ["-0.1", "1.5", ".nan", ".inf"] {
+            let e = read(&format!("held_group_balance: {bad}\n"))
+                .check()
+                .expect_err(bad);
+            assert!(e.to_string().contains("held_group_balance"), "{e}");
+        }
+        let e = read("held_group_balance: 0.5\nobjective: reconstruction\n")
+            .check()
+            .expect_err("no action head");
+        assert!(e.to_string().contains("reconstruction-only"), "{e}");
     }
 
     #[test]

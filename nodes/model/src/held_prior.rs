@@ -118,6 +118,66 @@ pub fn prior_logits(
     sum
 }
 
+/// Per training window, its weight in the action loss under `TrainConfig::held_group_balance`
+/// = `power`: a window of action `a` belongs to one group per distinct class a hand holds in
+/// it (or to the one group "holds nothing"); it gets the mean over its groups of
+/// `(N_a / (G_a * n_g)) ^ power` (`N_a` windows of `a`, `G_a` groups of `a`, `n_g` windows
+/// of `a` in the group), and each action's weights are scaled to sum to `N_a`, so only the
+/// balance inside an action moves. Power 0 gives every window 1.
+///
+/// Counted per window, not per demonstration as the prior is: the loss is a sum over
+/// windows, and a group's share of it is its share of the windows.
+pub fn held_group_weights(
+    windows: &[SceneGraph],
+    labels: &[ActionId],
+    schema: &Schema,
+    power: f64,
+) -> Vec<f32> {
+    let groups: Vec<Vec<Option<ClassId>>> = windows
+        .iter()
+        .map(|window| {
+            let held: Vec<Option<ClassId>> =
+                held_classes(window, schema).into_iter().map(Some).collect();
+            if held.is_empty() { vec![None] } else { held }
+        })
+        .collect();
+    let mut in_group = BTreeMap::<(ActionId, Option<ClassId>), usize>::new();
+    let mut in_action = BTreeMap::<ActionId, usize>::new();
+    for (window_groups, &label) in groups.iter().zip(labels) {
+        *in_action.entry(label).or_default() += 1;
+        for &group in window_groups {
+            *in_group.entry((label, group)).or_default() += 1;
+        }
+    }
+    let mut groups_of_action = BTreeMap::<ActionId, usize>::new();
+    for &(label, _) in in_group.keys() {
+        *groups_of_action.entry(label).or_default() += 1;
+    }
+    let raw: Vec<f64> = groups
+        .iter()
+        .zip(labels)
+        .map(|(window_groups, &label)| {
+            let windows = in_action[&label] as f64;
+            let group_count = groups_of_action[&label] as f64;
+            let sum: f64 = window_groups
+                .iter()
+                .map(|&group| {
+                    (windows / (group_count * in_group[&(label, group)] as f64)).powf(power)
+                })
+                .sum();
+            sum / window_groups.len() as f64
+        })
+        .collect();
+    let mut raw_sum = BTreeMap::<ActionId, f64>::new();
+    for (&w, &label) in raw.iter().zip(labels) {
+        *raw_sum.entry(label).or_default() += w;
+    }
+    raw.iter()
+        .zip(labels)
+        .map(|(&w, label)| (w * in_action[label] as f64 / raw_sum[label]) as f32)
+        .collect()
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -169,5 +229,79 @@ mod tests {
             prior_logits(&table, 2, &BTreeSet::new(), 1.0),
             vec![0.0, 0.0]
         );
+    }
+
+    /// A one-keyframe MANIAC scene where a hand holds `held` (if any) beside a plate.
+    fn holding(schema: &Schema, held: Option<&str>) -> SceneGraph {
+        use manigraph_core::graph::{RelationSet, SceneObject};
+        let class = |name: &str| schema.class_id(name).expect("class");
+        let mut g = SceneGraph::new("d", 0);
+        g.objects.push(SceneObject::new("hand", class("Hand")));
+        g.objects.push(SceneObject::new("plate", class("Plate")));
+        if let Some(name) = held {
+            g.objects.push(SceneObject::new("held", class(name)));
+            let touching = schema.relation_id("touching").expect("relation");
+            g.add_symmetric_relation(0, 2, RelationSet::single(touching));
+        }
+        g
+    }
+
+    #[test]
+    fn held_group_weights_balance_the_held_classes_inside_each_action() {
+        let schema = Schema::maniac().expect("schema");
+        // Action 0: three windows hold a cup, one a bowl; action 1: two hold nothing.
+        let windows = [
+            holding(&schema, Some("Cup")),
+            holding(&schema, Some("Cup")),
+            holding(&schema, Some("Cup")),
+            holding(&schema, Some("Bowl")),
+            holding(&schema, None),
+            holding(&schema, None),
+        ];
+        let labels = [0, 0, 0, 0, 1, 1];
+        let close = |got: &[f32], want: &[f64]| {
+            got.iter()
+                .zip(want)
+                .all(|(g, w)| (f64::from(*g) - w).abs() < 1e-5)
+        };
+        assert_eq!(
+            held_group_weights(&windows, &labels, &schema, 0.0),
+            vec![1.0; 6]
+        );
+        // Power 1: cup 4 / (2 * 3), bowl 4 / (2 * 1); they already sum to 4.
+        let even = held_group_weights(&windows, &labels, &schema, 1.0);
+        assert!(
+            close(&even, &[2.0 / 3.0, 2.0 / 3.0, 2.0 / 3.0, 2.0, 1.0, 1.0]),
+            "{even:?}"
+        );
+        // Power 1/2: sqrt(2/3) and sqrt(2), scaled so the action's four sum to 4.
+        let half = held_group_weights(&windows, &labels, &schema, 0.5);
+        let scale = 4.0 / (3.0 * (2.0f64 / 3.0).sqrt() + 2.0f64.sqrt());
+        let want = [
+            (2.0f64 / 3.0).sqrt() * scale,
+            (2.0f64 / 3.0).sqrt() * scale,
+            (2.0f64 / 3.0).sqrt() * scale,
+            2.0f64.sqrt() * scale,
+            1.0,
+            1.0,
+        ];
+        assert!(close(&half, &want), "{half:?}");
+        // A window holding two classes takes the mean of its two groups' weights.
+        let mut both = holding(&schema, Some("Cup"));
+        both.objects.push(manigraph_core::graph::SceneObject::new(
+            "bowl",
+            schema.class_id("Bowl").expect("class"),
+        ));
+        let touching = schema.relation_id("touching").expect("relation");
+        both.add_symmetric_relation(0, 3, manigraph_core::graph::RelationSet::single(touching));
+        let mixed = held_group_weights(
+            &[both, holding(&schema, Some("Cup"))],
+            &[0, 0],
+            &schema,
+            1.0,
+        );
+        // Cup group 2 windows, bowl 1; groups 2: cup 2 / (2 * 2) = 0.5, bowl 2 / (2 * 1) = 1;
+        // raw 0.75 and 0.5, scaled by 2 / 1.25.
+        assert!(close(&mixed, &[1.2, 0.8]), "{mixed:?}");
     }
 }

@@ -16,6 +16,14 @@ pub struct LossParts {
     pub kl: f64,
 }
 
+/// Weights of the action cross-entropy: per class (`[A]`, `TrainConfig::class_balanced`)
+/// and per window of the batch (`[B]`, `TrainConfig::held_group_balance`); none by default.
+#[derive(Debug, Default)]
+pub struct ActionWeights {
+    pub classes: Option<Tensor>,
+    pub windows: Option<Tensor>,
+}
+
 /// Per-class cross-entropy weights (inverse frequency, mean 1) from training labels.
 pub fn class_weights(labels: &[u16], num_actions: usize) -> Tensor {
     let mut counts = vec![0f64; num_actions];
@@ -193,7 +201,7 @@ pub fn total_loss(
     out: &Forward,
     batch: &Batch,
     config: &TrainConfig,
-    weights: Option<&Tensor>,
+    weights: &ActionWeights,
 ) -> (Tensor, LossParts) {
     total_loss_mixed(out, batch, config, weights, None)
 }
@@ -205,12 +213,30 @@ pub fn total_loss_mixed(
     out: &Forward,
     batch: &Batch,
     config: &TrainConfig,
-    weights: Option<&Tensor>,
+    weights: &ActionWeights,
     mixup: Option<&Mixup>,
 ) -> (Tensor, LossParts) {
     let mut parts = LossParts::default();
-    let cross_entropy = |logits: &Tensor, labels: &Tensor| {
-        logits.cross_entropy_loss(labels, weights, Reduction::Mean, -1, config.label_smoothing)
+    // With window weights, the weighted mean of the per-window terms (each already
+    // carrying its class weight); without, torch's mean, as before window weights existed.
+    let cross_entropy = |logits: &Tensor, labels: &Tensor| match &weights.windows {
+        Some(windows) => {
+            let per_window = logits.cross_entropy_loss(
+                labels,
+                weights.classes.as_ref(),
+                Reduction::None,
+                -1,
+                config.label_smoothing,
+            );
+            (per_window * windows).sum(Kind::Float) / windows.sum(Kind::Float)
+        }
+        None => logits.cross_entropy_loss(
+            labels,
+            weights.classes.as_ref(),
+            Reduction::Mean,
+            -1,
+            config.label_smoothing,
+        ),
     };
     let action = out.action_logits.as_ref().map(|logits| match mixup {
         Some(m) => {

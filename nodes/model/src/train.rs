@@ -15,7 +15,8 @@ use crate::config::{Objective, Selection, TrainConfig};
 use crate::data::PreparedData;
 use crate::error::{ModelError, Result};
 use crate::evaluate::{Evaluation, ReconstructionReport, evaluate};
-use crate::loss::{class_weights, total_loss, total_loss_mixed};
+use crate::held_prior::held_group_weights;
+use crate::loss::{ActionWeights, class_weights, total_loss, total_loss_mixed};
 use crate::manifest::{
     InitialModel, MANIFEST_FORMAT, Manifest, TrainedModel, copy_variables, parameter_count,
 };
@@ -311,6 +312,24 @@ pub fn train(
     let weights = config
         .class_balanced
         .then(|| class_weights(&data.train.labels, schema.actions.len()));
+    let window_weights = (config.held_group_balance > 0.0).then(|| {
+        let w = held_group_weights(
+            &data.train.graphs,
+            &data.train.labels,
+            schema,
+            config.held_group_balance,
+        );
+        let (low, high) = w
+            .iter()
+            .fold((f32::INFINITY, 0f32), |(l, h), &x| (l.min(x), h.max(x)));
+        tracing::info!(
+            power = config.held_group_balance,
+            low,
+            high,
+            "held-group window weights"
+        );
+        w
+    });
     let mut average = (config.weight_average_decay > 0.0)
         .then(|| WeightAverage::new(&vs, config.weight_average_decay));
 
@@ -397,8 +416,15 @@ pub fn train(
                 Some(mixup) => net.forward_mixed(&batch, mixup),
                 None => net.forward_t(&batch, true),
             };
+            let batch_weights = ActionWeights {
+                classes: weights.as_ref().map(Tensor::shallow_clone),
+                windows: window_weights.as_ref().map(|w| {
+                    let chunk_weights: Vec<f32> = chunk.iter().map(|&i| w[i]).collect();
+                    Tensor::from_slice(&chunk_weights)
+                }),
+            };
             let (loss, parts) =
-                total_loss_mixed(&out, &batch, config, weights.as_ref(), mixup.as_ref());
+                total_loss_mixed(&out, &batch, config, &batch_weights, mixup.as_ref());
             optimizer.zero_grad();
             loss.backward();
             optimizer.step();
@@ -642,7 +668,7 @@ pub fn time_training_steps(
         let batched = Instant::now();
         let out = net.forward_with(&batch, true, distinct_edge_types);
         let forwarded = Instant::now();
-        let (loss, _) = total_loss(&out, &batch, config, None);
+        let (loss, _) = total_loss(&out, &batch, config, &ActionWeights::default());
         let lossed = Instant::now();
         optimizer.zero_grad();
         loss.backward();

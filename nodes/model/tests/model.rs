@@ -5,7 +5,7 @@ use manigraph_core::window::{WindowMode, materialise, plan_windows};
 use manigraph_datasets::maniac::{ManiacDataset, Split};
 use manigraph_model::batch::Batch;
 use manigraph_model::config::{ActionHead, ModelConfig, Objective, Reconstruction, TrainConfig};
-use manigraph_model::loss::{total_loss, total_loss_mixed};
+use manigraph_model::loss::{ActionWeights, total_loss, total_loss_mixed};
 use manigraph_model::manifest::{MANIFEST_FORMAT, Manifest, TrainedModel, copy_variables};
 use manigraph_model::mixup::Mixup;
 use manigraph_model::network::{NetworkShape, SceneGraphNet};
@@ -200,7 +200,7 @@ fn a_few_training_steps_reduce_the_loss() {
         // 80 steps (40 were not always enough before the generator was held per test).
         for _ in 0..80 {
             let out = net.forward_t(&batch, true);
-            let (loss, parts) = total_loss(&out, &batch, &config, None);
+            let (loss, parts) = total_loss(&out, &batch, &config, &ActionWeights::default());
             opt.zero_grad();
             loss.backward();
             opt.step();
@@ -303,7 +303,13 @@ fn mixed_training_steps_reduce_the_mixed_loss() {
         partner: Tensor::from_slice(&(0..32).map(|i| (i + 1) % 32).collect::<Vec<i64>>()),
     };
     let out = net.forward_mixed(&batch, &mixup);
-    let (loss, _) = total_loss_mixed(&out, &batch, &config, None, Some(&mixup));
+    let (loss, _) = total_loss_mixed(
+        &out,
+        &batch,
+        &config,
+        &ActionWeights::default(),
+        Some(&mixup),
+    );
     let logits = out.action_logits.as_ref().expect("a head");
     let ce = |labels: &Tensor| {
         logits.cross_entropy_loss::<Tensor>(
@@ -324,7 +330,13 @@ fn mixed_training_steps_reduce_the_mixed_loss() {
     for _ in 0..80 {
         let mixup = Mixup::draw(config.mixup_alpha, 32, &mut rng);
         let out = net.forward_mixed(&batch, &mixup);
-        let (loss, _) = total_loss_mixed(&out, &batch, &config, None, Some(&mixup));
+        let (loss, _) = total_loss_mixed(
+            &out,
+            &batch,
+            &config,
+            &ActionWeights::default(),
+            Some(&mixup),
+        );
         opt.zero_grad();
         loss.backward();
         opt.step();
@@ -337,6 +349,55 @@ fn mixed_training_steps_reduce_the_mixed_loss() {
         last.is_finite() && last < 0.8 * first,
         "mixed loss {first} -> {last}"
     );
+}
+
+/// Window weights make the action term the weighted mean of the windows' cross-entropies:
+/// equal weights give torch's mean, and a weight of 0 leaves a window out.
+#[test]
+fn window_weights_give_the_weighted_mean_of_the_cross_entropies() {
+    let _torch = seeded_torch(17);
+    let (schema, data) = windows(4, 8);
+    let refs: Vec<_> = data.iter().map(|(g, l)| (g, Some(*l))).collect();
+    let batch = Batch::new(&refs, &schema, 52);
+    let model = ModelConfig {
+        head: ActionHead::TemporalGru,
+        head_dropout: 0.0,
+        ..Default::default()
+    };
+    let config = TrainConfig {
+        objective: Objective::Action,
+        label_smoothing: 0.1,
+        model: model.clone(),
+        ..Default::default()
+    };
+    let vs = nn::VarStore::new(Device::Cpu);
+    let net = SceneGraphNet::new(&vs.root(), &model, shape(&schema, 52), true).expect("network");
+    let out = net.forward_t(&batch, false);
+    let loss_with = |windows: Option<Vec<f32>>| {
+        let weights = ActionWeights {
+            classes: None,
+            windows: windows.map(|w| Tensor::from_slice(&w)),
+        };
+        total_loss(&out, &batch, &config, &weights)
+            .0
+            .double_value(&[])
+    };
+    let plain = loss_with(None);
+    let even = loss_with(Some(vec![2.5; 8]));
+    assert!((plain - even).abs() < 1e-6, "{plain} against {even}");
+    // Only windows 0 and 1, weighted 3 to 1.
+    let logits = out.action_logits.as_ref().expect("a head");
+    let per_window = logits.cross_entropy_loss::<Tensor>(
+        &batch.y,
+        None,
+        manigraph_model::tch::Reduction::None,
+        -1,
+        0.1,
+    );
+    let by_hand = (3.0 * per_window.double_value(&[0]) + per_window.double_value(&[1])) / 4.0;
+    let two = loss_with(Some(vec![3.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]));
+    assert!((two - by_hand).abs() < 1e-6, "{two} against {by_hand}");
+    assert!((two - plain).abs() > 1e-4, "the weights changed nothing");
 }
 
 #[test]
@@ -433,7 +494,7 @@ fn training_on_filled_pairs_equals_every_pair() {
                 v.zero_grad();
             }
             let out = net.forward_with_pairs(&batch, true, true, pairs);
-            let (loss, parts) = total_loss(&out, &batch, &config, None);
+            let (loss, parts) = total_loss(&out, &batch, &config, &ActionWeights::default());
             loss.backward();
             let grads: Vec<Tensor> = vs
                 .trainable_variables()
