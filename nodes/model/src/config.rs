@@ -161,6 +161,11 @@ pub struct ModelConfig {
     /// (`manigraph_core::features::vanishes_beside_held`; ours: the object a hiding covers
     /// touches the cover in its last keyframe in view; reads the window only).
     pub vanishes_beside_held: bool,
+    /// Every node's input also holds its (masked) class one-hot a second time, zero unless a
+    /// hand holds the object at some step of the window, so one class held and the same
+    /// class elsewhere are two tokens to the node encoder (ours; MANIAC: an apple under
+    /// an uncover's bowl and an apple taken down otherwise share one).
+    pub held_role_classes: bool,
     /// Order the reconstruction targets' slots canonically by (step, class, position)
     /// instead of file order, so a permutation-invariant encoder can know the target
     /// (ours; the thesis used file order).
@@ -295,6 +300,7 @@ impl Default for ModelConfig {
             seen_for_beside_held: false,
             appears_beside_held: false,
             vanishes_beside_held: false,
+            held_role_classes: false,
             canonical_slots: false,
             vae_skip: false,
             initial_logvar: None,

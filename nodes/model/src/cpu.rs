@@ -563,6 +563,8 @@ pub struct CpuActionModel {
     vanishes_beside_held: bool,
     /// Held objects get the zero class vector (`held_class_blind`).
     held_class_blind: bool,
+    /// The class one-hot again, for held objects only (`held_role_classes`).
+    held_role_classes: bool,
     /// `[C x A]` log p(held class | action) and its weight (`held_class_prior_weight`).
     held_class_prior: Option<(Vec<f32>, f32)>,
     conv1: Conv,
@@ -644,6 +646,7 @@ impl CpuActionModel {
             appears_beside_held: net.config.appears_beside_held,
             vanishes_beside_held: net.config.vanishes_beside_held,
             held_class_blind: net.config.held_class_blind,
+            held_role_classes: net.config.held_role_classes,
             held_class_prior: net
                 .held_class_log_prior
                 .as_ref()
@@ -794,36 +797,42 @@ impl CpuActionModel {
         let c = host.node_features;
         let steps = window.frames.len().max(1);
 
-        // Node encoder input: the (masked) class one-hot, the category one-hot of the
-        // unmasked class, and the step one-hot, where configured.
+        // Node encoder input: the (masked) class one-hot, the same again for held objects,
+        // the category one-hot of the unmasked class, and the step one-hot, where configured.
         let width = self.node_encoder.inputs;
         let num_categories = self.class_categories.as_ref().map_or(0, |(_, k)| *k);
+        // The class columns: one block, or two with the held-role block.
+        let class_columns = c * (1 + usize::from(self.held_role_classes));
         let inputs: Vec<Vec<f32>> = (0..n)
             .map(|i| {
                 let mut input = vec![0.0; width];
                 let class = &host.x[i * c..(i + 1) * c];
-                let blind = self.held_class_blind && host.held[i] > 0.5;
+                let held = host.held[i] > 0.5;
+                let blind = self.held_class_blind && held;
                 for k in (0..c).filter(|_| !blind) {
                     let mask = self.known_classes.as_ref().map_or(1.0, |m| m[k]);
                     input[k] = class[k] * mask;
+                    if self.held_role_classes && held {
+                        input[c + k] = input[k];
+                    }
                 }
                 if let Some((table, categories)) = &self.class_categories {
                     for (k, &value) in class.iter().enumerate() {
                         for j in 0..*categories {
-                            input[c + j] += value * table[k * categories + j];
+                            input[class_columns + j] += value * table[k * categories + j];
                         }
                     }
                 }
                 if self.step_features > 0 {
                     let step = (host.node_step[i].max(0) as usize).min(self.step_features - 1);
-                    input[c + num_categories + step] = 1.0;
+                    input[class_columns + num_categories + step] = 1.0;
                 }
                 if self.lifetime_features {
-                    let at = c + num_categories + self.step_features;
+                    let at = class_columns + num_categories + self.step_features;
                     input[at..at + 2].copy_from_slice(&host.lifetime[2 * i..2 * i + 2]);
                 }
                 if self.seen_for_features {
-                    let at = c
+                    let at = class_columns
                         + num_categories
                         + self.step_features
                         + if self.lifetime_features { 2 } else { 0 };

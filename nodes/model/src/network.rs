@@ -312,12 +312,13 @@ fn readout_width(config: &ModelConfig) -> i64 {
     }
 }
 
-/// Width of a node's input: its class one-hot, its category one-hot (`class_categories`)
+/// Width of a node's input: its class one-hot, the same again for held objects
+/// (`held_role_classes`), its category one-hot (`class_categories`)
 /// its step one-hot (`step_features`), its appears / vanishes flags (`lifetime_features`)
 /// its time-in-view one-hot (`seen_for_features`), its appears-beside-held flag
 /// (`appears_beside_held`) and its vanishes-beside-held flag (`vanishes_beside_held`).
 fn node_input_width(config: &ModelConfig, shape: &NetworkShape) -> i64 {
-    shape.num_classes
+    shape.num_classes * (1 + i64::from(config.held_role_classes))
         + config.category_names().len() as i64
         + if config.step_features {
             shape.window
@@ -839,7 +840,12 @@ impl SceneGraphNet {
         if class_keep.is_none() && train && self.config.held_class_dropout > 0.0 {
             classes = &classes * held_class_keep(batch, self.config.held_class_dropout);
         }
+        let held_role = self
+            .config
+            .held_role_classes
+            .then(|| &classes * &batch.node_held);
         let mut parts = vec![classes];
+        parts.extend(held_role);
         parts.extend(categories);
         if self.config.step_features {
             parts.push(

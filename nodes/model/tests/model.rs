@@ -1279,6 +1279,17 @@ fn plain_rust_inference_equals_the_tch_forward() {
             previous_relations: true,
             ..ours_extras.clone()
         },
+        // The held-role class block, before the categories and the steps, and with the
+        // time in view and both end columns after them.
+        ModelConfig {
+            held_role_classes: true,
+            class_categories: some_maniac_categories(),
+            seen_for_features: true,
+            appears_beside_held: true,
+            vanishes_beside_held: true,
+            previous_relations: true,
+            ..ours_extras.clone()
+        },
         // Residual convolutions between the two, with few edge vectors and with many.
         ModelConfig {
             extra_convolutions: 2,
@@ -1362,6 +1373,14 @@ fn plain_rust_inference_equals_the_tch_forward() {
                     manigraph_core::features::vanishes_beside_held(g, &schema).contains(&true)
                 }),
             "no node vanishes beside a held object"
+        );
+        // Held objects and others, so the held-role block is both filled and zero.
+        assert!(
+            graphs.iter().any(|g| {
+                let held = manigraph_core::features::held_instances(g, &schema);
+                held.contains(&true) && held.contains(&false)
+            }),
+            "no window with a held object beside others"
         );
         for model in &configs {
             let vs = nn::VarStore::new(Device::Cpu);
