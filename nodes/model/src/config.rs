@@ -166,6 +166,10 @@ pub struct ModelConfig {
     /// class elsewhere are two tokens to the node encoder (ours; MANIAC: an apple under
     /// an uncover's bowl and an apple taken down otherwise share one).
     pub held_role_classes: bool,
+    /// Training only, with `held_role_classes`: probability of emptying a held object's
+    /// second block (one draw per object and window), so the shared token keeps speaking
+    /// for it (ours; at 0, the held token alone lost the classes never held in the action).
+    pub held_role_dropout: f64,
     /// Order the reconstruction targets' slots canonically by (step, class, position)
     /// instead of file order, so a permutation-invariant encoder can know the target
     /// (ours; the thesis used file order).
@@ -301,6 +305,7 @@ impl Default for ModelConfig {
             appears_beside_held: false,
             vanishes_beside_held: false,
             held_role_classes: false,
+            held_role_dropout: 0.0,
             canonical_slots: false,
             vae_skip: false,
             initial_logvar: None,
@@ -644,6 +649,18 @@ impl TrainConfig {
                 "model.extra_convolutions ({}) is at most {MAX_EXTRA_CONVOLUTIONS}",
                 self.model.extra_convolutions
             ));
+        }
+        if !(0.0..=1.0).contains(&self.model.held_role_dropout) {
+            return invalid(format!(
+                "model.held_role_dropout ({}) is a probability: it must be in [0, 1]",
+                self.model.held_role_dropout
+            ));
+        }
+        if self.model.held_role_dropout > 0.0 && !self.model.held_role_classes {
+            return invalid(
+                "model.held_role_dropout needs model.held_role_classes: true (it empties that block)"
+                    .into(),
+            );
         }
         if !(0.0..=1.0).contains(&self.model.held_class_dropout) {
             return invalid(format!(
@@ -1078,6 +1095,25 @@ mod tests {
             let e = yaml(bad).check().expect_err(bad);
             assert!(e.to_string().contains(named), "{e}");
         }
+    }
+
+    #[test]
+    fn held_role_dropout_is_a_probability_of_the_held_role_block() {
+        yaml("  held_role_classes: true\n  held_role_dropout: 0.5\n")
+            .check()
+            .expect("valid");
+        for rate in ["-0.1", "1.5", ".nan"] {
+            let e = yaml(&format!(
+                "  held_role_classes: true\n  held_role_dropout: {rate}\n"
+            ))
+            .check()
+            .expect_err(rate);
+            assert!(e.to_string().contains("model.held_role_dropout"), "{e}");
+        }
+        let e = yaml("  held_role_dropout: 0.5\n")
+            .check()
+            .expect_err("no block to empty");
+        assert!(e.to_string().contains("held_role_classes"), "{e}");
     }
 
     #[test]

@@ -840,10 +840,14 @@ impl SceneGraphNet {
         if class_keep.is_none() && train && self.config.held_class_dropout > 0.0 {
             classes = &classes * held_class_keep(batch, self.config.held_class_dropout);
         }
-        let held_role = self
-            .config
-            .held_role_classes
-            .then(|| &classes * &batch.node_held);
+        let held_role = self.config.held_role_classes.then(|| {
+            let block = &classes * &batch.node_held;
+            if class_keep.is_none() && train && self.config.held_role_dropout > 0.0 {
+                block * held_class_keep(batch, self.config.held_role_dropout)
+            } else {
+                block
+            }
+        });
         let mut parts = vec![classes];
         parts.extend(held_role);
         parts.extend(categories);

@@ -1824,6 +1824,55 @@ fn held_class_dropout_hides_a_held_object_at_every_step_and_nothing_else() {
     assert!(held_draws.contains(&0.0) && held_draws.contains(&1.0));
 }
 
+/// The held-role block speaks only for held objects: a window's logits move when the block's
+/// weights do only if it holds something, and with `held_role_dropout` 1 a training pass is
+/// the pass with no object held (the block empty everywhere).
+#[test]
+fn the_held_role_block_reads_held_objects_and_its_dropout_empties_it() {
+    let _torch = seeded_torch(9);
+    let (ds, set) = maniac_test_windows(4);
+    let schema = &ds.schema;
+    let refs: Vec<_> = set.graphs.iter().take(48).map(|g| (g, None)).collect();
+    let model = ModelConfig {
+        head: ActionHead::TemporalGru,
+        head_dropout: 0.0,
+        held_role_classes: true,
+        held_role_dropout: 1.0,
+        ..Default::default()
+    };
+    let vs = nn::VarStore::new(Device::Cpu);
+    let mut net = SceneGraphNet::new(
+        &vs.root(),
+        &model,
+        NetworkShape {
+            window: 4,
+            ..shape(schema, 26)
+        },
+        true,
+    )
+    .expect("network");
+    let batch = net.batch(&refs, schema);
+    let logits = |net: &SceneGraphNet, batch: &Batch, train: bool| -> Vec<f32> {
+        let out = net.forward_t(batch, train);
+        Vec::try_from(out.action_logits.expect("a head").flatten(0, -1)).expect("floats")
+    };
+    let mut nobody_holds = net.batch(&refs, schema);
+    nobody_holds.node_held = nobody_holds.node_held.zeros_like();
+    // Dropout 1 in training: the block is empty, as if nothing were held.
+    let dropped = logits(&net, &batch, true);
+    net.config.held_role_dropout = 0.0;
+    let unheld = logits(&net, &nobody_holds, true);
+    let kept = logits(&net, &batch, true);
+    let gap = |a: &[f32], b: &[f32]| a.iter().zip(b).fold(0f32, |m, (x, y)| m.max((x - y).abs()));
+    assert!(gap(&dropped, &unheld) < 1e-5, "{}", gap(&dropped, &unheld));
+    assert!(gap(&kept, &unheld) > 1e-4, "the block changed nothing");
+    // At inference the block is always there: dropout does not touch it.
+    net.config.held_role_dropout = 1.0;
+    let inferred = logits(&net, &batch, false);
+    net.config.held_role_dropout = 0.0;
+    assert!(gap(&inferred, &logits(&net, &batch, false)) < 1e-6);
+}
+
 #[test]
 fn a_class_blind_network_ignores_the_held_class_and_its_prior_adds_the_table_rows() {
     use manigraph_model::held_prior::{held_classes, prior_logits};
