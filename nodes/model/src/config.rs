@@ -625,12 +625,6 @@ impl TrainConfig {
                 self.mixup_alpha
             ));
         }
-        if self.mixup_alpha > 0.0 && self.objective == Objective::Reconstruction {
-            return invalid(
-                "mixup_alpha mixes the action head's input; a reconstruction-only run has no action head"
-                    .into(),
-            );
-        }
         if !(self.held_group_balance.is_finite() && (0.0..=1.0).contains(&self.held_group_balance))
         {
             return invalid(format!(
@@ -638,11 +632,22 @@ impl TrainConfig {
                 self.held_group_balance
             ));
         }
-        if self.held_group_balance > 0.0 && self.objective == Objective::Reconstruction {
-            return invalid(
-                "held_group_balance weighs the action loss; a reconstruction-only run has none"
-                    .into(),
-            );
+        // Training options of the action loss alone.
+        for (on, what) in [
+            (
+                self.mixup_alpha > 0.0,
+                "mixup_alpha mixes the action head's input",
+            ),
+            (
+                self.held_group_balance > 0.0,
+                "held_group_balance weighs the action loss",
+            ),
+        ] {
+            if on && self.objective == Objective::Reconstruction {
+                return invalid(format!(
+                    "{what}; a reconstruction-only run has no action head"
+                ));
+            }
         }
         if self.model.extra_convolutions > MAX_EXTRA_CONVOLUTIONS {
             return invalid(format!(
@@ -1015,40 +1020,35 @@ mod tests {
         }
     }
 
-    #[test]
-    fn held_group_balance_is_a_power_and_needs_an_action_head() {
+    /// `key` takes each of `good`, refuses each of `bad` naming itself, and is refused in
+    /// a reconstruction-only run (an option of the action loss).
+    fn check_action_loss_option(key: &str, good: &[&str], bad: &[&str]) {
         let read = |text: &str| TrainConfig::from_yaml_str(text).expect("yaml");
-        read("held_group_balance: 0.5\n").check().expect("in range");
-        read("held_group_balance: 1.0\n")
-            .check()
-            .expect("at the bound");
-        for bad in ["-0.1", "1.5", ".nan", ".inf"] {
-            let e = read(&format!("held_group_balance: {bad}\n"))
-                .check()
-                .expect_err(bad);
-            assert!(e.to_string().contains("held_group_balance"), "{e}");
+        for value in good {
+            read(&format!("{key}: {value}\n")).check().expect(value);
         }
-        let e = read("held_group_balance: 0.5\nobjective: reconstruction\n")
+        for value in bad {
+            let e = read(&format!("{key}: {value}\n")).check().expect_err(value);
+            assert!(e.to_string().contains(&format!("{key} (")), "{value}: {e}");
+        }
+        let e = read(&format!("objective: reconstruction\n{key}: {}\n", good[0]))
             .check()
             .expect_err("no action head");
-        assert!(e.to_string().contains("reconstruction-only"), "{e}");
+        assert!(e.to_string().contains("no action head"), "{e}");
+    }
+
+    #[test]
+    fn held_group_balance_is_a_power_and_needs_an_action_head() {
+        check_action_loss_option(
+            "held_group_balance",
+            &["0.5", "1.0"],
+            &["-0.1", "1.5", ".nan", ".inf"],
+        );
     }
 
     #[test]
     fn mixup_alpha_is_bounded_and_needs_an_action_head() {
-        let read = |text: &str| TrainConfig::from_yaml_str(text).expect("yaml");
-        read("mixup_alpha: 0.4\n").check().expect("in range");
-        read("mixup_alpha: 10.0\n").check().expect("at the bound");
-        for bad in ["-0.1", "10.5", ".nan"] {
-            let e = read(&format!("mixup_alpha: {bad}\n"))
-                .check()
-                .expect_err(bad);
-            assert!(e.to_string().contains("mixup_alpha ("), "{bad}: {e}");
-        }
-        let e = read("objective: reconstruction\nmixup_alpha: 0.4\n")
-            .check()
-            .expect_err("no action head");
-        assert!(e.to_string().contains("no action head"), "{e}");
+        check_action_loss_option("mixup_alpha", &["0.4", "10.0"], &["-0.1", "10.5", ".nan"]);
     }
 
     #[test]

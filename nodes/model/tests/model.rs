@@ -276,12 +276,10 @@ fn a_mixed_pass_reads_the_share_of_each_window_and_the_rest_of_its_partners() {
     }
 }
 
-/// The mixed loss is the share of the cross-entropy with each window's label plus the rest
-/// of that with its partner's, and a few mixed training steps still bring it down.
-#[test]
-fn mixed_training_steps_reduce_the_mixed_loss() {
-    let _torch = seeded_torch(13);
-    let (schema, data) = windows(4, 32);
+/// A batch of `count` labelled W = 4 windows and a GRU-head action network without head
+/// dropout (its config and variables beside it), for the loss tests.
+fn gru_action_net(count: usize) -> (Batch, ModelConfig, nn::VarStore, SceneGraphNet) {
+    let (schema, data) = windows(4, count);
     let refs: Vec<_> = data.iter().map(|(g, l)| (g, Some(*l))).collect();
     let batch = Batch::new(&refs, &schema, 52);
     let model = ModelConfig {
@@ -289,14 +287,30 @@ fn mixed_training_steps_reduce_the_mixed_loss() {
         head_dropout: 0.0,
         ..Default::default()
     };
-    let config = TrainConfig {
-        objective: Objective::Action,
-        mixup_alpha: 0.4,
-        model: model.clone(),
-        ..Default::default()
-    };
     let vs = nn::VarStore::new(Device::Cpu);
     let net = SceneGraphNet::new(&vs.root(), &model, shape(&schema, 52), true).expect("network");
+    (batch, model, vs, net)
+}
+
+/// Action-only training of `model`, every other setting at its default.
+fn action_training(model: ModelConfig) -> TrainConfig {
+    TrainConfig {
+        objective: Objective::Action,
+        model,
+        ..Default::default()
+    }
+}
+
+/// The mixed loss is the share of the cross-entropy with each window's label plus the rest
+/// of that with its partner's, and a few mixed training steps still bring it down.
+#[test]
+fn mixed_training_steps_reduce_the_mixed_loss() {
+    let _torch = seeded_torch(13);
+    let (batch, model, vs, net) = gru_action_net(32);
+    let config = TrainConfig {
+        mixup_alpha: 0.4,
+        ..action_training(model)
+    };
     // By hand on one pass: share 0.3 with a rotation of the batch.
     let mixup = Mixup {
         share: 0.3,
@@ -356,22 +370,11 @@ fn mixed_training_steps_reduce_the_mixed_loss() {
 #[test]
 fn window_weights_give_the_weighted_mean_of_the_cross_entropies() {
     let _torch = seeded_torch(17);
-    let (schema, data) = windows(4, 8);
-    let refs: Vec<_> = data.iter().map(|(g, l)| (g, Some(*l))).collect();
-    let batch = Batch::new(&refs, &schema, 52);
-    let model = ModelConfig {
-        head: ActionHead::TemporalGru,
-        head_dropout: 0.0,
-        ..Default::default()
-    };
+    let (batch, model, _vs, net) = gru_action_net(8);
     let config = TrainConfig {
-        objective: Objective::Action,
         label_smoothing: 0.1,
-        model: model.clone(),
-        ..Default::default()
+        ..action_training(model)
     };
-    let vs = nn::VarStore::new(Device::Cpu);
-    let net = SceneGraphNet::new(&vs.root(), &model, shape(&schema, 52), true).expect("network");
     let out = net.forward_t(&batch, false);
     let loss_with = |windows: Option<Vec<f32>>| {
         let weights = ActionWeights {
