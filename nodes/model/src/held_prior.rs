@@ -6,6 +6,9 @@
 //! Counted per demonstration, not per window or keyframe: a long demonstration would otherwise outvote
 //! the others, and the pseudo-count would vanish beside hundreds of windows, so a pairing
 //! one demonstration shows would again look nearly impossible.
+//!
+//! Also the training windows' weights of `TrainConfig::held_group_balance`, from the same
+//! held classes ([`held_group_weights`]).
 
 use std::collections::{BTreeMap, BTreeSet};
 
@@ -260,9 +263,11 @@ mod tests {
         ];
         let labels = [0, 0, 0, 0, 1, 1];
         let close = |got: &[f32], want: &[f64]| {
-            got.iter()
-                .zip(want)
-                .all(|(g, w)| (f64::from(*g) - w).abs() < 1e-5)
+            got.len() == want.len()
+                && got
+                    .iter()
+                    .zip(want)
+                    .all(|(g, w)| (f64::from(*g) - w).abs() < 1e-5)
         };
         assert_eq!(
             held_group_weights(&windows, &labels, &schema, 0.0),

@@ -218,7 +218,8 @@ pub fn total_loss_mixed(
 ) -> (Tensor, LossParts) {
     let mut parts = LossParts::default();
     // With window weights, the weighted mean of the per-window terms (each already
-    // carrying its class weight); without, torch's mean, as before window weights existed.
+    // carrying its class weight; under mixup a window's weight weighs both its terms);
+    // without, torch's mean, as before window weights existed.
     let cross_entropy = |logits: &Tensor, labels: &Tensor| match &weights.windows {
         Some(windows) => {
             let per_window = logits.cross_entropy_loss(
