@@ -33,7 +33,12 @@
 #   (its scenes with put on top's, take down's and pushing's held object drawn from the
 #   wider catalogue lists, `--varied-held-objects`), or
 #   20-occluded-sideways-drops-held-class-prior (that choice blind to held objects' classes,
-#   with a smoothed p(held class | action) added at inference), against the same choice.
+#   with a smoothed p(held class | action) added at inference), or
+#   20-occluded-sideways-drops-held-group-balance-0.5 (that choice with each window's loss
+#   weighed so the action's held classes count closer to alike),
+#   20-occluded-sideways-drops-held-role-classes (with a class token of their own for held
+#   objects) or 20-occluded-sideways-drops-held-role-dropout-0.5 (that token emptied in half
+#   the training windows), against the same choice.
 set -euo pipefail
 source "$(dirname "${BASH_SOURCE[0]}")/common.sh"
 cd "$REPO_ROOT"
@@ -101,7 +106,16 @@ case "$candidate" in
   20-occluded-sideways-drops-held-class-prior) rule=$rules/maniac_w4_object_set_synthetic_scenes_20_occluded_sideways_drops_beside_held_flags_held_class_prior.txt
     name=synthetic_scenes_20_occluded_sideways_drops_beside_held_flags_held_class_prior_reversed_leader
     draw_flags=("${occluded_sideways_drops[@]}"); sequences_suffix=_occluded_sideways_drops ;;
-  *) log "CANDIDATE must be 10, 20, 40, 20-stacked, 20-pushed, 20-class-dropout-0.4, 20-occluded, 20-occluded-seen-for, 20-occluded-seen-for-near-held, 20-occluded-seen-for-beside-held, 20-appears-beside-held, 20-occluded-sideways-appears-beside-held, 20-occluded-sideways-seen-for-beside-held, 20-occluded-sideways, 20-occluded-sideways-drops-beside-held-flags, 20-occluded-sideways-drops-beside-held-flags-seen-for, 20-occluded-sideways-drops, 20-occluded-sideways-drops-vanishes-beside-held, 20-occluded-sideways-drops-held-class-dropout-0.5, 20-occluded-sideways-drops-varied-held or 20-occluded-sideways-drops-held-class-prior (the rules of $rules/), got $candidate"; exit 2 ;;
+  20-occluded-sideways-drops-held-group-balance-0.5) rule=$rules/maniac_w4_object_set_synthetic_scenes_20_occluded_sideways_drops_beside_held_flags_held_group_balance_0.5.txt
+    name=synthetic_scenes_20_occluded_sideways_drops_beside_held_flags_held_group_balance_0.5_reversed_leader
+    draw_flags=("${occluded_sideways_drops[@]}"); sequences_suffix=_occluded_sideways_drops ;;
+  20-occluded-sideways-drops-held-role-classes) rule=$rules/maniac_w4_object_set_synthetic_scenes_20_occluded_sideways_drops_beside_held_flags_held_role_classes.txt
+    name=synthetic_scenes_20_occluded_sideways_drops_beside_held_flags_held_role_classes_reversed_leader
+    draw_flags=("${occluded_sideways_drops[@]}"); sequences_suffix=_occluded_sideways_drops ;;
+  20-occluded-sideways-drops-held-role-dropout-0.5) rule=$rules/maniac_w4_object_set_synthetic_scenes_20_occluded_sideways_drops_beside_held_flags_held_role_dropout_0.5.txt
+    name=synthetic_scenes_20_occluded_sideways_drops_beside_held_flags_held_role_dropout_0.5_reversed_leader
+    draw_flags=("${occluded_sideways_drops[@]}"); sequences_suffix=_occluded_sideways_drops ;;
+  *) log "CANDIDATE must be 10, 20, 40, 20-stacked, 20-pushed, 20-class-dropout-0.4, 20-occluded, 20-occluded-seen-for, 20-occluded-seen-for-near-held, 20-occluded-seen-for-beside-held, 20-appears-beside-held, 20-occluded-sideways-appears-beside-held, 20-occluded-sideways-seen-for-beside-held, 20-occluded-sideways, 20-occluded-sideways-drops-beside-held-flags, 20-occluded-sideways-drops-beside-held-flags-seen-for, 20-occluded-sideways-drops, 20-occluded-sideways-drops-vanishes-beside-held, 20-occluded-sideways-drops-held-class-dropout-0.5, 20-occluded-sideways-drops-varied-held, 20-occluded-sideways-drops-held-class-prior, 20-occluded-sideways-drops-held-group-balance-0.5, 20-occluded-sideways-drops-held-role-classes or 20-occluded-sideways-drops-held-role-dropout-0.5 (the rules of $rules/), got $candidate"; exit 2 ;;
 esac
 # The demonstrations per action: the number before the first dash.
 count="${candidate%%-*}"
@@ -130,7 +144,7 @@ case "$candidate" in
     SEEDS="0 1 2" bash scripts/cross_validate.sh $rules/maniac_w4_object_set_synthetic_scenes_20_occluded_sideways_seen_for_beside_held.txt "$out" "$jobs" > /dev/null
     leader="$out/synthetic_scenes_20_occluded_sideways_seen_for_beside_held_reversed_leader"
     leader_name=synthetic_scenes_20_occluded_sideways_seen_for_beside_held ;;
-  20-occluded-sideways-drops|20-occluded-sideways-drops-vanishes-beside-held|20-occluded-sideways-drops-held-class-dropout-0.5|20-occluded-sideways-drops-varied-held|20-occluded-sideways-drops-held-class-prior)
+  20-occluded-sideways-drops|20-occluded-sideways-drops-vanishes-beside-held|20-occluded-sideways-drops-held-class-dropout-0.5|20-occluded-sideways-drops-varied-held|20-occluded-sideways-drops-held-class-prior|20-occluded-sideways-drops-held-group-balance-0.5|20-occluded-sideways-drops-held-role-classes|20-occluded-sideways-drops-held-role-dropout-0.5)
     # Against the W = 4 choice they ablate or add to (trained here if missing, with its
     # sequences).
     write_sequences 20 _occluded_sideways_drops "${occluded_sideways_drops[@]}"
