@@ -53,6 +53,9 @@ pub struct GraphTensors {
     /// `[num_nodes]`: 1 where the node's instance is missing from the window's step after
     /// and the node touches a held object, not held itself (see [`vanishes_beside_held`]).
     pub vanishes_beside_held: Vec<f32>,
+    /// `[num_nodes, BOX_FEATURES]`: the node's box against the acting hand's at its step
+    /// (see [`box_geometry`]).
+    pub box_geometry: Vec<f32>,
     /// `[num_graphs]`: the action label, `-1` where unlabelled.
     pub y: Vec<i64>,
 }
@@ -107,6 +110,7 @@ pub fn collate(graphs: &[(&SceneGraph, Option<ActionId>)], schema: &Schema) -> G
         beside_held: Vec::with_capacity(num_nodes),
         appears_beside_held: Vec::with_capacity(num_nodes),
         vanishes_beside_held: Vec::with_capacity(num_nodes),
+        box_geometry: Vec::with_capacity(num_nodes * BOX_FEATURES),
         y: Vec::with_capacity(graphs.len()),
     };
     let held_objects = HeldObjects::new(schema);
@@ -143,6 +147,8 @@ pub fn collate(graphs: &[(&SceneGraph, Option<ActionId>)], schema: &Schema) -> G
             t.appears_beside_held.push(as_float(appears && beside));
             t.vanishes_beside_held.push(as_float(vanishes && beside));
         }
+        t.box_geometry
+            .extend(box_geometry(g, schema).into_iter().flatten());
         for (k, &e) in edge_order(g).iter().enumerate() {
             let rel = &g.relations[e];
             let edge = edge_offset + k;
@@ -174,6 +180,69 @@ pub fn seen_for_bucket(seen_for: Option<u32>) -> usize {
         Some(4..=7) => 4,
         Some(_) => 5,
     }
+}
+
+/// Columns of [`box_geometry`].
+pub const BOX_FEATURES: usize = 10;
+
+/// How much a box centre's motion is scaled: Bimacs's past box is 333 ms old, so hand
+/// speeds of a few centimetres per frame come out near 1.
+const MOTION_SCALE: f64 = 10.0;
+
+/// The hand whose action is labelled: Bimacs's right hand (the left hand's scenes are
+/// mirrored, so it too is the right hand there), otherwise the schema's first hand class.
+pub fn acting_hand_class(schema: &Schema) -> Option<crate::schema::ClassId> {
+    schema
+        .objects
+        .resolve("right hand")
+        .ok()
+        .and_then(|k| crate::schema::ClassId::try_from(k).ok())
+        .or_else(|| hand_classes(schema).first().copied())
+}
+
+/// Per node of the window `graph`, where it has a 3D box: its centre minus the acting
+/// hand's centre at the same step (3, metres; zeros when no acting hand is in view then),
+/// its full extents (3, metres), its centre's motion since its past box (3, times
+/// [`MOTION_SCALE`]; zeros without a past box), and 1 for "has a box"; all zeros for a
+/// node without one (MANIAC). Non-finite values become zeros.
+///
+/// Why: approach, retreat, lift and place share their relations for most of a Bimacs
+/// window and differ in where the hand moves (towards, away, up, down); the relation
+/// generator's "getting close" / "moving apart" keep no direction and no size.
+pub fn box_geometry(graph: &SceneGraph, schema: &Schema) -> Vec<[f32; BOX_FEATURES]> {
+    let acting = acting_hand_class(schema);
+    let mut hand_at_step: std::collections::HashMap<u32, [f64; 3]> = Default::default();
+    for o in &graph.objects {
+        if Some(o.class) == acting
+            && let Some(b) = o.bbox
+        {
+            hand_at_step.entry(o.step).or_insert(b.center);
+        }
+    }
+    let finite = |v: f64| if v.is_finite() { v as f32 } else { 0.0 };
+    graph
+        .objects
+        .iter()
+        .map(|o| {
+            let mut row = [0.0f32; BOX_FEATURES];
+            let Some(b) = o.bbox else { return row };
+            if let Some(hand) = hand_at_step.get(&o.step) {
+                for k in 0..3 {
+                    row[k] = finite(b.center[k] - hand[k]);
+                }
+            }
+            for k in 0..3 {
+                row[3 + k] = finite(2.0 * b.half_extents[k]);
+            }
+            if let Some(past) = o.past_bbox {
+                for k in 0..3 {
+                    row[6 + k] = finite(MOTION_SCALE * (b.center[k] - past.center[k]));
+                }
+            }
+            row[9] = 1.0;
+            row
+        })
+        .collect()
 }
 
 /// Per node of the window `graph`: `[appears, vanishes]`, whether its instance is absent
@@ -854,6 +923,94 @@ mod tests {
         assert!(appears_beside_held(&alone, &schema).iter().all(|f| !f));
         // Nothing goes out of view beside the bowl: the plate is far from the hand.
         assert!(vanishes_beside_held(&window, &schema).iter().all(|f| !f));
+    }
+
+    #[test]
+    fn box_geometry_is_taken_against_the_acting_hand_of_the_same_step() {
+        use crate::graph::OrientedBox;
+        let schema = Schema::bimacs().expect("schema");
+        let class = |name: &str| schema.class_id(name).expect("class");
+        let boxed = |instance: &str, name: &str, step: u32, min: [f64; 3], max: [f64; 3]| {
+            let mut o = SceneObject::new(instance, class(name));
+            o.step = step;
+            o.bbox = Some(OrientedBox::from_min_max(min, max));
+            o
+        };
+        let mut g = SceneGraph::new("t", 0);
+        // Step 0: the right hand at (0.1, 0, 1) and a cup 0.2 m to its right, moved 5 mm
+        // since its past box; the left hand is no reference.
+        g.objects.push(boxed(
+            "right hand_1",
+            "right hand",
+            0,
+            [0.05, -0.05, 0.95],
+            [0.15, 0.05, 1.05],
+        ));
+        let mut cup = boxed("cup_1", "cup", 0, [0.25, -0.1, 0.9], [0.35, 0.1, 1.0]);
+        cup.past_bbox = Some(OrientedBox::from_min_max(
+            [0.245, -0.1, 0.9],
+            [0.345, 0.1, 1.0],
+        ));
+        g.objects.push(cup);
+        g.objects.push(boxed(
+            "left hand_1",
+            "left hand",
+            0,
+            [-0.5, 0.0, 1.0],
+            [-0.4, 0.1, 1.1],
+        ));
+        // Step 1: the cup again with no hand in view, and an object without a box.
+        g.objects.push(boxed(
+            "cup_1",
+            "cup",
+            1,
+            [0.25, -0.1, 0.9],
+            [0.35, 0.1, 1.0],
+        ));
+        let mut unboxed = SceneObject::new("bowl_1", class("bowl"));
+        unboxed.step = 1;
+        g.objects.push(unboxed);
+        let rows = box_geometry(&g, &schema);
+        let close = |got: &[f32], want: &[f32]| {
+            assert_eq!(got.len(), want.len());
+            for (a, b) in got.iter().zip(want) {
+                assert!((a - b).abs() < 1e-6, "{got:?} != {want:?}");
+            }
+        };
+        close(
+            &rows[0],
+            &[0.0, 0.0, 0.0, 0.1, 0.1, 0.1, 0.0, 0.0, 0.0, 1.0],
+        );
+        close(
+            &rows[1],
+            &[0.2, 0.0, -0.05, 0.1, 0.2, 0.1, 0.05, 0.0, 0.0, 1.0],
+        );
+        close(
+            &rows[2],
+            &[-0.55, 0.05, 0.05, 0.1, 0.1, 0.1, 0.0, 0.0, 0.0, 1.0],
+        );
+        close(
+            &rows[3],
+            &[0.0, 0.0, 0.0, 0.1, 0.2, 0.1, 0.0, 0.0, 0.0, 1.0],
+        );
+        close(&rows[4], &[0.0; BOX_FEATURES]);
+        // The collated rows are these, in node order.
+        let t = featurize(&g, None, &schema);
+        assert_eq!(t.box_geometry.len(), 5 * BOX_FEATURES);
+        close(&t.box_geometry[BOX_FEATURES..2 * BOX_FEATURES], &rows[1]);
+        // A MANIAC scene has no boxes: every row is zero.
+        let maniac = Schema::maniac().expect("schema");
+        let scene = maniac_scene(
+            &maniac,
+            &[("hand", "Hand"), ("cup", "Cup")],
+            &[(0, 1, "touching")],
+        );
+        assert!(
+            box_geometry(&scene, &maniac)
+                .iter()
+                .flatten()
+                .all(|v| *v == 0.0)
+        );
     }
 
     #[test]

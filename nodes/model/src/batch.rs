@@ -61,6 +61,9 @@ pub struct Batch {
     /// `[N, 1]` 1 where the node goes out of view after its step touching a held object
     /// (`GraphTensors::vanishes_beside_held`).
     pub node_vanishes_beside_held: Tensor,
+    /// `[N, BOX_FEATURES]` each node's box against the acting hand's
+    /// (`GraphTensors::box_geometry`).
+    pub node_box: Tensor,
     /// `[N]` which physical object (window and instance) each node is, numbered across the
     /// batch, so a per-object draw reaches every step of that object; `num_objects` of them.
     pub node_object: Tensor,
@@ -181,6 +184,8 @@ impl Batch {
         let node_beside_held = Tensor::from_slice(&host.beside_held).unsqueeze(1);
         let node_appears_beside_held = Tensor::from_slice(&host.appears_beside_held).unsqueeze(1);
         let node_vanishes_beside_held = Tensor::from_slice(&host.vanishes_beside_held).unsqueeze(1);
+        let node_box = Tensor::from_slice(&host.box_geometry)
+            .view([n, manigraph_core::features::BOX_FEATURES as i64]);
         let hands = manigraph_core::features::hand_classes(schema);
         let (mut node_object, mut is_hand) = (Vec::with_capacity(host.num_nodes), Vec::new());
         let mut num_objects = 0i64;
@@ -226,6 +231,7 @@ impl Batch {
             node_beside_held,
             node_appears_beside_held,
             node_vanishes_beside_held,
+            node_box,
             node_object,
             num_objects,
             node_is_hand,

@@ -161,6 +161,11 @@ pub struct ModelConfig {
     /// (`manigraph_core::features::vanishes_beside_held`; ours: the object a hiding covers
     /// touches the cover in its last keyframe in view; reads the window only).
     pub vanishes_beside_held: bool,
+    /// Append each node's 3D box against the acting hand's at its step: relative centre,
+    /// extents and motion since its past box, and a has-a-box flag
+    /// (`manigraph_core::features::box_geometry`; ours, Dreher et al. feed boxes too; zeros
+    /// where the data has no boxes, as MANIAC).
+    pub box_features: bool,
     /// Every node's input also holds its (masked) class one-hot a second time, zero unless a
     /// hand holds the object at some step of the window, so one class held and the same
     /// class elsewhere are two tokens to the node encoder (ours; MANIAC: an apple under
@@ -304,6 +309,7 @@ impl Default for ModelConfig {
             seen_for_beside_held: false,
             appears_beside_held: false,
             vanishes_beside_held: false,
+            box_features: false,
             held_role_classes: false,
             held_role_dropout: 0.0,
             canonical_slots: false,

@@ -561,6 +561,8 @@ pub struct CpuActionModel {
     appears_beside_held: bool,
     /// The vanishes-beside-held flag on the node input (`vanishes_beside_held`).
     vanishes_beside_held: bool,
+    /// Each node's box against the acting hand's on the node input (`box_features`).
+    box_features: bool,
     /// Held objects get the zero class vector (`held_class_blind`).
     held_class_blind: bool,
     /// The class one-hot again, for held objects only (`held_role_classes`).
@@ -645,6 +647,7 @@ impl CpuActionModel {
             seen_for_beside_held: net.config.seen_for_beside_held,
             appears_beside_held: net.config.appears_beside_held,
             vanishes_beside_held: net.config.vanishes_beside_held,
+            box_features: net.config.box_features,
             held_class_blind: net.config.held_class_blind,
             held_role_classes: net.config.held_role_classes,
             held_class_prior: net
@@ -705,9 +708,10 @@ impl CpuActionModel {
         let mut guard = self.first_layer_cache.lock();
         let mut local = FirstLayerCache::default();
         let cache = match guard.as_deref_mut() {
-            Ok(cache) => cache,
+            // Box inputs are continuous and rarely repeat: a lasting cache would only grow.
+            Ok(cache) if !self.box_features => cache,
             // A poisoned cache only loses its entries: work on a fresh one.
-            Err(_) => &mut local,
+            _ => &mut local,
         };
         let edge_ids: Vec<u32> = (0..graph.num_types)
             .map(|u| intern(&mut cache.edge_ids, attr(u)))
@@ -843,6 +847,20 @@ impl CpuActionModel {
                         input[at..at + buckets]
                             .copy_from_slice(&host.seen_for[buckets * i..buckets * (i + 1)]);
                     }
+                }
+                if self.box_features {
+                    let at = class_columns
+                        + num_categories
+                        + self.step_features
+                        + if self.lifetime_features { 2 } else { 0 }
+                        + if self.seen_for_features {
+                            manigraph_core::features::SEEN_FOR_BUCKETS
+                        } else {
+                            0
+                        };
+                    let columns = manigraph_core::features::BOX_FEATURES;
+                    input[at..at + columns]
+                        .copy_from_slice(&host.box_geometry[columns * i..columns * (i + 1)]);
                 }
                 // The last columns, after every optional block above, in this order.
                 let vanishes_column = usize::from(self.vanishes_beside_held);

@@ -11,7 +11,7 @@ use crate::error::{ModelError, Result};
 use crate::layers::{Aggregation, EdgeNetwork, NnConv, attention_pool, max_pool, mean_pool};
 use crate::mixup::Mixup;
 use crate::recurrent::{Cell, Recurrent};
-use manigraph_core::features::SEEN_FOR_BUCKETS;
+use manigraph_core::features::{BOX_FEATURES, SEEN_FOR_BUCKETS};
 
 /// Sizes the network is built for (from the dataset schema and the training windows).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
@@ -315,8 +315,9 @@ fn readout_width(config: &ModelConfig) -> i64 {
 /// Width of a node's input: its class one-hot, the same again for held objects
 /// (`held_role_classes`), its category one-hot (`class_categories`)
 /// its step one-hot (`step_features`), its appears / vanishes flags (`lifetime_features`)
-/// its time-in-view one-hot (`seen_for_features`), its appears-beside-held flag
-/// (`appears_beside_held`) and its vanishes-beside-held flag (`vanishes_beside_held`).
+/// its time-in-view one-hot (`seen_for_features`), its box against the acting hand's
+/// (`box_features`), its appears-beside-held flag (`appears_beside_held`) and its
+/// vanishes-beside-held flag (`vanishes_beside_held`).
 fn node_input_width(config: &ModelConfig, shape: &NetworkShape) -> i64 {
     shape.num_classes * (1 + i64::from(config.held_role_classes))
         + config.category_names().len() as i64
@@ -328,6 +329,11 @@ fn node_input_width(config: &ModelConfig, shape: &NetworkShape) -> i64 {
         + if config.lifetime_features { 2 } else { 0 }
         + if config.seen_for_features {
             SEEN_FOR_BUCKETS as i64
+        } else {
+            0
+        }
+        + if config.box_features {
+            BOX_FEATURES as i64
         } else {
             0
         }
@@ -871,6 +877,9 @@ impl SceneGraphNet {
             } else {
                 batch.node_seen_for.shallow_clone()
             });
+        }
+        if self.config.box_features {
+            parts.push(batch.node_box.shallow_clone());
         }
         if self.config.appears_beside_held {
             parts.push(batch.node_appears_beside_held.shallow_clone());

@@ -1152,6 +1152,26 @@ fn cpu_vs_tch(
     worst
 }
 
+/// Boxes for two of every three objects of `data`'s windows (positions drawn from the
+/// object's place in its window), a past box for half of those, so the box columns hold
+/// relative centres, motions and empty rows.
+fn give_most_objects_boxes(data: &mut [(manigraph_core::SceneGraph, manigraph_core::ActionId)]) {
+    use manigraph_core::graph::OrientedBox;
+    for (window, _) in data.iter_mut() {
+        for (k, object) in window.objects.iter_mut().enumerate() {
+            if k % 3 == 2 {
+                continue;
+            }
+            let at = |shift: f64| {
+                let x = 0.03 * k as f64 + shift;
+                OrientedBox::from_min_max([x, 0.1 - x, 0.9], [x + 0.05, 0.2 - x, 1.0 + 0.01 * x])
+            };
+            object.bbox = Some(at(0.0));
+            object.past_bbox = (k % 2 == 0).then(|| at(-0.004));
+        }
+    }
+}
+
 #[test]
 fn plain_rust_inference_equals_the_tch_forward() {
     let _torch = seeded_torch(11);
@@ -1293,6 +1313,16 @@ fn plain_rust_inference_equals_the_tch_forward() {
             previous_relations: true,
             ..ours_extras.clone()
         },
+        // Boxes against the hand, between the time in view and both end columns.
+        ModelConfig {
+            box_features: true,
+            lifetime_features: true,
+            seen_for_features: true,
+            appears_beside_held: true,
+            vanishes_beside_held: true,
+            previous_relations: true,
+            ..ours_extras.clone()
+        },
         // Residual convolutions between the two, with few edge vectors and with many.
         ModelConfig {
             extra_convolutions: 2,
@@ -1314,6 +1344,7 @@ fn plain_rust_inference_equals_the_tch_forward() {
             4,
             an_object_vanishing_beside_held,
         ));
+        give_most_objects_boxes(&mut data);
         let refs: Vec<_> = data.iter().map(|(g, l)| (g, Some(*l))).collect();
         let graphs: Vec<_> = data.iter().map(|(g, _)| g).collect();
         // Objects enter or leave inside some of these windows, so the lifetime flags are
@@ -1384,6 +1415,16 @@ fn plain_rust_inference_equals_the_tch_forward() {
                 held.contains(&true) && held.contains(&false)
             }),
             "no window with a held object beside others"
+        );
+        // Boxes placed against a hand in view and moving, and nodes without one.
+        let box_rows: Vec<_> = graphs
+            .iter()
+            .flat_map(|g| manigraph_core::features::box_geometry(g, &schema))
+            .collect();
+        assert!(
+            box_rows.iter().any(|r| r[0] != 0.0 && r[6] != 0.0)
+                && box_rows.iter().any(|r| r[9] == 0.0),
+            "the box columns are not exercised"
         );
         for model in &configs {
             let vs = nn::VarStore::new(Device::Cpu);
