@@ -1,9 +1,12 @@
 # Bimacs-format training on the ZED recording: leave one subject out (test_subject), the
 # validation take of the other subject held out, both hands (left hand mirrored), 2 of 3
 # idle/hold windows dropped from training (Dreher et al.).
+# The choice since the thirtieth session (2026-12-25): configs/bimacs_ours_action_w4.yaml
+# with 10-graph windows and each object's box against the acting hand's (candidate
+# w10-boxes of configs/bimacs_candidates.txt, taken by its validation rule).
 dataset: bimacs
 root: bimacs_zed
-window: 4
+window: 10
 objective: action
 epochs: 15
 patience: 5
@@ -22,4 +25,5 @@ model:
   head_dropout: 0.3
   conv_dropout: 0.1
   step_features: true
+  box_features: true
   reconstruction: none

@@ -164,7 +164,8 @@ pub struct ModelConfig {
     /// Append each node's 3D box against the acting hand's at its step: relative centre,
     /// extents and motion since its past box, and a has-a-box flag
     /// (`manigraph_core::features::box_geometry`; ours, Dreher et al. feed boxes too; zeros
-    /// where the data has no boxes, as MANIAC).
+    /// where the data has no boxes, as MANIAC; the scene-graph messages carry no past box,
+    /// so the motion columns read zero in the live pipeline).
     pub box_features: bool,
     /// Every node's input also holds its (masked) class one-hot a second time, zero unless a
     /// hand holds the object at some step of the window, so one class held and the same
