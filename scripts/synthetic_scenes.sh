@@ -97,24 +97,16 @@ case "$candidate" in
   20-occluded-sideways-drops-vanishes-beside-held) rule=$rules/maniac_w4_object_set_synthetic_scenes_20_occluded_sideways_drops_vanishes_beside_held.txt
     name=synthetic_scenes_20_occluded_sideways_drops_vanishes_beside_held_reversed_leader
     draw_flags=("${occluded_sideways_drops[@]}"); sequences_suffix=_occluded_sideways_drops ;;
-  20-occluded-sideways-drops-held-class-dropout-0.5) rule=$rules/maniac_w4_object_set_synthetic_scenes_20_occluded_sideways_drops_beside_held_flags_held_class_dropout_0.5.txt
-    name=synthetic_scenes_20_occluded_sideways_drops_beside_held_flags_held_class_dropout_0.5_reversed_leader
+  20-occluded-sideways-drops-held-class-dropout-0.5|20-occluded-sideways-drops-held-class-prior|20-occluded-sideways-drops-held-group-balance-0.5|20-occluded-sideways-drops-held-role-classes|20-occluded-sideways-drops-held-role-dropout-0.5)
+    # The W = 4 choice's scenes with one training or model option; the rule and the
+    # fold models are named after it, dashes as underscores.
+    option="${candidate#20-occluded-sideways-drops-}"; option="${option//-/_}"
+    rule=$rules/maniac_w4_object_set_synthetic_scenes_20_occluded_sideways_drops_beside_held_flags_$option.txt
+    name=synthetic_scenes_20_occluded_sideways_drops_beside_held_flags_${option}_reversed_leader
     draw_flags=("${occluded_sideways_drops[@]}"); sequences_suffix=_occluded_sideways_drops ;;
   20-occluded-sideways-drops-varied-held) rule=$rules/maniac_w4_object_set_synthetic_scenes_20_occluded_sideways_drops_varied_held_beside_held_flags.txt
     name=synthetic_scenes_20_occluded_sideways_drops_varied_held_beside_held_flags_reversed_leader
     draw_flags=("${occluded_sideways_drops[@]}" --varied-held-objects); sequences_suffix=_occluded_sideways_drops_varied_held ;;
-  20-occluded-sideways-drops-held-class-prior) rule=$rules/maniac_w4_object_set_synthetic_scenes_20_occluded_sideways_drops_beside_held_flags_held_class_prior.txt
-    name=synthetic_scenes_20_occluded_sideways_drops_beside_held_flags_held_class_prior_reversed_leader
-    draw_flags=("${occluded_sideways_drops[@]}"); sequences_suffix=_occluded_sideways_drops ;;
-  20-occluded-sideways-drops-held-group-balance-0.5) rule=$rules/maniac_w4_object_set_synthetic_scenes_20_occluded_sideways_drops_beside_held_flags_held_group_balance_0.5.txt
-    name=synthetic_scenes_20_occluded_sideways_drops_beside_held_flags_held_group_balance_0.5_reversed_leader
-    draw_flags=("${occluded_sideways_drops[@]}"); sequences_suffix=_occluded_sideways_drops ;;
-  20-occluded-sideways-drops-held-role-classes) rule=$rules/maniac_w4_object_set_synthetic_scenes_20_occluded_sideways_drops_beside_held_flags_held_role_classes.txt
-    name=synthetic_scenes_20_occluded_sideways_drops_beside_held_flags_held_role_classes_reversed_leader
-    draw_flags=("${occluded_sideways_drops[@]}"); sequences_suffix=_occluded_sideways_drops ;;
-  20-occluded-sideways-drops-held-role-dropout-0.5) rule=$rules/maniac_w4_object_set_synthetic_scenes_20_occluded_sideways_drops_beside_held_flags_held_role_dropout_0.5.txt
-    name=synthetic_scenes_20_occluded_sideways_drops_beside_held_flags_held_role_dropout_0.5_reversed_leader
-    draw_flags=("${occluded_sideways_drops[@]}"); sequences_suffix=_occluded_sideways_drops ;;
   *) log "CANDIDATE must be 10, 20, 40, 20-stacked, 20-pushed, 20-class-dropout-0.4, 20-occluded, 20-occluded-seen-for, 20-occluded-seen-for-near-held, 20-occluded-seen-for-beside-held, 20-appears-beside-held, 20-occluded-sideways-appears-beside-held, 20-occluded-sideways-seen-for-beside-held, 20-occluded-sideways, 20-occluded-sideways-drops-beside-held-flags, 20-occluded-sideways-drops-beside-held-flags-seen-for, 20-occluded-sideways-drops, 20-occluded-sideways-drops-vanishes-beside-held, 20-occluded-sideways-drops-held-class-dropout-0.5, 20-occluded-sideways-drops-varied-held, 20-occluded-sideways-drops-held-class-prior, 20-occluded-sideways-drops-held-group-balance-0.5, 20-occluded-sideways-drops-held-role-classes or 20-occluded-sideways-drops-held-role-dropout-0.5 (the rules of $rules/), got $candidate"; exit 2 ;;
 esac
 # The demonstrations per action: the number before the first dash.

@@ -807,6 +807,11 @@ impl CpuActionModel {
         let num_categories = self.class_categories.as_ref().map_or(0, |(_, k)| *k);
         // The class columns: one block, or two with the held-role block.
         let class_columns = c * (1 + usize::from(self.held_role_classes));
+        // Where each optional block after the steps starts: each follows the ones before it.
+        let buckets = manigraph_core::features::SEEN_FOR_BUCKETS;
+        let lifetime_at = class_columns + num_categories + self.step_features;
+        let seen_for_at = lifetime_at + if self.lifetime_features { 2 } else { 0 };
+        let box_at = seen_for_at + if self.seen_for_features { buckets } else { 0 };
         let inputs: Vec<Vec<f32>> = (0..n)
             .map(|i| {
                 let mut input = vec![0.0; width];
@@ -832,34 +837,20 @@ impl CpuActionModel {
                     input[class_columns + num_categories + step] = 1.0;
                 }
                 if self.lifetime_features {
-                    let at = class_columns + num_categories + self.step_features;
-                    input[at..at + 2].copy_from_slice(&host.lifetime[2 * i..2 * i + 2]);
+                    input[lifetime_at..lifetime_at + 2]
+                        .copy_from_slice(&host.lifetime[2 * i..2 * i + 2]);
                 }
                 if self.seen_for_features {
-                    let at = class_columns
-                        + num_categories
-                        + self.step_features
-                        + if self.lifetime_features { 2 } else { 0 };
-                    let buckets = manigraph_core::features::SEEN_FOR_BUCKETS;
                     let gated_out = (self.seen_for_near_held && host.near_held[i] < 0.5)
                         || (self.seen_for_beside_held && host.beside_held[i] < 0.5);
                     if !gated_out {
-                        input[at..at + buckets]
+                        input[seen_for_at..seen_for_at + buckets]
                             .copy_from_slice(&host.seen_for[buckets * i..buckets * (i + 1)]);
                     }
                 }
                 if self.box_features {
-                    let at = class_columns
-                        + num_categories
-                        + self.step_features
-                        + if self.lifetime_features { 2 } else { 0 }
-                        + if self.seen_for_features {
-                            manigraph_core::features::SEEN_FOR_BUCKETS
-                        } else {
-                            0
-                        };
                     let columns = manigraph_core::features::BOX_FEATURES;
-                    input[at..at + columns]
+                    input[box_at..box_at + columns]
                         .copy_from_slice(&host.box_geometry[columns * i..columns * (i + 1)]);
                 }
                 // The last columns, after every optional block above, in this order.
