@@ -56,6 +56,9 @@ pub struct GraphTensors {
     /// `[num_nodes, BOX_FEATURES]`: the node's box against the acting hand's at its step
     /// (see [`box_geometry`]).
     pub box_geometry: Vec<f32>,
+    /// `[num_nodes, BOX_FEATURES]`: the same boxes in quantities that stay put when the
+    /// camera turns about its vertical axis or moves (see [`box_geometry_invariant`]).
+    pub box_invariant: Vec<f32>,
     /// `[num_graphs]`: the action label, `-1` where unlabelled.
     pub y: Vec<i64>,
 }
@@ -111,6 +114,7 @@ pub fn collate(graphs: &[(&SceneGraph, Option<ActionId>)], schema: &Schema) -> G
         appears_beside_held: Vec::with_capacity(num_nodes),
         vanishes_beside_held: Vec::with_capacity(num_nodes),
         box_geometry: Vec::with_capacity(num_nodes * BOX_FEATURES),
+        box_invariant: Vec::with_capacity(num_nodes * BOX_FEATURES),
         y: Vec::with_capacity(graphs.len()),
     };
     let held_objects = HeldObjects::new(schema);
@@ -149,6 +153,8 @@ pub fn collate(graphs: &[(&SceneGraph, Option<ActionId>)], schema: &Schema) -> G
         }
         t.box_geometry
             .extend(box_geometry(g, schema).into_iter().flatten());
+        t.box_invariant
+            .extend(box_geometry_invariant(g, schema).into_iter().flatten());
         for (k, &e) in edge_order(g).iter().enumerate() {
             let rel = &g.relations[e];
             let edge = edge_offset + k;
@@ -210,15 +216,7 @@ pub fn acting_hand_class(schema: &Schema) -> Option<crate::schema::ClassId> {
 /// window and differ in where the hand moves (towards, away, up, down); the relation
 /// generator's "getting close" / "moving apart" keep no direction and no size.
 pub fn box_geometry(graph: &SceneGraph, schema: &Schema) -> Vec<[f32; BOX_FEATURES]> {
-    let acting = acting_hand_class(schema);
-    let mut hand_at_step: std::collections::HashMap<u32, [f64; 3]> = Default::default();
-    for o in &graph.objects {
-        if Some(o.class) == acting
-            && let Some(b) = o.bbox
-        {
-            hand_at_step.entry(o.step).or_insert(b.center);
-        }
-    }
+    let hand_at_step = acting_hand_centres(graph, schema);
     let finite = |v: f64| if v.is_finite() { v as f32 } else { 0.0 };
     graph
         .objects
@@ -226,7 +224,7 @@ pub fn box_geometry(graph: &SceneGraph, schema: &Schema) -> Vec<[f32; BOX_FEATUR
         .map(|o| {
             let mut row = [0.0f32; BOX_FEATURES];
             let Some(b) = o.bbox else { return row };
-            if let Some(hand) = hand_at_step.get(&o.step) {
+            if let Some((hand, _)) = hand_at_step.get(&o.step) {
                 for k in 0..3 {
                     row[k] = finite(b.center[k] - hand[k]);
                 }
@@ -238,6 +236,79 @@ pub fn box_geometry(graph: &SceneGraph, schema: &Schema) -> Vec<[f32; BOX_FEATUR
                 for k in 0..3 {
                     row[6 + k] = finite(MOTION_SCALE * (b.center[k] - past.center[k]));
                 }
+            }
+            row[9] = 1.0;
+            row
+        })
+        .collect()
+}
+
+/// The acting hand's centre at each step of `graph`, with its past centre where it has a
+/// past box (the first hand where a step has two).
+fn acting_hand_centres(
+    graph: &SceneGraph,
+    schema: &Schema,
+) -> std::collections::HashMap<u32, ([f64; 3], Option<[f64; 3]>)> {
+    let acting = acting_hand_class(schema);
+    let mut hand_at_step = std::collections::HashMap::new();
+    for o in &graph.objects {
+        if Some(o.class) == acting
+            && let Some(b) = o.bbox
+        {
+            hand_at_step
+                .entry(o.step)
+                .or_insert((b.center, o.past_bbox.map(|p| p.center)));
+        }
+    }
+    hand_at_step
+}
+
+/// Which camera axis points down: y in the optical frames of the ZED recording and of ROS
+/// cameras (the recording's "above" pairs differ by -0.24 m in y on average).
+const DOWN_AXIS: usize = 1;
+
+/// Per node of the window `graph`, where it has a 3D box, in quantities that do not change
+/// when the camera turns about its vertical axis or stands elsewhere: its centre's distance
+/// to the acting hand's centre, how fast that distance shrinks since the past boxes (times
+/// [`MOTION_SCALE`]), its own speed and the hand's, its height above the hand and its
+/// upward motion, its extents sorted from largest to smallest, and 1 for "has a box".
+/// Columns that need a hand or past box read 0 without one; a node without a box is all
+/// zeros; non-finite values become zeros.
+///
+/// Why: [`box_geometry`]'s camera-frame offsets let a model learn where one subject holds
+/// the hand against the bowl; another subject stands elsewhere.
+pub fn box_geometry_invariant(graph: &SceneGraph, schema: &Schema) -> Vec<[f32; BOX_FEATURES]> {
+    let hand_at_step = acting_hand_centres(graph, schema);
+    let finite = |v: f64| if v.is_finite() { v as f32 } else { 0.0 };
+    let distance =
+        |a: &[f64; 3], b: &[f64; 3]| (0..3).map(|k| (a[k] - b[k]).powi(2)).sum::<f64>().sqrt();
+    let speed = |now: &[f64; 3], past: &[f64; 3]| MOTION_SCALE * distance(now, past);
+    graph
+        .objects
+        .iter()
+        .map(|o| {
+            let mut row = [0.0f32; BOX_FEATURES];
+            let Some(b) = o.bbox else { return row };
+            let hand = hand_at_step.get(&o.step);
+            if let Some((hand, _)) = hand {
+                row[0] = finite(distance(&b.center, hand));
+                row[4] = finite(hand[DOWN_AXIS] - b.center[DOWN_AXIS]);
+            }
+            if let Some(past) = o.past_bbox {
+                row[2] = finite(speed(&b.center, &past.center));
+                row[5] = finite(MOTION_SCALE * (past.center[DOWN_AXIS] - b.center[DOWN_AXIS]));
+                if let Some((hand, Some(hand_past))) = hand {
+                    let shrink = distance(&past.center, hand_past) - distance(&b.center, hand);
+                    row[1] = finite(MOTION_SCALE * shrink);
+                }
+            }
+            if let Some((hand, Some(hand_past))) = hand {
+                row[3] = finite(speed(hand, hand_past));
+            }
+            let mut extents = b.half_extents.map(|h| 2.0 * h);
+            extents.sort_by(|x, y| y.total_cmp(x));
+            for k in 0..3 {
+                row[6 + k] = finite(extents[k]);
             }
             row[9] = 1.0;
             row
@@ -1010,6 +1081,116 @@ mod tests {
                 .iter()
                 .flatten()
                 .all(|v| *v == 0.0)
+        );
+    }
+
+    #[test]
+    fn invariant_box_rows_are_distances_speeds_and_heights_against_the_acting_hand() {
+        use crate::graph::OrientedBox;
+        let schema = Schema::bimacs().expect("schema");
+        let class = |name: &str| schema.class_id(name).expect("class");
+        let boxed = |instance: &str, name: &str, min: [f64; 3], max: [f64; 3]| {
+            let mut o = SceneObject::new(instance, class(name));
+            o.bbox = Some(OrientedBox::from_min_max(min, max));
+            o
+        };
+        let mut g = SceneGraph::new("t", 0);
+        // The right hand at (0.1, 0, 1), 2 cm lower (y points down) at its past box; a cup
+        // at (0.3, -0.05, 0.95), 5 mm further left at its past box; the left hand is no
+        // reference; a bowl without a past box.
+        let mut hand = boxed(
+            "right hand_1",
+            "right hand",
+            [0.05, -0.05, 0.95],
+            [0.15, 0.05, 1.05],
+        );
+        hand.past_bbox = Some(OrientedBox::from_min_max(
+            [0.05, -0.03, 0.95],
+            [0.15, 0.07, 1.05],
+        ));
+        g.objects.push(hand);
+        let mut cup = boxed("cup_1", "cup", [0.25, -0.15, 0.9], [0.35, 0.05, 1.0]);
+        cup.past_bbox = Some(OrientedBox::from_min_max(
+            [0.245, -0.15, 0.9],
+            [0.345, 0.05, 1.0],
+        ));
+        g.objects.push(cup);
+        g.objects.push(boxed(
+            "left hand_1",
+            "left hand",
+            [-0.5, 0.0, 1.0],
+            [-0.4, 0.1, 1.1],
+        ));
+        g.objects
+            .push(boxed("bowl_1", "bowl", [0.0, 0.1, 0.7], [0.3, 0.2, 0.9]));
+        g.objects.push(SceneObject::new("whisk_1", class("whisk")));
+        let rows = box_geometry_invariant(&g, &schema);
+        let close = |got: &[f32], want: &[f64]| {
+            assert_eq!(got.len(), want.len());
+            for (a, b) in got.iter().zip(want) {
+                assert!((f64::from(*a) - b).abs() < 1e-6, "{got:?} != {want:?}");
+            }
+        };
+        // The hand: no distance to itself, its own speed 10 x 0.02 m, 2 cm upwards.
+        close(
+            &rows[0],
+            &[0.0, 0.0, 0.2, 0.2, 0.0, 0.2, 0.1, 0.1, 0.1, 1.0],
+        );
+        // The cup: 0.2, -0.05, -0.05 from the hand now, 0.195, -0.07, -0.05 before.
+        let now = (0.2f64 * 0.2 + 0.05 * 0.05 + 0.05 * 0.05).sqrt();
+        let before = (0.195f64 * 0.195 + 0.07 * 0.07 + 0.05 * 0.05).sqrt();
+        close(
+            &rows[1],
+            &[
+                now,
+                10.0 * (before - now),
+                0.05,
+                0.2,
+                0.05,
+                0.0,
+                0.2,
+                0.1,
+                0.1,
+                1.0,
+            ],
+        );
+        // The left hand's distance is to the right hand; it has no past box.
+        let left = (0.55f64 * 0.55 + 0.05 * 0.05 + 0.05 * 0.05).sqrt();
+        close(
+            &rows[2],
+            &[left, 0.0, 0.0, 0.2, -0.05, 0.0, 0.1, 0.1, 0.1, 1.0],
+        );
+        let bowl = (0.05f64 * 0.05 + 0.15 * 0.15 + 0.2 * 0.2).sqrt();
+        close(
+            &rows[3],
+            &[bowl, 0.0, 0.0, 0.2, -0.15, 0.0, 0.3, 0.2, 0.1, 1.0],
+        );
+        close(&rows[4], &[0.0; BOX_FEATURES]);
+        // Turning the camera a quarter about its vertical axis and moving it leaves every
+        // row as it was (the extents swap x and z, sorted they do not change).
+        let turned = |b: OrientedBox| {
+            let [x, y, z] = b.center;
+            let [hx, hy, hz] = b.half_extents;
+            OrientedBox {
+                center: [z + 1.0, y - 0.3, -x + 0.5],
+                half_extents: [hz, hy, hx],
+                rotation: b.rotation,
+            }
+        };
+        let mut moved = g.clone();
+        for o in &mut moved.objects {
+            o.bbox = o.bbox.map(turned);
+            o.past_bbox = o.past_bbox.map(turned);
+        }
+        for (a, b) in box_geometry_invariant(&moved, &schema).iter().zip(&rows) {
+            close(a, &b.map(f64::from));
+        }
+        // The collated rows are these, in node order.
+        let t = featurize(&g, None, &schema);
+        assert_eq!(t.box_invariant.len(), 5 * BOX_FEATURES);
+        close(
+            &t.box_invariant[BOX_FEATURES..2 * BOX_FEATURES],
+            &rows[1].map(f64::from),
         );
     }
 

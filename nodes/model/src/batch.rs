@@ -64,6 +64,9 @@ pub struct Batch {
     /// `[N, BOX_FEATURES]` each node's box against the acting hand's
     /// (`GraphTensors::box_geometry`).
     pub node_box: Tensor,
+    /// `[N, BOX_FEATURES]` the same boxes as camera-independent quantities
+    /// (`GraphTensors::box_invariant`).
+    pub node_box_invariant: Tensor,
     /// `[N]` which physical object (window and instance) each node is, numbered across the
     /// batch, so a per-object draw reaches every step of that object; `num_objects` of them.
     pub node_object: Tensor,
@@ -186,6 +189,8 @@ impl Batch {
         let node_vanishes_beside_held = Tensor::from_slice(&host.vanishes_beside_held).unsqueeze(1);
         let node_box = Tensor::from_slice(&host.box_geometry)
             .view([n, manigraph_core::features::BOX_FEATURES as i64]);
+        let node_box_invariant = Tensor::from_slice(&host.box_invariant)
+            .view([n, manigraph_core::features::BOX_FEATURES as i64]);
         let hands = manigraph_core::features::hand_classes(schema);
         let (mut node_object, mut is_hand) = (Vec::with_capacity(host.num_nodes), Vec::new());
         let mut num_objects = 0i64;
@@ -232,6 +237,7 @@ impl Batch {
             node_appears_beside_held,
             node_vanishes_beside_held,
             node_box,
+            node_box_invariant,
             node_object,
             num_objects,
             node_is_hand,

@@ -38,6 +38,19 @@ pub enum Readout {
     MeanAttention,
 }
 
+/// Which quantities `box_features` feeds (both `manigraph_core::features::BOX_FEATURES`
+/// columns wide).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum BoxFrame {
+    /// Camera-frame offsets from the acting hand, extents and motion
+    /// (`manigraph_core::features::box_geometry`).
+    Camera,
+    /// Distances, speeds, heights and sorted extents, unchanged when the camera turns about
+    /// its vertical axis or moves (`manigraph_core::features::box_geometry_invariant`).
+    Invariant,
+}
+
 /// How the encoder's convolutions average the messages arriving at a node.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
@@ -167,6 +180,8 @@ pub struct ModelConfig {
     /// where the data has no boxes, as MANIAC; the scene-graph messages carry no past box,
     /// so the motion columns read zero in the live pipeline).
     pub box_features: bool,
+    /// Which box quantities `box_features` feeds (camera-frame offsets unless said).
+    pub box_frame: BoxFrame,
     /// Every node's input also holds its (masked) class one-hot a second time, zero unless a
     /// hand holds the object at some step of the window, so one class held and the same
     /// class elsewhere are two tokens to the node encoder (ours; MANIAC: an apple under
@@ -311,6 +326,7 @@ impl Default for ModelConfig {
             appears_beside_held: false,
             vanishes_beside_held: false,
             box_features: false,
+            box_frame: BoxFrame::Camera,
             held_role_classes: false,
             held_role_dropout: 0.0,
             canonical_slots: false,

@@ -563,6 +563,8 @@ pub struct CpuActionModel {
     vanishes_beside_held: bool,
     /// Each node's box against the acting hand's on the node input (`box_features`).
     box_features: bool,
+    /// Which box quantities that block holds.
+    box_frame: crate::config::BoxFrame,
     /// Held objects get the zero class vector (`held_class_blind`).
     held_class_blind: bool,
     /// The class one-hot again, for held objects only (`held_role_classes`).
@@ -648,6 +650,7 @@ impl CpuActionModel {
             appears_beside_held: net.config.appears_beside_held,
             vanishes_beside_held: net.config.vanishes_beside_held,
             box_features: net.config.box_features,
+            box_frame: net.config.box_frame,
             held_class_blind: net.config.held_class_blind,
             held_role_classes: net.config.held_role_classes,
             held_class_prior: net
@@ -850,8 +853,12 @@ impl CpuActionModel {
                 }
                 if self.box_features {
                     let columns = manigraph_core::features::BOX_FEATURES;
+                    let boxes = match self.box_frame {
+                        crate::config::BoxFrame::Camera => &host.box_geometry,
+                        crate::config::BoxFrame::Invariant => &host.box_invariant,
+                    };
                     input[box_at..box_at + columns]
-                        .copy_from_slice(&host.box_geometry[columns * i..columns * (i + 1)]);
+                        .copy_from_slice(&boxes[columns * i..columns * (i + 1)]);
                 }
                 // The last columns, after every optional block above, in this order.
                 let vanishes_column = usize::from(self.vanishes_beside_held);

@@ -5,7 +5,8 @@ use tch::{Kind, Tensor};
 
 use crate::batch::{Batch, MessageOptions, SlotLayout};
 use crate::config::{
-    ActionHead, MessageAggregation, ModelConfig, Readout, Reconstruction, SUM_READOUT_SCALE,
+    ActionHead, BoxFrame, MessageAggregation, ModelConfig, Readout, Reconstruction,
+    SUM_READOUT_SCALE,
 };
 use crate::error::{ModelError, Result};
 use crate::layers::{Aggregation, EdgeNetwork, NnConv, attention_pool, max_pool, mean_pool};
@@ -879,7 +880,10 @@ impl SceneGraphNet {
             });
         }
         if self.config.box_features {
-            parts.push(batch.node_box.shallow_clone());
+            parts.push(match self.config.box_frame {
+                BoxFrame::Camera => batch.node_box.shallow_clone(),
+                BoxFrame::Invariant => batch.node_box_invariant.shallow_clone(),
+            });
         }
         if self.config.appears_beside_held {
             parts.push(batch.node_appears_beside_held.shallow_clone());

@@ -1323,6 +1323,14 @@ fn plain_rust_inference_equals_the_tch_forward() {
             previous_relations: true,
             ..ours_extras.clone()
         },
+        // The same block holding camera-independent quantities instead.
+        ModelConfig {
+            box_features: true,
+            box_frame: manigraph_model::config::BoxFrame::Invariant,
+            seen_for_features: true,
+            appears_beside_held: true,
+            ..ours_extras.clone()
+        },
         // Residual convolutions between the two, with few edge vectors and with many.
         ModelConfig {
             extra_convolutions: 2,
@@ -1425,6 +1433,15 @@ fn plain_rust_inference_equals_the_tch_forward() {
             box_rows.iter().any(|r| r[0] != 0.0 && r[6] != 0.0)
                 && box_rows.iter().any(|r| r[9] == 0.0),
             "the box columns are not exercised"
+        );
+        let invariant_rows: Vec<_> = graphs
+            .iter()
+            .flat_map(|g| manigraph_core::features::box_geometry_invariant(g, &schema))
+            .collect();
+        assert!(
+            invariant_rows.iter().any(|r| r[0] != 0.0 && r[2] != 0.0)
+                && invariant_rows.iter().any(|r| r[9] == 0.0),
+            "the camera-independent box columns are not exercised"
         );
         for model in &configs {
             let vs = nn::VarStore::new(Device::Cpu);
