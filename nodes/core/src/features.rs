@@ -1,6 +1,6 @@
 //! Dense arrays for a graph network (the PyTorch Geometric layout), deterministic order.
 
-use crate::graph::{SEEN_SINCE_START, SceneGraph};
+use crate::graph::{OrientedBox, SEEN_SINCE_START, SceneGraph, SceneObject};
 use crate::schema::{ActionId, RelationId, Schema};
 
 /// Version of the feature layout; stored in model manifests and checked on load.
@@ -216,39 +216,33 @@ pub fn acting_hand_class(schema: &Schema) -> Option<crate::schema::ClassId> {
 /// window and differ in where the hand moves (towards, away, up, down); the relation
 /// generator's "getting close" / "moving apart" keep no direction and no size.
 pub fn box_geometry(graph: &SceneGraph, schema: &Schema) -> Vec<[f32; BOX_FEATURES]> {
-    let hand_at_step = acting_hand_centres(graph, schema);
-    let finite = |v: f64| if v.is_finite() { v as f32 } else { 0.0 };
-    graph
-        .objects
-        .iter()
-        .map(|o| {
-            let mut row = [0.0f32; BOX_FEATURES];
-            let Some(b) = o.bbox else { return row };
-            if let Some((hand, _)) = hand_at_step.get(&o.step) {
-                for k in 0..3 {
-                    row[k] = finite(b.center[k] - hand[k]);
-                }
-            }
+    box_rows(graph, schema, |o, b, hand| {
+        let mut row = [0.0; BOX_FEATURES - 1];
+        if let Some((hand, _)) = hand {
             for k in 0..3 {
-                row[3 + k] = finite(2.0 * b.half_extents[k]);
+                row[k] = b.center[k] - hand[k];
             }
-            if let Some(past) = o.past_bbox {
-                for k in 0..3 {
-                    row[6 + k] = finite(MOTION_SCALE * (b.center[k] - past.center[k]));
-                }
+        }
+        for k in 0..3 {
+            row[3 + k] = 2.0 * b.half_extents[k];
+        }
+        if let Some(past) = o.past_bbox {
+            for k in 0..3 {
+                row[6 + k] = MOTION_SCALE * (b.center[k] - past.center[k]);
             }
-            row[9] = 1.0;
-            row
-        })
-        .collect()
+        }
+        row
+    })
 }
 
-/// The acting hand's centre at each step of `graph`, with its past centre where it has a
-/// past box (the first hand where a step has two).
+/// The acting hand's centre at one step, with its past centre where it has a past box.
+type HandCentres = ([f64; 3], Option<[f64; 3]>);
+
+/// The acting hand's centres at each step of `graph` (the first hand where a step has two).
 fn acting_hand_centres(
     graph: &SceneGraph,
     schema: &Schema,
-) -> std::collections::HashMap<u32, ([f64; 3], Option<[f64; 3]>)> {
+) -> std::collections::HashMap<u32, HandCentres> {
     let acting = acting_hand_class(schema);
     let mut hand_at_step = std::collections::HashMap::new();
     for o in &graph.objects {
@@ -261,6 +255,31 @@ fn acting_hand_centres(
         }
     }
     hand_at_step
+}
+
+/// One row per node of `graph`: all zeros for a node without a box; else the first
+/// `BOX_FEATURES - 1` columns from `fill` (given the node, its box and the acting hand's
+/// centres at its step, if in view) with non-finite values made 0, and 1 ("has a box").
+fn box_rows(
+    graph: &SceneGraph,
+    schema: &Schema,
+    fill: impl Fn(&SceneObject, &OrientedBox, Option<&HandCentres>) -> [f64; BOX_FEATURES - 1],
+) -> Vec<[f32; BOX_FEATURES]> {
+    let hand_at_step = acting_hand_centres(graph, schema);
+    graph
+        .objects
+        .iter()
+        .map(|o| {
+            let mut row = [0.0f32; BOX_FEATURES];
+            let Some(b) = o.bbox else { return row };
+            let columns = fill(o, &b, hand_at_step.get(&o.step));
+            for (cell, v) in row.iter_mut().zip(columns) {
+                *cell = if v.is_finite() { v as f32 } else { 0.0 };
+            }
+            row[BOX_FEATURES - 1] = 1.0;
+            row
+        })
+        .collect()
 }
 
 /// Which camera axis points down: y in the optical frames of the ZED recording and of ROS
@@ -278,42 +297,30 @@ const DOWN_AXIS: usize = 1;
 /// Why: [`box_geometry`]'s camera-frame offsets let a model learn where one subject holds
 /// the hand against the bowl; another subject stands elsewhere.
 pub fn box_geometry_invariant(graph: &SceneGraph, schema: &Schema) -> Vec<[f32; BOX_FEATURES]> {
-    let hand_at_step = acting_hand_centres(graph, schema);
-    let finite = |v: f64| if v.is_finite() { v as f32 } else { 0.0 };
     let distance =
         |a: &[f64; 3], b: &[f64; 3]| (0..3).map(|k| (a[k] - b[k]).powi(2)).sum::<f64>().sqrt();
-    let speed = |now: &[f64; 3], past: &[f64; 3]| MOTION_SCALE * distance(now, past);
-    graph
-        .objects
-        .iter()
-        .map(|o| {
-            let mut row = [0.0f32; BOX_FEATURES];
-            let Some(b) = o.bbox else { return row };
-            let hand = hand_at_step.get(&o.step);
-            if let Some((hand, _)) = hand {
-                row[0] = finite(distance(&b.center, hand));
-                row[4] = finite(hand[DOWN_AXIS] - b.center[DOWN_AXIS]);
-            }
-            if let Some(past) = o.past_bbox {
-                row[2] = finite(speed(&b.center, &past.center));
-                row[5] = finite(MOTION_SCALE * (past.center[DOWN_AXIS] - b.center[DOWN_AXIS]));
-                if let Some((hand, Some(hand_past))) = hand {
+    box_rows(graph, schema, |o, b, hand| {
+        let mut row = [0.0; BOX_FEATURES - 1];
+        if let Some((hand, hand_past)) = hand {
+            row[0] = distance(&b.center, hand);
+            row[4] = hand[DOWN_AXIS] - b.center[DOWN_AXIS];
+            if let Some(hand_past) = hand_past {
+                row[3] = MOTION_SCALE * distance(hand, hand_past);
+                if let Some(past) = o.past_bbox {
                     let shrink = distance(&past.center, hand_past) - distance(&b.center, hand);
-                    row[1] = finite(MOTION_SCALE * shrink);
+                    row[1] = MOTION_SCALE * shrink;
                 }
             }
-            if let Some((hand, Some(hand_past))) = hand {
-                row[3] = finite(speed(hand, hand_past));
-            }
-            let mut extents = b.half_extents.map(|h| 2.0 * h);
-            extents.sort_by(|x, y| y.total_cmp(x));
-            for k in 0..3 {
-                row[6 + k] = finite(extents[k]);
-            }
-            row[9] = 1.0;
-            row
-        })
-        .collect()
+        }
+        if let Some(past) = o.past_bbox {
+            row[2] = MOTION_SCALE * distance(&b.center, &past.center);
+            row[5] = MOTION_SCALE * (past.center[DOWN_AXIS] - b.center[DOWN_AXIS]);
+        }
+        let mut extents = b.half_extents.map(|h| 2.0 * h);
+        extents.sort_by(|x, y| y.total_cmp(x));
+        row[6..9].copy_from_slice(&extents);
+        row
+    })
 }
 
 /// Per node of the window `graph`: `[appears, vanishes]`, whether its instance is absent
@@ -825,6 +832,22 @@ mod tests {
         if touches { "touching" } else { "noconnection" }
     }
 
+    /// A Bimacs object of class `name` at `step`, its box spanning `now` (min, max) and, where
+    /// given, its past box spanning `past`.
+    fn boxed_bimacs_object(
+        schema: &Schema,
+        (instance, name, step): (&str, &str, u32),
+        now: ([f64; 3], [f64; 3]),
+        past: Option<([f64; 3], [f64; 3])>,
+    ) -> SceneObject {
+        use crate::graph::OrientedBox;
+        let mut o = SceneObject::new(instance, schema.class_id(name).expect("class"));
+        o.step = step;
+        o.bbox = Some(OrientedBox::from_min_max(now.0, now.1));
+        o.past_bbox = past.map(|(min, max)| OrientedBox::from_min_max(min, max));
+        o
+    }
+
     #[test]
     fn featurises_one_hot_nodes_and_multi_hot_edges() {
         let schema = Schema::bimacs().expect("schema");
@@ -998,47 +1021,32 @@ mod tests {
 
     #[test]
     fn box_geometry_is_taken_against_the_acting_hand_of_the_same_step() {
-        use crate::graph::OrientedBox;
         let schema = Schema::bimacs().expect("schema");
-        let class = |name: &str| schema.class_id(name).expect("class");
-        let boxed = |instance: &str, name: &str, step: u32, min: [f64; 3], max: [f64; 3]| {
-            let mut o = SceneObject::new(instance, class(name));
-            o.step = step;
-            o.bbox = Some(OrientedBox::from_min_max(min, max));
-            o
-        };
+        let boxed = |object, now, past| boxed_bimacs_object(&schema, object, now, past);
         let mut g = SceneGraph::new("t", 0);
         // Step 0: the right hand at (0.1, 0, 1) and a cup 0.2 m to its right, moved 5 mm
         // since its past box; the left hand is no reference.
-        g.objects.push(boxed(
-            "right hand_1",
-            "right hand",
-            0,
-            [0.05, -0.05, 0.95],
-            [0.15, 0.05, 1.05],
-        ));
-        let mut cup = boxed("cup_1", "cup", 0, [0.25, -0.1, 0.9], [0.35, 0.1, 1.0]);
-        cup.past_bbox = Some(OrientedBox::from_min_max(
-            [0.245, -0.1, 0.9],
-            [0.345, 0.1, 1.0],
-        ));
-        g.objects.push(cup);
-        g.objects.push(boxed(
-            "left hand_1",
-            "left hand",
-            0,
-            [-0.5, 0.0, 1.0],
-            [-0.4, 0.1, 1.1],
-        ));
-        // Step 1: the cup again with no hand in view, and an object without a box.
-        g.objects.push(boxed(
-            "cup_1",
-            "cup",
-            1,
-            [0.25, -0.1, 0.9],
-            [0.35, 0.1, 1.0],
-        ));
-        let mut unboxed = SceneObject::new("bowl_1", class("bowl"));
+        let cup_box = ([0.25, -0.1, 0.9], [0.35, 0.1, 1.0]);
+        g.objects.extend([
+            boxed(
+                ("right hand_1", "right hand", 0),
+                ([0.05, -0.05, 0.95], [0.15, 0.05, 1.05]),
+                None,
+            ),
+            boxed(
+                ("cup_1", "cup", 0),
+                cup_box,
+                Some(([0.245, -0.1, 0.9], [0.345, 0.1, 1.0])),
+            ),
+            boxed(
+                ("left hand_1", "left hand", 0),
+                ([-0.5, 0.0, 1.0], [-0.4, 0.1, 1.1]),
+                None,
+            ),
+            // Step 1: the cup again with no hand in view, and an object without a box.
+            boxed(("cup_1", "cup", 1), cup_box, None),
+        ]);
+        let mut unboxed = SceneObject::new("bowl_1", schema.class_id("bowl").expect("class"));
         unboxed.step = 1;
         g.objects.push(unboxed);
         let rows = box_geometry(&g, &schema);
@@ -1088,42 +1096,34 @@ mod tests {
     fn invariant_box_rows_are_distances_speeds_and_heights_against_the_acting_hand() {
         use crate::graph::OrientedBox;
         let schema = Schema::bimacs().expect("schema");
-        let class = |name: &str| schema.class_id(name).expect("class");
-        let boxed = |instance: &str, name: &str, min: [f64; 3], max: [f64; 3]| {
-            let mut o = SceneObject::new(instance, class(name));
-            o.bbox = Some(OrientedBox::from_min_max(min, max));
-            o
-        };
+        let boxed = |object, now, past| boxed_bimacs_object(&schema, object, now, past);
         let mut g = SceneGraph::new("t", 0);
         // The right hand at (0.1, 0, 1), 2 cm lower (y points down) at its past box; a cup
         // at (0.3, -0.05, 0.95), 5 mm further left at its past box; the left hand is no
         // reference; a bowl without a past box.
-        let mut hand = boxed(
-            "right hand_1",
-            "right hand",
-            [0.05, -0.05, 0.95],
-            [0.15, 0.05, 1.05],
-        );
-        hand.past_bbox = Some(OrientedBox::from_min_max(
-            [0.05, -0.03, 0.95],
-            [0.15, 0.07, 1.05],
-        ));
-        g.objects.push(hand);
-        let mut cup = boxed("cup_1", "cup", [0.25, -0.15, 0.9], [0.35, 0.05, 1.0]);
-        cup.past_bbox = Some(OrientedBox::from_min_max(
-            [0.245, -0.15, 0.9],
-            [0.345, 0.05, 1.0],
-        ));
-        g.objects.push(cup);
-        g.objects.push(boxed(
-            "left hand_1",
-            "left hand",
-            [-0.5, 0.0, 1.0],
-            [-0.4, 0.1, 1.1],
-        ));
-        g.objects
-            .push(boxed("bowl_1", "bowl", [0.0, 0.1, 0.7], [0.3, 0.2, 0.9]));
-        g.objects.push(SceneObject::new("whisk_1", class("whisk")));
+        g.objects.extend([
+            boxed(
+                ("right hand_1", "right hand", 0),
+                ([0.05, -0.05, 0.95], [0.15, 0.05, 1.05]),
+                Some(([0.05, -0.03, 0.95], [0.15, 0.07, 1.05])),
+            ),
+            boxed(
+                ("cup_1", "cup", 0),
+                ([0.25, -0.15, 0.9], [0.35, 0.05, 1.0]),
+                Some(([0.245, -0.15, 0.9], [0.345, 0.05, 1.0])),
+            ),
+            boxed(
+                ("left hand_1", "left hand", 0),
+                ([-0.5, 0.0, 1.0], [-0.4, 0.1, 1.1]),
+                None,
+            ),
+            boxed(
+                ("bowl_1", "bowl", 0),
+                ([0.0, 0.1, 0.7], [0.3, 0.2, 0.9]),
+                None,
+            ),
+            SceneObject::new("whisk_1", schema.class_id("whisk").expect("class")),
+        ]);
         let rows = box_geometry_invariant(&g, &schema);
         let close = |got: &[f32], want: &[f64]| {
             assert_eq!(got.len(), want.len());
