@@ -2,8 +2,9 @@
 # Bimacs-format candidates (configs/bimacs_candidates.txt has them and their rule): trains
 # CANDIDATE's two leave-one-subject-out folds (what is missing) and prints each fold's
 # validation scores beside those of their base, configs/bimacs_ours_action_w4.yaml (the
-# choice when the rule was set; scripts/bimacs_experiments.sh trains it if missing). Nothing
-# here reads the test subjects.
+# choice when the rule was set). Only the base's own run reads the test subjects:
+# scripts/bimacs_experiments.sh, called where its models are missing, also scores it on test,
+# as that former choice already was; the candidates are never scored here.
 #   usage: scripts/bimacs_candidates.sh CANDIDATE [OUT_DIR (default runs/bimacs)]
 set -euo pipefail
 source "$(dirname "${BASH_SOURCE[0]}")/common.sh"

@@ -1424,25 +1424,28 @@ fn plain_rust_inference_equals_the_tch_forward() {
             }),
             "no window with a held object beside others"
         );
-        // Boxes placed against a hand in view and moving, and nodes without one.
-        let box_rows: Vec<_> = graphs
-            .iter()
-            .flat_map(|g| manigraph_core::features::box_geometry(g, &schema))
-            .collect();
-        assert!(
-            box_rows.iter().any(|r| r[0] != 0.0 && r[6] != 0.0)
-                && box_rows.iter().any(|r| r[9] == 0.0),
-            "the box columns are not exercised"
-        );
-        let invariant_rows: Vec<_> = graphs
-            .iter()
-            .flat_map(|g| manigraph_core::features::box_geometry_invariant(g, &schema))
-            .collect();
-        assert!(
-            invariant_rows.iter().any(|r| r[0] != 0.0 && r[2] != 0.0)
-                && invariant_rows.iter().any(|r| r[9] == 0.0),
-            "the camera-independent box columns are not exercised"
-        );
+        // Boxes placed against a hand in view and moving, and nodes without one, in both box
+        // frames (the column of the node's motion: offset along x, own speed).
+        type BoxRows = fn(
+            &manigraph_core::graph::SceneGraph,
+            &manigraph_core::schema::Schema,
+        ) -> Vec<[f32; manigraph_core::features::BOX_FEATURES]>;
+        let frames: [(&str, BoxRows, usize); 2] = [
+            ("camera-frame", manigraph_core::features::box_geometry, 6),
+            (
+                "camera-independent",
+                manigraph_core::features::box_geometry_invariant,
+                2,
+            ),
+        ];
+        for (frame, rows_of, motion) in frames {
+            let rows: Vec<_> = graphs.iter().flat_map(|g| rows_of(g, &schema)).collect();
+            assert!(
+                rows.iter().any(|r| r[0] != 0.0 && r[motion] != 0.0)
+                    && rows.iter().any(|r| r[9] == 0.0),
+                "the {frame} box columns are not exercised"
+            );
+        }
         for model in &configs {
             let vs = nn::VarStore::new(Device::Cpu);
             let mut net = SceneGraphNet::new(
