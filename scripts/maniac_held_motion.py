@@ -11,6 +11,12 @@ Why: the five actions that share contacts in pairs (hiding / put on top / pushin
 uncover) might differ in how the held object moves, a cue the graphs' relations leave out.
 No model is involved; by default only the training and validation splits are read.
 
+Then the same direction per window of 4 keyframes (the W = 4 model's demo-bounded windows),
+and for each confused pair how many windows it reads right, leaving one demonstration out: a
+window goes to the action whose mean window direction over the other demonstrations is
+nearer, or, without a held object moving, to the action with more of those windows. Beside
+it, the share of the pair's larger action, which reading every window as that action gets.
+
 Usage:
     manigraph dataset export --dataset maniac --root ../shared/datasets/maniac --window 1 --out DIR
     python3 scripts/maniac_held_motion.py DIR [SPLIT ...]   (default: training validation)
@@ -46,6 +52,45 @@ def net_direction(keyframes):
     return total_x / length, total_y / length, count
 
 
+WINDOW = 4  # keyframes, the W = 4 goal's windows
+PAIRS = (("take down", "uncover"), ("pushing", "hiding"), ("put on top", "take down"), ("put on top", "uncover"))
+
+
+def window_directions(demos):
+    """[(demonstration, action, (x, y) or None)] for every window of WINDOW keyframes."""
+    windows = []
+    for (_, name), (label, keyframes) in demos.items():
+        for start in range(len(keyframes) - WINDOW + 1):
+            found = net_direction(keyframes[start:start + WINDOW])
+            windows.append((name, label, None if found is None else found[:2]))
+    return windows
+
+
+def read_leaving_one_out(windows, pair):
+    """(windows of the pair read right, those of them with a held object moving, all windows
+    of the pair), each read by the nearer mean direction, one demonstration left out at a
+    time."""
+    ours = [w for w in windows if w[1] in pair]
+    right = right_moving = 0
+    for left_out in sorted({name for name, _, _ in ours}):
+        rest = [w for w in ours if w[0] != left_out]
+        means = {}
+        for action in pair:
+            moving = [d for _, label, d in rest if label == action and d is not None]
+            means[action] = (sum(x for x, _ in moving) / len(moving), sum(y for _, y in moving) / len(moving))
+        larger = max(pair, key=lambda action: sum(1 for w in rest if w[1] == action))
+        for name, label, direction in ours:
+            if name != left_out:
+                continue
+            if direction is None:
+                guess = larger
+            else:
+                guess = min(pair, key=lambda a: math.dist(direction, means[a]))
+                right_moving += guess == label
+            right += guess == label
+    return right, right_moving, len(ours)
+
+
 def main():
     args = sys.argv[1:]
     if not args:
@@ -67,6 +112,19 @@ def main():
         mean_x = sum(x for x, _, _ in found) / len(found)
         mean_y = sum(y for _, y, _ in found) / len(found)
         print(f"| {label} | {len(rows[label])} | {len(found)} | {up} | {sideways} | {mean_x:+.2f} | {mean_y:+.2f} |")
+    windows = window_directions(demos)
+    print()
+    print(f"| pair (windows of {WINDOW} keyframes) | windows | with a held object moving | "
+          "read right, one demonstration left out | of those moving | the larger action's share |")
+    print("|---|---|---|---|---|---|")
+    for pair in PAIRS:
+        right, right_moving, total = read_leaving_one_out(windows, pair)
+        if total == 0:
+            continue
+        moving = sum(1 for _, label, d in windows if label in pair and d is not None)
+        larger = max(sum(1 for w in windows if w[1] == action) for action in pair)
+        print(f"| {' / '.join(pair)} | {total} | {moving} | {right / total:.3f} | "
+              f"{right_moving / moving:.3f} | {larger / total:.3f} |")
 
 
 if __name__ == "__main__":

@@ -212,4 +212,43 @@ fn held_motion_of_the_confused_actions_matches_the_results() {
         row(&table, "put on top"),
         ["put on top", "13", "13", "8", "1", "-0.06", "-0.16"]
     );
+    // The same section's window-level check: the direction reads each confused pair's
+    // windows no better than naming the larger action.
+    assert_eq!(
+        row(&table, "take down / uncover"),
+        [
+            "take down / uncover",
+            "305",
+            "218",
+            "0.426",
+            "0.541",
+            "0.521"
+        ]
+    );
+    assert_eq!(
+        row(&table, "pushing / hiding"),
+        ["pushing / hiding", "205", "125", "0.483", "0.488", "0.629"]
+    );
+    assert_eq!(
+        row(&table, "put on top / take down"),
+        [
+            "put on top / take down",
+            "267",
+            "202",
+            "0.483",
+            "0.540",
+            "0.547"
+        ]
+    );
+    assert_eq!(
+        row(&table, "put on top / uncover"),
+        [
+            "put on top / uncover",
+            "280",
+            "182",
+            "0.536",
+            "0.495",
+            "0.568"
+        ]
+    );
 }
