@@ -77,12 +77,14 @@ def read_leaving_one_out(windows, pair):
         means = {}
         for action in pair:
             moving = [d for _, label, d in rest if label == action and d is not None]
-            means[action] = (sum(x for x, _ in moving) / len(moving), sum(y for _, y in moving) / len(moving))
+            if moving:
+                means[action] = (sum(x for x, _ in moving) / len(moving), sum(y for _, y in moving) / len(moving))
         larger = max(pair, key=lambda action: sum(1 for w in rest if w[1] == action))
         for name, label, direction in ours:
             if name != left_out:
                 continue
-            if direction is None:
+            # Without a mean for both actions (a split too small) there is no nearer one.
+            if direction is None or len(means) < len(pair):
                 guess = larger
             else:
                 guess = min(pair, key=lambda a: math.dist(direction, means[a]))
@@ -123,8 +125,9 @@ def main():
             continue
         moving = sum(1 for _, label, d in windows if label in pair and d is not None)
         larger = max(sum(1 for w in windows if w[1] == action) for action in pair)
+        of_moving = f"{right_moving / moving:.3f}" if moving else "-"
         print(f"| {' / '.join(pair)} | {total} | {moving} | {right / total:.3f} | "
-              f"{right_moving / moving:.3f} | {larger / total:.3f} |")
+              f"{of_moving} | {larger / total:.3f} |")
 
 
 if __name__ == "__main__":
