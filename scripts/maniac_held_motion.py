@@ -67,18 +67,20 @@ def window_directions(demos):
 
 
 def read_leaving_one_out(windows, pair):
-    """(windows of the pair read right, those of them with a held object moving, all windows
-    of the pair), each read by the nearer mean direction, one demonstration left out at a
-    time."""
+    """(windows of the pair, those with a held object moving, those read right, those of the
+    moving ones read right, the larger action's windows), each window read by the nearer mean
+    direction, one demonstration left out at a time."""
     ours = [w for w in windows if w[1] in pair]
+    moving = sum(1 for w in ours if w[2] is not None)
+    larger_count = max(sum(1 for w in ours if w[1] == action) for action in pair)
     right = right_moving = 0
     for left_out in sorted({name for name, _, _ in ours}):
         rest = [w for w in ours if w[0] != left_out]
         means = {}
         for action in pair:
-            moving = [d for _, label, d in rest if label == action and d is not None]
-            if moving:
-                means[action] = (sum(x for x, _ in moving) / len(moving), sum(y for _, y in moving) / len(moving))
+            found = [d for _, label, d in rest if label == action and d is not None]
+            if found:
+                means[action] = (sum(x for x, _ in found) / len(found), sum(y for _, y in found) / len(found))
         larger = max(pair, key=lambda action: sum(1 for w in rest if w[1] == action))
         for name, label, direction in ours:
             if name != left_out:
@@ -90,7 +92,7 @@ def read_leaving_one_out(windows, pair):
                 guess = min(pair, key=lambda a: math.dist(direction, means[a]))
                 right_moving += guess == label
             right += guess == label
-    return right, right_moving, len(ours)
+    return len(ours), moving, right, right_moving, larger_count
 
 
 def main():
@@ -120,11 +122,9 @@ def main():
           "read right, one demonstration left out | of those moving | the larger action's share |")
     print("|---|---|---|---|---|---|")
     for pair in PAIRS:
-        right, right_moving, total = read_leaving_one_out(windows, pair)
+        total, moving, right, right_moving, larger = read_leaving_one_out(windows, pair)
         if total == 0:
             continue
-        moving = sum(1 for _, label, d in windows if label in pair and d is not None)
-        larger = max(sum(1 for w in windows if w[1] == action) for action in pair)
         of_moving = f"{right_moving / moving:.3f}" if moving else "-"
         print(f"| {' / '.join(pair)} | {total} | {moving} | {right / total:.3f} | "
               f"{of_moving} | {larger / total:.3f} |")

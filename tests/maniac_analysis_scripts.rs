@@ -214,41 +214,33 @@ fn held_motion_of_the_confused_actions_matches_the_results() {
     );
     // The same section's window-level check: the direction reads each confused pair's
     // windows no better than naming the larger action.
-    assert_eq!(
-        row(&table, "take down / uncover"),
+    for expected in [
         [
             "take down / uncover",
             "305",
             "218",
             "0.426",
             "0.541",
-            "0.521"
-        ]
-    );
-    assert_eq!(
-        row(&table, "pushing / hiding"),
-        ["pushing / hiding", "205", "125", "0.483", "0.488", "0.629"]
-    );
-    assert_eq!(
-        row(&table, "put on top / take down"),
+            "0.521",
+        ],
+        ["pushing / hiding", "205", "125", "0.483", "0.488", "0.629"],
         [
             "put on top / take down",
             "267",
             "202",
             "0.483",
             "0.540",
-            "0.547"
-        ]
-    );
-    assert_eq!(
-        row(&table, "put on top / uncover"),
+            "0.547",
+        ],
         [
             "put on top / uncover",
             "280",
             "182",
             "0.536",
             "0.495",
-            "0.568"
-        ]
-    );
+            "0.568",
+        ],
+    ] {
+        assert_eq!(row(&table, expected[0]), expected);
+    }
 }
