@@ -49,3 +49,20 @@ compare_with_leader() {
   mkdir -p "$(dirname "$json")"
   "$M" compare "${first[@]}" "${second[@]}" --resamples 10000 --seed 0 --json "$json"
 }
+# The scripted demonstrations' drawing flags (`evaluate-demos`): the scenes seen through
+# occlusion (covered objects left out), those with each uncover's bowl lifted up and aside as
+# well, and those with each hiding's bowl also brought down beside the ball.
+occluded=(--detections-config launch_scripts/config/ground_truth_detections_occluded.yaml)
+occluded_sideways=(--sideways-cover-lifts "${occluded[@]}")
+occluded_sideways_drops=("${occluded_sideways[@]}" --sideways-cover-drops)
+# Writes runs/synth_scenes/drawn_bystanders<SUFFIX>_<COUNT>.json if missing (run from the
+# repository root; needs M, see use_manigraph_binary).
+#   usage: write_sequences COUNT SUFFIX [EVALUATE_DEMOS_FLAGS...]
+write_sequences() {
+  local count="$1" suffix="$2"; shift 2
+  local sequences=runs/synth_scenes/drawn_bystanders${suffix}_$count.json
+  [ -f "$sequences" ] && return 0
+  mkdir -p "$(dirname "$sequences")"
+  "$M" evaluate-demos --seed 10000000 --count "$count" --drawn-bystanders "$@" \
+    --save-sequences "$sequences" --json "${sequences%.json}_scores.json"
+}

@@ -45,11 +45,6 @@ cd "$REPO_ROOT"
 candidate="${1:-10}"; out="${2:-runs/cv_w4_scene}"; jobs="${3:-2}"
 rules=configs/cross_validation
 draw_flags=(); sequences_suffix=""
-# The scenes seen through occlusion (covered objects left out), and those with each
-# uncover's bowl lifted up and aside as well.
-occluded=(--detections-config launch_scripts/config/ground_truth_detections_occluded.yaml)
-occluded_sideways=(--sideways-cover-lifts "${occluded[@]}")
-occluded_sideways_drops=("${occluded_sideways[@]}" --sideways-cover-drops)
 case "$candidate" in
   10) rule=$rules/maniac_w4_object_set_synthetic_scenes.txt; name=synthetic_scenes_reversed_leader ;;
   20) rule=$rules/maniac_w4_object_set_synthetic_scenes_20.txt; name=synthetic_scenes_20_reversed_leader ;;
@@ -112,16 +107,6 @@ esac
 # The demonstrations per action: the number before the first dash.
 count="${candidate%%-*}"
 use_manigraph_binary
-# Writes runs/synth_scenes/drawn_bystanders<SUFFIX>_<COUNT>.json if missing.
-#   usage: write_sequences COUNT SUFFIX [EVALUATE_DEMOS_FLAGS...]
-write_sequences() {
-  local count="$1" suffix="$2"; shift 2
-  local sequences=runs/synth_scenes/drawn_bystanders${suffix}_$count.json
-  [ -f "$sequences" ] && return 0
-  mkdir -p "$(dirname "$sequences")"
-  "$M" evaluate-demos --seed 10000000 --count "$count" --drawn-bystanders "$@" \
-    --save-sequences "$sequences" --json "${sequences%.json}_scores.json"
-}
 write_sequences "$count" "$sequences_suffix" "${draw_flags[@]}"
 SEEDS="0 1 2" bash scripts/cross_validate.sh "$rule" "$out" "$jobs"
 case "$candidate" in

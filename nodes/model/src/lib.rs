@@ -6,10 +6,13 @@
 //!   (training's mix of the action head's input);
 //! - post-process: [`evaluate`], [`held_prior`] (the held-class prior of a class-blind network), [`metrics`], [`bootstrap`], [`plot`], [`reconstruct`] (decoded graphs),
 //!   [`smoothing`] (causal smoothing of a stream's predictions);
+//! - [`baseline`]: a window as SEC-style event tokens read by logistic regression, no network
+//!   (what the network adds is measured against it);
 //! - [`train`] (the loop), [`manifest`] (weights + manifest on disk), [`config`] (YAML).
 //!
 //! This is the only library crate that links libtorch.
 
+pub mod baseline;
 pub mod batch;
 pub mod bootstrap;
 pub mod config;

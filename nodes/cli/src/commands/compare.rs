@@ -61,6 +61,20 @@ pub struct PoolArgs {
     pub with_predictions: bool,
 }
 
+#[derive(Debug, Args)]
+pub struct AverageArgs {
+    /// A metrics JSON written with `--with-predictions` (by `evaluate` or `baseline`); repeat
+    /// it: every report must score the same windows in the same order with the same labels.
+    #[arg(long, required = true)]
+    pub report: Vec<PathBuf>,
+    /// The metrics JSON of the averaged class probabilities.
+    #[arg(long)]
+    pub json: PathBuf,
+    /// Also write the averaged window predictions (so that `compare` can read the result).
+    #[arg(long)]
+    pub with_predictions: bool,
+}
+
 /// Adds `per_demonstration` (every demonstration's windows and hits) to an evaluation's
 /// JSON and, with `resamples > 0`, `bootstrap` (the demonstration bootstrap's intervals).
 pub fn add_demonstration_scores(
@@ -316,6 +330,116 @@ pub fn run_pool(args: &PoolArgs) -> Result<()> {
         interval("weighted_f1"),
         v["macro"]["f1"].as_f64().unwrap_or(f64::NAN),
         interval("macro_f1"),
+    );
+    Ok(())
+}
+
+/// Several models' reports on the same windows as one ensemble: the class probabilities
+/// averaged window by window, each report weighing the same (an `evaluate` of several
+/// models averages its members alike, but cannot hold a model that is not a network).
+pub fn run_average(args: &AverageArgs) -> Result<()> {
+    if args.report.len() < 2 {
+        bail!(
+            "average needs two reports or more, got {}",
+            args.report.len()
+        );
+    }
+    let first = read_predictions(&args.report[0])?;
+    let mut names = vec![first.model_id.clone()];
+    let mut predictions = first.predictions;
+    let labels = first.labels;
+    let check_fits = |path: &Path, list: &[Prediction]| -> Result<()> {
+        match list
+            .iter()
+            .position(|p| p.label >= labels.len() || p.probabilities.len() != labels.len())
+        {
+            Some(i) => bail!(
+                "{}: prediction {i} does not fit its {} labels",
+                path.display(),
+                labels.len()
+            ),
+            None => Ok(()),
+        }
+    };
+    check_fits(&args.report[0], &predictions)?;
+    for path in &args.report[1..] {
+        let report = read_predictions(path)?;
+        if report.labels != labels {
+            bail!(
+                "{}: other labels than {}: not the same classes",
+                path.display(),
+                args.report[0].display()
+            );
+        }
+        check_fits(path, &report.predictions)?;
+        if report.predictions.len() != predictions.len() {
+            bail!(
+                "{} has {} windows and {} has {}: not the same windows",
+                path.display(),
+                report.predictions.len(),
+                args.report[0].display(),
+                predictions.len()
+            );
+        }
+        if let Some(i) = predictions
+            .iter()
+            .zip(&report.predictions)
+            .position(|(a, b)| a.label != b.label || a.demonstration != b.demonstration)
+        {
+            bail!(
+                "window {i} differs between {} and {} (label or demonstration): not the same windows",
+                args.report[0].display(),
+                path.display()
+            );
+        }
+        for (sum, p) in predictions.iter_mut().zip(&report.predictions) {
+            for (a, b) in sum.probabilities.iter_mut().zip(&p.probabilities) {
+                *a += b;
+            }
+        }
+        names.push(report.model_id);
+    }
+    let members = args.report.len() as f32;
+    for p in &mut predictions {
+        for a in &mut p.probabilities {
+            *a /= members;
+        }
+        p.predicted = manigraph_model::metrics::top_k(&p.probabilities, 1)
+            .first()
+            .copied()
+            .unwrap_or(0);
+    }
+    let evaluation = Evaluation {
+        classification: classification_of(&predictions, &labels),
+        reconstruction: None,
+        predictions,
+    };
+    let description = format!(
+        "average of {} reports' class probabilities: {}",
+        args.report.len(),
+        args.report
+            .iter()
+            .map(|p| p.display().to_string())
+            .collect::<Vec<_>>()
+            .join(", ")
+    );
+    let mut v = super::model::evaluation_json(
+        &evaluation,
+        &names.join(" & "),
+        &description,
+        args.with_predictions,
+    );
+    v["reports"] = json!(args.report);
+    add_demonstration_scores(&mut v, &evaluation.predictions, 0, 0)?;
+    super::write_json(&args.json, &v)?;
+    println!(
+        "{}: average of {} reports on {} windows: accuracy {:.4}, weighted F1 {:.4}, macro F1 {:.4}",
+        args.json.display(),
+        args.report.len(),
+        v["n_samples"],
+        v["accuracy"].as_f64().unwrap_or(f64::NAN),
+        v["weighted"]["f1"].as_f64().unwrap_or(f64::NAN),
+        v["macro"]["f1"].as_f64().unwrap_or(f64::NAN),
     );
     Ok(())
 }

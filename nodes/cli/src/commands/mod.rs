@@ -5,6 +5,7 @@ use std::path::Path;
 use anyhow::Context as _;
 use clap::{Parser, Subcommand};
 
+pub mod baseline;
 pub mod compare;
 pub mod dataset;
 pub mod demo_accuracy;
@@ -42,6 +43,12 @@ pub enum Command {
     /// Pool several `evaluate --with-predictions` reports (a cross-validation's held-out
     /// folds) into one metrics JSON, with the demonstration bootstrap's intervals.
     Pool(compare::PoolArgs),
+    /// Average several `--with-predictions` reports on the same windows (an ensemble of a
+    /// network and the baseline, say) into one metrics JSON.
+    Average(compare::AverageArgs),
+    /// Fit the token baseline (event tokens + logistic regression, no graph network) to a
+    /// run configuration's training windows and score it on one split.
+    Baseline(baseline::BaselineArgs),
     /// Draw several `evaluate --bootstrap` reports' intervals (one row each) against goals.
     PlotIntervals(compare::PlotIntervalsArgs),
     /// Time a training epoch and single-window / batched inference, with and without the
@@ -70,6 +77,8 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Evaluate(args) => model::run_evaluate(&args),
         Command::Compare(args) => compare::run_compare(&args),
         Command::Pool(args) => compare::run_pool(&args),
+        Command::Average(args) => compare::run_average(&args),
+        Command::Baseline(args) => baseline::run_baseline(&args),
         Command::PlotIntervals(args) => compare::run_plot_intervals(&args),
         Command::Bench(args) => model::run_bench(&args),
         Command::Synth(args) => synth::run_synth(&args),
