@@ -58,6 +58,8 @@ fn help_is_available_on_every_command() {
         vec!["reconstruct", "--help"],
         vec!["compare", "--help"],
         vec!["pool", "--help"],
+        vec!["average", "--help"],
+        vec!["baseline", "--help"],
         vec!["plot-intervals", "--help"],
     ] {
         let out = manigraph(&args);
@@ -1510,4 +1512,115 @@ fn drawn_scenes_saved_as_sequences_train_with_the_maniac_windows() {
         manifest["training"]["synthetic_training_sequences"].as_str(),
         Some(path(&sequences))
     );
+}
+
+#[test]
+fn the_token_baseline_scores_a_split_and_averages_with_a_network_on_the_same_windows() {
+    let tmp = tempfile::tempdir().expect("tempdir");
+    let config = maniac_config(
+        tmp.path(),
+        "baseline.yaml",
+        "window: 4\nwindow_mode: demo-bounded\n",
+    );
+    let baseline = |window: &str, json: &Path| {
+        manigraph(&[
+            "baseline",
+            "--config",
+            path(&config),
+            "--window",
+            window,
+            "--split",
+            "validation",
+            "--with-predictions",
+            "--json",
+            path(json),
+        ])
+    };
+    let (first, again) = (tmp.path().join("first.json"), tmp.path().join("again.json"));
+    assert_success(&baseline("4", &first));
+    assert_success(&baseline("4", &again));
+    let report = json_file(&first);
+    // Every W = 4 validation window, each named by its demonstration; far above the 1 in 8
+    // of guessing, and the same fit twice (no sampling anywhere).
+    assert_eq!(report["n_samples"].as_u64(), Some(357));
+    let accuracy = report["accuracy"].as_f64().expect("accuracy");
+    assert!(accuracy > 0.6, "{accuracy}");
+    let predictions = report["predictions"].as_array().expect("predictions");
+    assert!(predictions.iter().all(|p| {
+        p["demonstration"]
+            .as_str()
+            .is_some_and(|d| !d.is_empty() && !d.contains('+'))
+    }));
+    assert_eq!(report["predictions"], json_file(&again)["predictions"]);
+    assert!(tmp.path().join("first.confusion.png").is_file());
+
+    // A network's report on the same windows, averaged with the baseline's.
+    let network = tmp.path().join("network.json");
+    let model = repo_file("models/maniac-ours-action-steps-w4");
+    let root = maniac_dir();
+    let mut args = evaluate_on_maniac_test_args(&model, &root, &network);
+    let split = args.iter().position(|a| *a == "test").expect("split");
+    args[split] = "validation";
+    args.push("--with-predictions");
+    assert_success(&manigraph(&args));
+    let averaged = tmp.path().join("averaged.json");
+    assert_success(&manigraph(&[
+        "average",
+        "--report",
+        path(&network),
+        "--report",
+        path(&first),
+        "--with-predictions",
+        "--json",
+        path(&averaged),
+    ]));
+    let (net, both) = (json_file(&network), json_file(&averaged));
+    assert_eq!(both["n_samples"].as_u64(), Some(357));
+    let probabilities = |v: &serde_json::Value, i: usize| -> Vec<f64> {
+        v["predictions"][i]["probabilities"]
+            .as_array()
+            .expect("probabilities")
+            .iter()
+            .map(|p| p.as_f64().expect("number"))
+            .collect()
+    };
+    for i in [0, 100, 356] {
+        let (a, b, mean) = (
+            probabilities(&net, i),
+            probabilities(&report, i),
+            probabilities(&both, i),
+        );
+        for k in 0..a.len() {
+            assert!((mean[k] - (a[k] + b[k]) / 2.0).abs() < 1e-5, "window {i}");
+        }
+        let top = (0..mean.len())
+            .max_by(|&x, &y| mean[x].total_cmp(&mean[y]))
+            .expect("classes");
+        assert_eq!(
+            both["predictions"][i]["predicted"].as_u64(),
+            Some(top as u64)
+        );
+    }
+
+    // Reports of other windows, or one report alone, are refused.
+    let shorter = tmp.path().join("w2.json");
+    assert_success(&baseline("2", &shorter));
+    let err = failure_stderr(&manigraph(&[
+        "average",
+        "--report",
+        path(&first),
+        "--report",
+        path(&shorter),
+        "--json",
+        path(&tmp.path().join("no.json")),
+    ]));
+    assert!(err.contains("not the same windows"), "{err}");
+    let err = failure_stderr(&manigraph(&[
+        "average",
+        "--report",
+        path(&first),
+        "--json",
+        path(&tmp.path().join("no.json")),
+    ]));
+    assert!(err.contains("two reports or more"), "{err}");
 }
