@@ -6,6 +6,11 @@
 # (scripts/summarize_cross_validation.py). Nothing here reads the test split.
 #   usage: scripts/cross_validate.sh CANDIDATES OUT_DIR [JOBS (default 2)]
 #   FOLDS (default 4), WINDOW (default 4) and SEEDS (default "0") as environment variables.
+#   NESTED_EPOCHS=FILE (written by scripts/cv_selection_bias.py --epochs-json) trains each
+#   fold for exactly the epochs the file names for it (the epoch the other folds' held-out
+#   curves choose) and keeps the last, as candidate NAME_nested_epochs: no held-out window
+#   then chose its own fold's checkpoint. Training repeats exactly on one host, so these are
+#   the early-stopped runs read at that epoch.
 set -euo pipefail
 source "$(dirname "${BASH_SOURCE[0]}")/common.sh"
 cd "$REPO_ROOT"
@@ -19,7 +24,15 @@ while read -r name config sets; do
   [[ -z "$name" || "$name" == \#* ]] && continue
   [ -f "$config" ] || { log "$candidates: $name: no config $config"; exit 2; }
   for seed in $seeds; do
-    for fold in $(seq 0 $((folds - 1))); do tasks+=("$name $config $seed $fold $sets"); done
+    for fold in $(seq 0 $((folds - 1))); do
+      if [ -n "${NESTED_EPOCHS:-}" ]; then
+        epochs=$("$MANIGRAPH_PYTHON" -c 'import json, sys; print(json.load(open(sys.argv[1]))[sys.argv[2]]["seed" + sys.argv[3]]["fold" + sys.argv[4]])' \
+          "$NESTED_EPOCHS" "$name" "$seed" "$fold") || { log "$NESTED_EPOCHS: no epoch for $name seed $seed fold $fold"; exit 2; }
+        tasks+=("${name}_nested_epochs $config $seed $fold $sets fixed_epochs=$epochs")
+      else
+        tasks+=("$name $config $seed $fold $sets")
+      fi
+    done
   done
 done < "$candidates"
 fold_one() {
