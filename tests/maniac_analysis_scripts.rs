@@ -244,3 +244,72 @@ fn held_motion_of_the_confused_actions_matches_the_results() {
         assert_eq!(row(&table, expected[0]), expected);
     }
 }
+
+/// Writes a cross-validation fold as `scripts/cross_validate.sh` leaves it: the training log's
+/// held-out accuracy and selection score per epoch, and the held-out report of the best epoch.
+fn write_fold(dir: &Path, windows: usize, epochs: &[(f64, f64)]) {
+    std::fs::create_dir_all(dir).expect("fold folder");
+    let mut log = String::from("epoch,validation_accuracy,selection_score\n");
+    for (i, (accuracy, score)) in epochs.iter().enumerate() {
+        log.push_str(&format!("{},{accuracy},{score}\n", i + 1));
+    }
+    std::fs::write(dir.join("training_log.csv"), log).expect("log");
+    let best = epochs
+        .iter()
+        .max_by(|a, b| a.1.total_cmp(&b.1))
+        .expect("epochs");
+    let report = format!("{{\"n_samples\": {windows}, \"accuracy\": {}}}", best.0);
+    std::fs::write(dir.join("held_out.json"), report).expect("report");
+}
+
+#[test]
+fn selection_bias_reads_each_fold_at_the_epoch_the_other_folds_choose() {
+    let tmp = tempfile::tempdir().expect("tempdir");
+    let seed = tmp.path().join("net").join("seed0");
+    // Best epochs 2, 3 and 3. Over the other two folds' common epochs, fold 0 would be read
+    // at 3 (mean scores 0.5, 0.6, 0.85), fold 1 at 3 (0.45, 0.7, 0.75, 0.5) and fold 2 at 2
+    // (0.55, 0.8, 0.7); fold 2's epoch 3 scores high and reads 0.5, as its best did.
+    write_fold(
+        &seed.join("fold0"),
+        10,
+        &[(0.5, 0.5), (0.9, 0.9), (0.6, 0.6), (0.7, 0.7)],
+    );
+    write_fold(
+        &seed.join("fold1"),
+        30,
+        &[(0.6, 0.6), (0.7, 0.7), (0.8, 0.8)],
+    );
+    write_fold(
+        &seed.join("fold2"),
+        20,
+        &[(0.4, 0.4), (0.5, 0.5), (0.5, 0.9), (0.3, 0.3), (0.2, 0.2)],
+    );
+    let epochs = tmp.path().join("epochs.json");
+    let table = stdout_of(
+        run_script(
+            "cv_selection_bias.py",
+            [
+                "--epochs-json".as_ref(),
+                epochs.as_os_str(),
+                tmp.path().join("net").as_os_str(),
+            ],
+        ),
+        "script",
+    );
+    // Own best epochs: (10 x 0.9 + 30 x 0.8 + 20 x 0.5) / 60; the other folds' epochs:
+    // (10 x 0.6 + 30 x 0.8 + 20 x 0.5) / 60.
+    let seed_row = row(&table, "net");
+    assert_eq!(seed_row[1], "seed0");
+    assert_eq!(seed_row[2], "3 (epochs 2->3, 3->3, 3->2)");
+    assert_eq!(seed_row[3], "60");
+    assert_eq!(seed_row[4], "0.7167 (0.7167)");
+    assert_eq!(seed_row[5], "0.6667");
+    assert_eq!(seed_row[6], "+0.0500");
+    let written: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&epochs).expect("epochs file"))
+            .expect("JSON");
+    assert_eq!(
+        written["net"]["seed0"],
+        serde_json::json!({"fold0": 3, "fold1": 3, "fold2": 2})
+    );
+}
