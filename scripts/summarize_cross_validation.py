@@ -2,7 +2,11 @@
 folds pooled into one confusion matrix per seed, and its accuracy, weighted and macro F1
 (mean (min-max) over seeds) and per-action recall; best epochs give the refit's epoch count;
 then the windows of the first candidate's six largest confusions, summed over seeds, for all.
-An ensemble's folds (scripts/cross_validate_ensemble.sh) have no best epoch: '-'.
+An ensemble's folds (scripts/cross_validate_ensemble.sh) have no best epoch: '-'. Each fold's
+checkpoint is its best epoch on the very fold it is scored on, so beside the accuracy stands
+the accuracy with each fold read at the epoch the other folds of its seed choose
+(scripts/cv_selection_bias.py), which no held-out window chose ('-' for ensembles and
+fixed-epoch runs).
 
 Usage: summarize_cross_validation.py CV_DIR  -> Markdown tables, best mean weighted F1 first
 (stdlib only). `confusion[true][predicted]`, as `manigraph evaluate` writes it.
@@ -12,6 +16,7 @@ import pathlib
 import statistics
 import sys
 
+from cv_selection_bias import nested_epoch, read_log
 from summarize_sweep import cell, read_json, read_training_record, run_dir  # as in the sweep tables
 
 
@@ -80,6 +85,28 @@ def pooled(seed_dir):
     return confusion, labels, len(reports), epochs
 
 
+def nested_accuracy(seed_dir):
+    """The pooled held-out accuracy of one seed's folds, each read in its training log at the
+    epoch the other folds choose; None for an ensemble, a fixed-epoch run or a single fold."""
+    folds = sorted(p.parent for p in seed_dir.glob("fold*/held_out.json"))
+    if len(folds) < 2:
+        return None
+    logs, windows = [], []
+    for fold in folds:
+        log, manifest = fold / "training_log.csv", fold / "manifest.json"
+        if not log.exists() or not manifest.exists():
+            return None
+        if read_json(manifest)["training"].get("fixed_epochs", 0) > 0:
+            return None
+        logs.append(read_log(log))
+        windows.append(read_json(fold / "held_out.json")["n_samples"])
+    right = 0.0
+    for k, log in enumerate(logs):
+        epoch = min(nested_epoch([l for j, l in enumerate(logs) if j != k]), len(log))
+        right += windows[k] * log[epoch - 1][0]
+    return right / sum(windows)
+
+
 def main() -> int:
     root = run_dir(sys.argv, "summarize_cross_validation.py CV_DIR")
     rows = []
@@ -90,19 +117,22 @@ def main() -> int:
             if confusion is None:
                 continue
             per_seed.append(scores(confusion))
+            per_seed[-1]["nested_accuracy"] = nested_accuracy(seed_dir)
             total = added(total, confusion)
             epochs += seed_epochs
             folds.add(fold_count)
         if per_seed:
             rows.append((statistics.mean(s["weighted_f1"] for s in per_seed), candidate.name, per_seed, labels, epochs, folds, total))
     rows.sort(key=lambda r: -r[0])
-    print("| candidate | seeds | folds | out-of-fold windows | accuracy | weighted F1 | macro F1 | best epochs (median) |")
-    print("|---|---|---|---|---|---|---|---|")
+    print("| candidate | seeds | folds | out-of-fold windows | accuracy | weighted F1 | macro F1 | best epochs (median) | accuracy at the other folds' epochs |")
+    print("|---|---|---|---|---|---|---|---|---|")
     for _, name, per_seed, _, epochs, folds, _ in rows:
         metric = lambda k: [s[k] for s in per_seed]
+        nested = metric("nested_accuracy")
         print(f"| {name} | {len(per_seed)} | {'/'.join(map(str, sorted(folds)))} | {per_seed[0]['windows']} | "
               f"{cell(metric('accuracy'))} | {cell(metric('weighted_f1'))} | {cell(metric('macro_f1'))} | "
-              f"{format(statistics.median(epochs), 'g') if epochs else '-'} |")
+              f"{format(statistics.median(epochs), 'g') if epochs else '-'} | "
+              f"{cell(nested) if None not in nested else '-'} |")
     if rows:
         labels = rows[0][3]
         print()
