@@ -43,7 +43,13 @@ compare_with_leader() {
   for s in 0 1 2; do
     for k in 0 1 2 3; do
       first+=(--first "$leader/seed$s/fold$k/held_out.json")
-      second+=(--second "$candidate/seed$s/fold$k/held_out.json")
+      # A candidate fitted once per fold (the token baseline: nothing random) stands beside
+      # every seed of the leader with the same fold report.
+      if [ -d "$candidate/seed$s" ]; then
+        second+=(--second "$candidate/seed$s/fold$k/held_out.json")
+      else
+        second+=(--second "$candidate/fold$k/held_out.json")
+      fi
     done
   done
   mkdir -p "$(dirname "$json")"

@@ -32,16 +32,7 @@ for k in 0 1 2 3; do
 done
 # 1. The baseline against the choice: its fold reports repeated once per seed, so each side
 # has the same 12 reports' windows in the same order.
-first=(); second=()
-for s in 0 1 2; do
-  for k in 0 1 2 3; do
-    first+=(--first "$choice/seed$s/fold$k/held_out.json")
-    second+=(--second "$baseline/fold$k/held_out.json")
-  done
-done
-mkdir -p "$compared"
-"$M" compare "${first[@]}" "${second[@]}" --resamples 10000 --seed 0 \
-  --json "$compared/compare_token_baseline_minus_choice.json"
+compare_with_leader "$choice" "$baseline" "$compared/compare_token_baseline_minus_choice.json"
 # 2. The ensemble: the choice's 3 seeds averaged per fold, then 1:1 with the baseline.
 bash scripts/cross_validate_ensemble.sh "$out" ensemble_drop_scenes_choice "$choice_name" > /dev/null
 first=(); second=()

@@ -418,6 +418,17 @@ pub fn classification_of(
     Some(ClassificationReport::compute(&truth, &scores, labels))
 }
 
+/// Divides each window's class probabilities, summed over `members` models, by their number
+/// and takes the top class of the mean again.
+pub fn average_summed(predictions: &mut [Prediction], members: f32) {
+    for p in predictions {
+        for a in &mut p.probabilities {
+            *a /= members;
+        }
+        p.predicted = crate::metrics::top_class(&p.probabilities);
+    }
+}
+
 /// Averages the class probabilities of several evaluations of the same windows (a seed
 /// ensemble) and scores the average; the reconstruction report is the mean of the members
 /// that have a decoder (see [`ReconstructionReport::mean_of`]).
@@ -445,15 +456,7 @@ pub fn ensemble(evaluations: Vec<Evaluation>, schema: &Schema) -> Option<Evaluat
         }
         members += 1.0;
     }
-    for p in &mut predictions {
-        for a in &mut p.probabilities {
-            *a /= members;
-        }
-        p.predicted = crate::metrics::top_k(&p.probabilities, 1)
-            .first()
-            .copied()
-            .unwrap_or(0);
-    }
+    average_summed(&mut predictions, members);
     let reconstruction = match reconstructions.is_empty() {
         true => None,
         false => Some(ReconstructionReport::mean_of(&reconstructions)?),

@@ -54,6 +54,11 @@ pub fn top_k(scores: &[f32], k: usize) -> Vec<usize> {
     order
 }
 
+/// The index of the largest score (the first of equal ones; 0 for no scores).
+pub fn top_class(scores: &[f32]) -> usize {
+    top_k(scores, 1).first().copied().unwrap_or(0)
+}
+
 /// P/R/F1 per class, micro, macro and weighted, over the labels present in either list.
 pub(crate) fn prf_table(
     truth: &[usize],

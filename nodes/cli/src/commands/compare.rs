@@ -399,16 +399,7 @@ pub fn run_average(args: &AverageArgs) -> Result<()> {
         }
         names.push(report.model_id);
     }
-    let members = args.report.len() as f32;
-    for p in &mut predictions {
-        for a in &mut p.probabilities {
-            *a /= members;
-        }
-        p.predicted = manigraph_model::metrics::top_k(&p.probabilities, 1)
-            .first()
-            .copied()
-            .unwrap_or(0);
-    }
+    manigraph_model::evaluate::average_summed(&mut predictions, args.report.len() as f32);
     let evaluation = Evaluation {
         classification: classification_of(&predictions, &labels),
         reconstruction: None,

@@ -70,10 +70,7 @@ impl TokenBaseline {
                 Prediction {
                     demonstration: window.sequence.clone(),
                     label: label as usize,
-                    predicted: crate::metrics::top_k(&probabilities, 1)
-                        .first()
-                        .copied()
-                        .unwrap_or(0),
+                    predicted: crate::metrics::top_class(&probabilities),
                     probabilities,
                 }
             })
