@@ -8,10 +8,14 @@
 # split, which the rule allows once: the baseline's 4 fold fits averaged, and the ensemble if
 # the rule took it.
 #   usage: scripts/token_baseline.sh [OUT_DIR (default runs/cv_w4_scene)] [--test] [JOBS (default 2)]
+#   (--test and JOBS in either order)
 set -euo pipefail
 source "$(dirname "${BASH_SOURCE[0]}")/common.sh"
 cd "$REPO_ROOT"
-out="${1:-runs/cv_w4_scene}"; test_too="${2:-}"; jobs="${3:-2}"
+out="${1:-runs/cv_w4_scene}"; test_too=""; jobs=2
+for arg in "${@:2}"; do
+  case "$arg" in --test) test_too=--test ;; *) jobs="$arg" ;; esac
+done
 rule=configs/cross_validation/maniac_w4_token_baseline.txt
 read -r _ choice_rule choice_name < <(grep '^choice ' "$rule")
 read -r _ config sets < <(grep "^$choice_name " "$choice_rule")
@@ -62,7 +66,7 @@ done
 taken=$("$MANIGRAPH_PYTHON" -c 'import json,sys; print(int(json.load(open(sys.argv[1]))["paired_bootstrap"]["accuracy_difference"]["low"] > 0))' \
   "$compared/compare_ensemble_choice_and_token_baseline_minus_choice_ensemble.json")
 if [ "$taken" = 1 ]; then
-  members=(); for dir in "$choice"/seed*/fold*; do members+=(--model "$dir"); done
+  members=(); for dir in "$choice"/seed*/fold*/; do members+=(--model "${dir%/}"); done
   "$M" evaluate "${members[@]}" --dataset maniac --root "$maniac" --split test \
     --with-predictions --json "$out/ensemble_drop_scenes_choice/test.json"
   "$M" average --report "$out/ensemble_drop_scenes_choice/test.json" \
