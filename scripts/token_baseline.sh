@@ -17,7 +17,7 @@ for arg in "${@:2}"; do
   case "$arg" in --test) test_too=--test ;; *) jobs="$arg" ;; esac
 done
 rule=configs/cross_validation/maniac_w4_token_baseline.txt
-read -r _ choice_rule choice_name < <(grep '^choice ' "$rule")
+read -r _ _ choice_rule choice_name < <(grep '^# choice: ' "$rule")
 read -r _ config sets < <(grep "^$choice_name " "$choice_rule")
 use_manigraph_binary
 maniac="$MANIGRAPH_SHARED/datasets/maniac"
