@@ -47,41 +47,44 @@ def nested_epoch(other_logs):
     return best_epoch(means)
 
 
+def seed_readings(seed):
+    """One seed's folds: [(fold, windows, best epoch, accuracy there, nested epoch, accuracy
+    there, held_out.json accuracy)]."""
+    folds = sorted(p for p in seed.glob("fold*") if p.is_dir())
+    if len(folds) < 2:
+        raise SystemExit(f"{seed}: fewer than two folds")
+    logs = [read_log(f / "training_log.csv") for f in folds]
+    rows = []
+    for k, fold in enumerate(folds):
+        report = json.loads((fold / "held_out.json").read_text())
+        log = logs[k]
+        best = best_epoch([s for _, s in log])
+        nested = nested_epoch([l for j, l in enumerate(logs) if j != k])
+        read_at = min(nested, len(log))
+        rows.append(
+            (
+                fold.name,
+                report["n_samples"],
+                best,
+                log[best - 1][0],
+                read_at,
+                log[read_at - 1][0],
+                report["accuracy"],
+            )
+        )
+    return rows
+
+
 def candidate_rows(candidate):
-    """Per seed: (seed name, [(fold, windows, best epoch, accuracy there, nested epoch,
-    accuracy there, held_out.json accuracy)])."""
+    """Per seed: (seed name, its seed_readings)."""
     seeds = sorted(p for p in candidate.glob("seed*") if p.is_dir())
     if not seeds:
         raise SystemExit(f"{candidate}: no seed folders")
-    result = []
-    for seed in seeds:
-        folds = sorted(p for p in seed.glob("fold*") if p.is_dir())
-        if len(folds) < 2:
-            raise SystemExit(f"{seed}: fewer than two folds")
-        logs = [read_log(f / "training_log.csv") for f in folds]
-        rows = []
-        for k, fold in enumerate(folds):
-            report = json.loads((fold / "held_out.json").read_text())
-            log = logs[k]
-            best = best_epoch([s for _, s in log])
-            nested = nested_epoch([l for j, l in enumerate(logs) if j != k])
-            read_at = min(nested, len(log))
-            rows.append(
-                (
-                    fold.name,
-                    report["n_samples"],
-                    best,
-                    log[best - 1][0],
-                    read_at,
-                    log[read_at - 1][0],
-                    report["accuracy"],
-                )
-            )
-        result.append((seed.name, rows))
-    return result
+    return [(seed.name, seed_readings(seed)) for seed in seeds]
 
 
 def pooled(rows, column):
+    """The window-weighted mean of one column of seed_readings rows."""
     windows = sum(r[1] for r in rows)
     return sum(r[1] * r[column] for r in rows) / windows
 

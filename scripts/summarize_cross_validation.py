@@ -16,7 +16,7 @@ import pathlib
 import statistics
 import sys
 
-from cv_selection_bias import nested_epoch, read_log
+from cv_selection_bias import pooled as pooled_reading, seed_readings
 from summarize_sweep import cell, read_json, read_training_record, run_dir  # as in the sweep tables
 
 
@@ -91,20 +91,14 @@ def nested_accuracy(seed_dir):
     folds = sorted(p.parent for p in seed_dir.glob("fold*/held_out.json"))
     if len(folds) < 2:
         return None
-    logs, windows = [], []
     for fold in folds:
         log, manifest = fold / "training_log.csv", fold / "manifest.json"
         if not log.exists() or not manifest.exists():
             return None
         if read_json(manifest)["training"].get("fixed_epochs", 0) > 0:
             return None
-        logs.append(read_log(log))
-        windows.append(read_json(fold / "held_out.json")["n_samples"])
-    right = 0.0
-    for k, log in enumerate(logs):
-        epoch = min(nested_epoch([l for j, l in enumerate(logs) if j != k]), len(log))
-        right += windows[k] * log[epoch - 1][0]
-    return right / sum(windows)
+    # Column 5: each fold's accuracy at the epoch the other folds choose.
+    return pooled_reading(seed_readings(seed_dir), 5)
 
 
 def main() -> int:

@@ -28,12 +28,14 @@ choice="$out/$choice_name"
 baseline="$out/token_baseline"
 settings=()
 for s in $sets; do settings+=(--set "$s"); done
-for k in 0 1 2 3; do
-  mkdir -p "$baseline/fold$k"
+# The baseline fitted on fold K's training windows and scored on SPLIT, into JSON.
+#   usage: fit_fold K SPLIT JSON
+fit_fold() {
   "$M" baseline --config "$config" --window 4 "${settings[@]}" \
-    --set cross_validation_folds=4 --set cross_validation_fold="$k" \
-    --split validation --with-predictions --json "$baseline/fold$k/held_out.json"
-done
+    --set cross_validation_folds=4 --set cross_validation_fold="$1" \
+    --split "$2" --with-predictions --json "$3"
+}
+for k in 0 1 2 3; do fit_fold "$k" validation "$baseline/fold$k/held_out.json"; done
 # 1. The baseline against the choice: its fold reports repeated once per seed, so each side
 # has the same 12 reports' windows in the same order.
 compare_with_leader "$choice" "$baseline" "$compared/compare_token_baseline_minus_choice.json"
@@ -57,9 +59,7 @@ pooled=(); for k in 0 1 2 3; do pooled+=(--report "$baseline/fold$k/held_out.jso
 # The test split, once: the 4 fold fits averaged.
 tests=()
 for k in 0 1 2 3; do
-  "$M" baseline --config "$config" --window 4 "${settings[@]}" \
-    --set cross_validation_folds=4 --set cross_validation_fold="$k" \
-    --split test --with-predictions --json "$baseline/fold$k/test.json"
+  fit_fold "$k" test "$baseline/fold$k/test.json"
   tests+=(--report "$baseline/fold$k/test.json")
 done
 "$M" average "${tests[@]}" --with-predictions --json "$baseline/test.json"

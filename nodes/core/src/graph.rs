@@ -248,6 +248,13 @@ impl SceneGraph {
         }
     }
 
+    /// The relation types stored on the ordered pair (empty where it has none).
+    pub fn relation_types(&self, source: usize, target: usize) -> RelationSet {
+        self.relations
+            .binary_search_by_key(&(source, target), |r| (r.source, r.target))
+            .map_or(RelationSet::EMPTY, |i| self.relations[i].types)
+    }
+
     /// Adds the relation in both directions (undirected source data such as MANIAC).
     pub fn add_symmetric_relation(&mut self, a: usize, b: usize, types: RelationSet) {
         self.add_relation(a, b, types);
@@ -387,6 +394,8 @@ mod tests {
         let pairs: Vec<_> = g.relations.iter().map(|r| (r.source, r.target)).collect();
         assert_eq!(pairs, vec![(0, 1), (1, 0), (2, 0)]);
         assert_eq!(g.relations[2].types.iter().collect::<Vec<_>>(), vec![1, 2]);
+        assert_eq!(g.relation_types(2, 0), RelationSet::single(1).with(2));
+        assert_eq!(g.relation_types(0, 2), RelationSet::EMPTY);
         assert_eq!(g.validate(None), Ok(()));
     }
 

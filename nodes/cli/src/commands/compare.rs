@@ -208,14 +208,14 @@ fn shown(paths: &[PathBuf]) -> String {
     }
 }
 
-pub fn run_compare(args: &CompareArgs) -> Result<()> {
-    let (first, second) = (
-        read_pooled(&args.first, 0.0)?,
-        read_pooled(&args.second, 0.0)?,
-    );
-    let (first_name, first) = (first.model_id, first.predictions);
-    let (second_name, second) = (second.model_id, second.predictions);
-    let (first_shown, second_shown) = (shown(&args.first), shown(&args.second));
+/// Refuses two sides that do not score the same windows in the same order (the same label and
+/// demonstration, window by window).
+fn check_same_windows(
+    first_shown: &str,
+    first: &[Prediction],
+    second_shown: &str,
+    second: &[Prediction],
+) -> Result<()> {
     if first.len() != second.len() {
         bail!(
             "{first_shown} has {} windows and {second_shown} has {}: not the same windows",
@@ -225,13 +225,39 @@ pub fn run_compare(args: &CompareArgs) -> Result<()> {
     }
     if let Some(i) = first
         .iter()
-        .zip(&second)
+        .zip(second)
         .position(|(a, b)| a.label != b.label || a.demonstration != b.demonstration)
     {
         bail!(
             "window {i} differs between {first_shown} and {second_shown} (label or demonstration): not the same windows"
         );
     }
+    Ok(())
+}
+
+/// Refuses a prediction whose label or probabilities do not fit the report's labels.
+fn check_fits_labels(shown: &str, predictions: &[Prediction], labels: &[String]) -> Result<()> {
+    match predictions
+        .iter()
+        .position(|p| p.label >= labels.len() || p.probabilities.len() != labels.len())
+    {
+        Some(i) => bail!(
+            "{shown}: prediction {i} does not fit its {} labels",
+            labels.len()
+        ),
+        None => Ok(()),
+    }
+}
+
+pub fn run_compare(args: &CompareArgs) -> Result<()> {
+    let (first, second) = (
+        read_pooled(&args.first, 0.0)?,
+        read_pooled(&args.second, 0.0)?,
+    );
+    let (first_name, first) = (first.model_id, first.predictions);
+    let (second_name, second) = (second.model_id, second.predictions);
+    let (first_shown, second_shown) = (shown(&args.first), shown(&args.second));
+    check_same_windows(&first_shown, &first, &second_shown, &second)?;
     let (truth, first_predicted, demonstrations) = columns(&first);
     let second_predicted: Vec<usize> = second.iter().map(|p| p.predicted).collect();
     let report = paired_bootstrap(
@@ -285,16 +311,11 @@ pub fn run_pool(args: &PoolArgs) -> Result<()> {
         labels,
         predictions,
     } = read_pooled(&args.report, args.smoothing_decay)?;
-    if let Some(i) = predictions
-        .iter()
-        .position(|p| p.label >= labels.len() || p.probabilities.len() != labels.len())
-    {
-        bail!(
-            "{}: prediction {i} of the pooled windows does not fit its {} labels",
-            shown(&args.report),
-            labels.len()
-        );
-    }
+    check_fits_labels(
+        &format!("{} (pooled)", shown(&args.report)),
+        &predictions,
+        &labels,
+    )?;
     let evaluation = Evaluation {
         classification: classification_of(&predictions, &labels),
         reconstruction: None,
@@ -348,20 +369,8 @@ pub fn run_average(args: &AverageArgs) -> Result<()> {
     let mut names = vec![first.model_id.clone()];
     let mut predictions = first.predictions;
     let labels = first.labels;
-    let check_fits = |path: &Path, list: &[Prediction]| -> Result<()> {
-        match list
-            .iter()
-            .position(|p| p.label >= labels.len() || p.probabilities.len() != labels.len())
-        {
-            Some(i) => bail!(
-                "{}: prediction {i} does not fit its {} labels",
-                path.display(),
-                labels.len()
-            ),
-            None => Ok(()),
-        }
-    };
-    check_fits(&args.report[0], &predictions)?;
+    let first_shown = args.report[0].display().to_string();
+    check_fits_labels(&first_shown, &predictions, &labels)?;
     for path in &args.report[1..] {
         let report = read_predictions(path)?;
         if report.labels != labels {
@@ -371,27 +380,9 @@ pub fn run_average(args: &AverageArgs) -> Result<()> {
                 args.report[0].display()
             );
         }
-        check_fits(path, &report.predictions)?;
-        if report.predictions.len() != predictions.len() {
-            bail!(
-                "{} has {} windows and {} has {}: not the same windows",
-                path.display(),
-                report.predictions.len(),
-                args.report[0].display(),
-                predictions.len()
-            );
-        }
-        if let Some(i) = predictions
-            .iter()
-            .zip(&report.predictions)
-            .position(|(a, b)| a.label != b.label || a.demonstration != b.demonstration)
-        {
-            bail!(
-                "window {i} differs between {} and {} (label or demonstration): not the same windows",
-                args.report[0].display(),
-                path.display()
-            );
-        }
+        let path_shown = path.display().to_string();
+        check_fits_labels(&path_shown, &report.predictions, &labels)?;
+        check_same_windows(&first_shown, &predictions, &path_shown, &report.predictions)?;
         for (sum, p) in predictions.iter_mut().zip(&report.predictions) {
             for (a, b) in sum.probabilities.iter_mut().zip(&p.probabilities) {
                 *a += b;

@@ -71,18 +71,12 @@ impl Tokenizer {
                 *slot = Some(index);
             }
         }
+        // Both directions: a pair's relation may be stored on either.
         let relation = |a: usize, b: usize| -> RelationSet {
-            let find = |s: usize, t: usize| {
-                window
-                    .relations
-                    .binary_search_by_key(&(s, t), |r| (r.source, r.target))
-                    .ok()
-                    .map_or(RelationSet::EMPTY, |i| window.relations[i].types)
-            };
-            // Both directions: a pair's relation may be stored on either.
-            find(b, a)
+            window
+                .relation_types(b, a)
                 .iter()
-                .fold(find(a, b), RelationSet::with)
+                .fold(window.relation_types(a, b), RelationSet::with)
                 .without(self.temporal)
         };
         let list: Vec<(ClassId, &Vec<Option<usize>>)> =
